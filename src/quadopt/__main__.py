@@ -1,0 +1,5 @@
+"""`python -m quadopt`: the command line (see quadopt.cli)."""
+
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,332 @@
+"""The feasibility check: collective thrust (eq. 18) and single rotors (eq. 12) over the whole interval.
+
+A sampled test can pass a path whose rotor forces cross a limit between two samples. The checker
+therefore finds the true extremum of every margin: a dense grid (``SAMPLES_PER_FEATURE`` per
+shortest time scale of the path) with exact first derivatives from the jets, a cubic Hermite
+estimate of the minimum in every cell, and Newton's method on the exact first and second
+derivatives in the worst cells of each margin. The reported margins are values of the true
+functions at the located minima, accurate to well below 1e-9 m/s^2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Iterable
+
+import numpy as np
+
+from .dynamics import SINGULAR_EPS, evaluate
+from .primitive import SAMPLES_PER_FEATURE, Trajectory, as_yaw
+from .vehicle import Vehicle
+
+#: Minimum number of grid cells per smooth piece of a path.
+MIN_CELLS = 64
+#: Cells per margin refined by Newton's method (the worst by their Hermite estimate).
+CANDIDATES_PER_MARGIN = 3
+#: Newton iterations on each candidate; the convergence is quadratic from the Hermite estimate,
+#: which is within ~1e-4 of a cell width of the minimiser on the default grid.
+NEWTON_ITERATIONS = 3
+#: Newton stops when every step is below this fraction of the interval: the margin error is then
+#: about m'' (NEWTON_TOL T)^2 / 2, far below 1e-9 m/s^2.
+NEWTON_TOL = 1e-10
+#: A point is singular (attitude undefined) where thrust or cos(roll) falls below this.
+SINGULAR_LIMIT = 1e-6
+
+_QUANTITIES = ("thrust", "rotor 1", "rotor 2", "rotor 3", "rotor 4")
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundMargin:
+    """The smallest slack of one bound over the whole interval.
+
+    Attributes
+    ----------
+    quantity : str
+        ``"thrust"`` (collective, eq. 13) or ``"rotor i"`` (eq. 12, paper numbering).
+    bound : str
+        ``"max"`` or ``"min"``.
+    limit : float
+        The bound, m/s^2 (mass-normalised).
+    margin : float
+        Smallest slack, m/s^2: ``limit - value`` for "max", ``value - limit`` for "min";
+        negative when the bound is violated.
+    time : float
+        When the smallest slack occurs, s.
+    value : float
+        The thrust or rotor force at that time, m/s^2.
+    """
+
+    quantity: str
+    bound: str
+    limit: float
+    margin: float
+    time: float
+    value: float
+
+    @property
+    def ok(self) -> bool:
+        return self.margin >= 0.0
+
+    def describe(self) -> str:
+        name = "collective thrust" if self.quantity == "thrust" else self.quantity
+        lim = "f_max" if self.bound == "max" else "f_min"
+        if self.quantity == "thrust":
+            lim = "4 " + lim
+        if self.margin < 0:
+            verb = "exceeds" if self.bound == "max" else "falls below"
+            return (f"{name} {verb} {lim} by {-self.margin:.3g} m/s^2 at t = {self.time:.3f} s "
+                    f"({self.value:.3f} vs limit {self.limit:.3f} m/s^2)")
+        return (f"{name} stays {self.margin:.3g} m/s^2 inside {lim} (closest at t = {self.time:.3f} s, "
+                f"{self.value:.3f} vs limit {self.limit:.3f} m/s^2)")
+
+
+@dataclasses.dataclass(frozen=True)
+class FeasibilityReport:
+    """The checker's verdict on a trajectory for a vehicle.
+
+    Attributes
+    ----------
+    feasible : bool
+        Every bound holds over the whole interval and the attitude is defined throughout.
+    thrust_feasible : bool
+        Collective thrust within [4 f_min, 4 f_max], eq. (18).
+    motors_feasible : bool
+        Every rotor force within [f_min, f_max], eq. (12).
+    bounds : tuple of BoundMargin
+        Ten entries: thrust max, thrust min, then rotor 1..4 max and min.
+    singular : str or None
+        Why the nominal inputs are undefined somewhere (free fall, roll of 90 degrees), if they are.
+    t0, t_end : float
+        The interval checked, s.
+    vehicle : str
+        The vehicle's name.
+    """
+
+    feasible: bool
+    thrust_feasible: bool
+    motors_feasible: bool
+    bounds: tuple[BoundMargin, ...]
+    singular: str | None
+    t0: float
+    t_end: float
+    vehicle: str = ""
+
+    @property
+    def margin(self) -> float:
+        """Smallest slack of all bounds, m/s^2 (negative when infeasible)."""
+        return min(b.margin for b in self.bounds)
+
+    @property
+    def binding(self) -> BoundMargin:
+        """The bound with the smallest slack: which rotor (or the thrust), which limit, when."""
+        return min(self.bounds, key=lambda b: b.margin)
+
+    @property
+    def thrust_margin(self) -> float:
+        return min(b.margin for b in self.bounds if b.quantity == "thrust")
+
+    @property
+    def motor_margin(self) -> float:
+        return min(b.margin for b in self.bounds if b.quantity != "thrust")
+
+    @property
+    def violations(self) -> tuple[BoundMargin, ...]:
+        return tuple(b for b in self.bounds if b.margin < 0)
+
+    def bound(self, quantity: str, bound: str) -> BoundMargin:
+        for b in self.bounds:
+            if b.quantity == quantity and b.bound == bound:
+                return b
+        raise KeyError((quantity, bound))
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "feasible": self.feasible, "thrust_feasible": self.thrust_feasible,
+            "motors_feasible": self.motors_feasible, "singular": self.singular,
+            "margin": self.margin, "t0": self.t0, "t_end": self.t_end, "vehicle": self.vehicle,
+            "binding": dataclasses.asdict(self.binding),
+            "bounds": [dataclasses.asdict(b) for b in self.bounds],
+        }
+
+    def __str__(self) -> str:
+        head = "FEASIBLE" if self.feasible else "INFEASIBLE"
+        lines = [f"{head}: {self.vehicle} over t = [{self.t0:.3f}, {self.t_end:.3f}] s"]
+        if self.singular:
+            lines.append(f"  {self.singular}")
+        if self.violations:
+            for b in sorted(self.violations, key=lambda b: b.margin):
+                lines.append("  " + b.describe())
+        else:
+            lines.append("  tightest: " + self.binding.describe())
+        lines.append(f"  collective thrust (eq. 18): {'ok' if self.thrust_feasible else 'VIOLATED'}, "
+                     f"margin {self.thrust_margin:+.4g} m/s^2")
+        lines.append(f"  single rotors (eq. 12):     {'ok' if self.motors_feasible else 'VIOLATED'}, "
+                     f"margin {self.motor_margin:+.4g} m/s^2")
+        return "\n".join(lines)
+
+
+# -- the search for the extrema ----------------------------------------------------------------------
+def _signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int):
+    """Margins (12, T) and their derivatives up to ``order - 2`` (list of (12, T) arrays).
+
+    Rows 0-9 are the slack of the ten bounds (thrust max, min, rotor 1 max, min, ...), row 10 the
+    thrust itself and row 11 cos(roll) (the singularity monitors).
+    """
+    j = evaluate(trajectory, vehicle, t, yaw, order=order)
+    fmax, fmin = vehicle.thrust_max, vehicle.thrust_min
+    out = []
+    n = t.size
+    for k in range(order - 1):
+        scale = math.factorial(k)
+        rows = []
+        f = np.broadcast_to(j.thrust.c[k] * scale, (n,))
+        rows += [(fmax if k == 0 else 0.0) - f, f - (fmin if k == 0 else 0.0)]
+        for m in j.motors:
+            v = np.broadcast_to(m.c[k] * scale, (n,))
+            rows += [(vehicle.f_max if k == 0 else 0.0) - v, v - (vehicle.f_min if k == 0 else 0.0)]
+        rows.append(f)
+        rows.append(np.broadcast_to(j.cos_roll.c[k] * scale, (n,)))
+        out.append(np.vstack(rows))
+    return out
+
+
+def _hermite_min(t: np.ndarray, p: np.ndarray, d: np.ndarray):
+    """Cubic Hermite estimate of the minimum of each row in each cell.
+
+    Returns (value, time) of shape (rows, cells).
+    """
+    h = np.diff(t)
+    p0, p1 = p[:, :-1], p[:, 1:]
+    m0, m1 = d[:, :-1] * h, d[:, 1:] * h  # derivatives in the cell's unit variable s in [0, 1]
+    # H(s) = p0 h00 + m0 h10 + p1 h01 + m1 h11; H'(s) = A s^2 + B s + C
+    a = 6 * p0 + 3 * m0 - 6 * p1 + 3 * m1
+    b = -6 * p0 - 4 * m0 + 6 * p1 - 2 * m1
+    c = m0
+    best_v = np.minimum(p0, p1)
+    best_s = np.where(p0 <= p1, 0.0, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = b * b - 4 * a * c
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        for sign in (1.0, -1.0):
+            s_lin = np.where(b != 0, -c / b, -1.0)
+            s = np.where(np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300),
+                         (-b + sign * sq) / (2 * a), s_lin)
+            ok = (disc >= 0) & (s > 0) & (s < 1) & np.isfinite(s)
+            s = np.where(ok, s, 0.0)
+            s2, s3 = s * s, s * s * s
+            v = (p0 * (2 * s3 - 3 * s2 + 1) + m0 * (s3 - 2 * s2 + s) + p1 * (-2 * s3 + 3 * s2)
+                 + m1 * (s3 - s2))
+            better = ok & (v < best_v)
+            best_v = np.where(better, v, best_v)
+            best_s = np.where(better, s, best_s)
+    return best_v, t[:-1] + best_s * h
+
+
+def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
+                   cells: int):
+    """Minimum value and its time for each of the 12 signal rows over [t0, t1]."""
+    t = np.linspace(t0, t1, cells + 1)
+    p, d = _signals(trajectory, vehicle, t, yaw, order=3)
+    est_v, est_t = _hermite_min(t, p, d)
+    rows = p.shape[0]
+    # grid values are true values: start from the best grid point of each row
+    g = np.argmin(p, axis=1)
+    best_v = p[np.arange(rows), g].copy()
+    best_t = t[g].copy()
+    # candidates: the worst cells of each row by the Hermite estimate
+    k = min(CANDIDATES_PER_MARGIN, est_v.shape[1])
+    cand = np.argpartition(est_v, k - 1, axis=1)[:, :k]
+    row_idx = np.repeat(np.arange(rows), k)
+    cell = cand.ravel()
+    tc = est_t[row_idx, cell]
+    lo, hi = t[cell], t[cell + 1]
+    interior = (tc > lo) & (tc < hi)
+    if np.any(interior):
+        row_idx, tc, lo, hi = row_idx[interior], tc[interior], lo[interior], hi[interior]
+        sel = np.arange(tc.size)
+        for it in range(NEWTON_ITERATIONS + 1):
+            last = it == NEWTON_ITERATIONS
+            sig = _signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
+            val = sig[0][row_idx, sel]
+            for i in np.flatnonzero(val < best_v[row_idx]):  # keep each row's smallest
+                r = row_idx[i]
+                if val[i] < best_v[r]:
+                    best_v[r], best_t[r] = val[i], tc[i]
+            if last:
+                break
+            g1, g2 = sig[1][row_idx, sel], sig[2][row_idx, sel]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(g2 > 0, g1 / g2, 0.0)
+            if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
+                break
+            tc = np.clip(tc - step, lo, hi)
+    return best_v, best_t
+
+
+def _pieces(trajectory: Trajectory) -> Iterable[tuple[Trajectory, float, float]]:
+    if hasattr(trajectory, "pieces"):
+        for piece in trajectory.pieces():  # type: ignore[attr-defined]
+            yield piece, piece.t0, piece.t0 + piece.duration
+        return
+    cuts = [trajectory.t0, *sorted(trajectory.breakpoints), trajectory.t0 + trajectory.duration]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b > a:
+            yield trajectory, a, b
+
+
+def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
+          samples_per_feature: int = SAMPLES_PER_FEATURE) -> FeasibilityReport:
+    """Can ``vehicle`` fly ``trajectory``? Certified over the whole interval.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A :class:`~quadopt.FourierPrimitive` or any path with exact derivatives.
+    vehicle : Vehicle
+    yaw : float or FourierYaw
+        Euler yaw alpha, rad; constant (the paper's alpha = 0) or a Fourier series.
+    samples_per_feature : int
+        Grid density per shortest time scale of the path (and of the yaw).
+
+    Returns
+    -------
+    FeasibilityReport
+
+    Notes
+    -----
+    Bounds: collective thrust, eq. (18), ``4 f_min <= ||s_ddot + g e3|| <= 4 f_max``; rotors,
+    eq. (12), ``f_min <= f_i <= f_max`` with the f_i from the nominal inputs (eqs. 7-11).
+    """
+    yaw = as_yaw(yaw)
+    best_v = np.full(12, np.inf)
+    best_t = np.zeros(12)
+    for piece, a, b in _pieces(trajectory):
+        scale = min(piece.time_scale, yaw.time_scale)
+        cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
+        v, t = _piece_extrema(piece, vehicle, a, b, yaw, cells)
+        better = v < best_v
+        best_v[better], best_t[better] = v[better], t[better]
+
+    limits = [vehicle.thrust_max, vehicle.thrust_min] + [vehicle.f_max, vehicle.f_min] * 4
+    bounds = []
+    for i in range(10):
+        quantity = _QUANTITIES[i // 2]
+        kind = "max" if i % 2 == 0 else "min"
+        value = limits[i] - best_v[i] if kind == "max" else best_v[i] + limits[i]
+        bounds.append(BoundMargin(quantity, kind, limits[i], float(best_v[i]), float(best_t[i]),
+                                  float(value)))
+    singular = None
+    if best_v[10] < SINGULAR_LIMIT:
+        singular = (f"free fall at t = {best_t[10]:.3f} s: the path asks for zero thrust, so the "
+                    f"attitude is undefined there")
+    elif best_v[11] < SINGULAR_LIMIT:
+        singular = (f"roll reaches 90 degrees at t = {best_t[11]:.3f} s: the thrust points along "
+                    f"the heading's lateral axis and the Euler attitude (eq. 3) is undefined there")
+    thrust_ok = bounds[0].ok and bounds[1].ok
+    motors_ok = all(b.ok for b in bounds[2:])
+    return FeasibilityReport(
+        feasible=bool(thrust_ok and motors_ok and singular is None),
+        thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok), bounds=tuple(bounds),
+        singular=singular, t0=float(trajectory.t0),
+        t_end=float(trajectory.t0 + trajectory.duration), vehicle=vehicle.name)

@@ -1,0 +1,287 @@
+"""Motion primitives: truncated Fourier series of the position, eq. (2) of the paper.
+
+A trajectory, for quadopt, is anything that gives the position and its time derivatives of any
+order over a finite interval (:class:`Trajectory`). :class:`FourierPrimitive` is the paper's
+primitive; the choreography module adds polynomial pieces and sequences of pieces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from ._validate import finite_array, finite_float
+from .errors import InvalidInput
+
+#: Default samples per shortest harmonic period used by the checker's dense grid.
+SAMPLES_PER_FEATURE = 64
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """What the checker, the plots and the exporters need of a path.
+
+    Attributes
+    ----------
+    t0 : float
+        Start time, s.
+    duration : float
+        Length of the interval, s; the path is defined on ``[t0, t0 + duration]``.
+    time_scale : float
+        Shortest time over which the path changes character, s (for a Fourier series the period
+        of its highest harmonic). The checker's dense grid takes
+        :data:`SAMPLES_PER_FEATURE` samples per ``time_scale``.
+    breakpoints : tuple of float
+        Interior times where a piecewise path joins two pieces (derivatives above the path's
+        continuity may jump there); the checker never refines across them.
+    """
+
+    t0: float
+    duration: float
+
+    @property
+    def time_scale(self) -> float: ...
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]: ...
+
+    def derivatives(self, t: np.ndarray, max_order: int) -> np.ndarray:
+        """Position derivatives 0..max_order at times ``t``: array (max_order + 1, T, 3), SI."""
+        ...
+
+
+def fourier_basis(phase: Any, n_harmonics: int, order: int) -> np.ndarray:
+    """d^order/dphase^order of [cos(k phase), sin(k phase)], k = 1..n_harmonics.
+
+    Returns an array (T, 2N): columns 0..N-1 the cosines, N..2N-1 the sines. With
+    ``phase = omega t`` the time derivative is ``omega**order`` times this, so the same numeric
+    basis serves a fixed and a symbolic (optimised) omega: eq. (2) is linear in the coefficients.
+    """
+    phase = np.atleast_1d(np.asarray(phase, dtype=float))
+    k = np.arange(1, n_harmonics + 1, dtype=float)
+    arg = np.outer(phase, k) + order * (math.pi / 2)  # d^r cos(x) = cos(x + r pi/2)
+    gain = k**order
+    return np.hstack([gain * np.cos(arg), gain * np.sin(arg)])
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class FourierPrimitive:
+    """A periodic motion primitive, eq. (2): ``s(t) = a0 + sum_k a_k cos(k W t) + b_k sin(k W t)``.
+
+    Parameters
+    ----------
+    omega : float
+        Fundamental angular frequency W, rad/s, > 0. The period is ``T = 2 pi / W``.
+    a0 : (3,) array, m
+        Centre of the motion.
+    a, b : (N, 3) arrays, m
+        Cosine and sine coefficients of harmonics 1..N (row k-1 is harmonic k). N = 0 is hover.
+    t0 : float, s
+        Start of the interval.
+    duration : float, s, optional
+        Length of the interval; one period when omitted.
+    """
+
+    omega: float
+    a0: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    t0: float = 0.0
+    duration: float | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "omega", finite_float("FourierPrimitive.omega", self.omega, positive=True))
+        set_(self, "a0", finite_array("FourierPrimitive.a0", self.a0, (3,)))
+        set_(self, "a", finite_array("FourierPrimitive.a", self.a, (None, 3)))
+        set_(self, "b", finite_array("FourierPrimitive.b", self.b, (None, 3)))
+        if self.a.shape != self.b.shape:
+            raise InvalidInput("FourierPrimitive.b", self.b,
+                               f"the same shape as a {self.a.shape}, got {self.b.shape}")
+        set_(self, "t0", finite_float("FourierPrimitive.t0", self.t0))
+        if self.duration is None:
+            set_(self, "duration", self.period)
+        else:
+            set_(self, "duration", finite_float("FourierPrimitive.duration", self.duration,
+                                                positive=True))
+
+    # -- the parameters a choreographer reads -------------------------------------------------
+    @property
+    def n_harmonics(self) -> int:
+        """N, the number of harmonics."""
+        return int(self.a.shape[0])
+
+    @property
+    def period(self) -> float:
+        """T = 2 pi / omega, s."""
+        return 2.0 * math.pi / self.omega
+
+    @property
+    def t_end(self) -> float:
+        return self.t0 + self.duration
+
+    @property
+    def time_scale(self) -> float:
+        """Period of the highest harmonic that is present, s."""
+        active = np.flatnonzero(np.any(self.a != 0, axis=1) | np.any(self.b != 0, axis=1))
+        top = int(active[-1]) + 1 if active.size else 1
+        return self.period / top
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return ()
+
+    # -- evaluation -----------------------------------------------------------------------------
+    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
+        """Exact derivatives 0..max_order of the position at times ``t``.
+
+        Returns an array of shape (max_order + 1, T, 3) in m, m/s, m/s^2, ...
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((max_order + 1, t.size, 3))
+        if self.n_harmonics:
+            k = np.arange(1, self.n_harmonics + 1, dtype=float)
+            arg = np.outer(t, self.omega * k)
+            c, s = np.cos(arg), np.sin(arg)
+            wk = self.omega * k
+            # d^r cos(x) = cos(x + r pi/2): the pair (cos, sin) cycles through
+            # (c, s), (-s, c), (-c, -s), (s, -c); fold the signs into the coefficients.
+            for r in range(max_order + 1):
+                ar, br = self.a * (wk**r)[:, None], self.b * (wk**r)[:, None]
+                q = r % 4
+                if q == 0:
+                    out[r] = c @ ar + s @ br
+                elif q == 1:
+                    out[r] = c @ br - s @ ar
+                elif q == 2:
+                    out[r] = -(c @ ar + s @ br)
+                else:
+                    out[r] = s @ ar - c @ br
+        out[0] += self.a0
+        return out
+
+    def derivative(self, t: Any, order: int = 0) -> np.ndarray:
+        """The ``order``-th time derivative of the position: (T, 3) for array t, (3,) for scalar t."""
+        if int(order) != order or order < 0:
+            raise InvalidInput("order", order, "an integer >= 0")
+        scalar = np.ndim(t) == 0
+        d = self.derivatives(t, int(order))[int(order)]
+        return d[0] if scalar else d
+
+    def position(self, t: Any) -> np.ndarray:
+        return self.derivative(t, 0)
+
+    # -- shaping ----------------------------------------------------------------------------------
+    def scaled(self, amplitude: float) -> "FourierPrimitive":
+        """"amplitude times shape": every oscillating coefficient times ``amplitude``, a0 kept."""
+        amplitude = finite_float("amplitude", amplitude)
+        return dataclasses.replace(self, a=self.a * amplitude, b=self.b * amplitude)
+
+    def with_omega(self, omega: float, *, keep_periods: bool = True) -> "FourierPrimitive":
+        """The same shape at another tempo; the duration keeps its number of periods."""
+        omega = finite_float("omega", omega, positive=True)
+        duration = self.duration * self.omega / omega if keep_periods else self.duration
+        return dataclasses.replace(self, omega=omega, duration=duration)
+
+    def with_interval(self, t0: float, duration: float) -> "FourierPrimitive":
+        return dataclasses.replace(self, t0=t0, duration=duration)
+
+    def __repr__(self) -> str:
+        return (f"FourierPrimitive(omega={self.omega:g}, N={self.n_harmonics}, "
+                f"a0={self.a0.tolist()}, t0={self.t0:g}, duration={self.duration:g})")
+
+
+# -- builders: the paper's primitives ---------------------------------------------------------------
+def side_to_side(amplitude: float, omega: float) -> FourierPrimitive:
+    """Side-to-side motion, eq. (19): ``x = A cos(W t)``, y = z = 0."""
+    amplitude = finite_float("side_to_side.amplitude", amplitude, nonnegative=True)
+    return FourierPrimitive(omega, np.zeros(3), [[amplitude, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
+
+
+def circle(radius: float, omega: float) -> FourierPrimitive:
+    """Horizontal circle of radius A (Sec. V-B): ``x = A cos(W t)``, ``y = A sin(W t)``."""
+    radius = finite_float("circle.radius", radius, nonnegative=True)
+    return FourierPrimitive(omega, np.zeros(3), [[radius, 0.0, 0.0]], [[0.0, radius, 0.0]])
+
+
+def figure1() -> FourierPrimitive:
+    """The primitive of the paper's Fig. 1: N = 3, T = 10 s, a0 = (0,0,3), a1 = (0,0,1),
+    a2 = (1,0,0), b3 = (0,1,0), the rest zero."""
+    a = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    b = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    return FourierPrimitive(2 * math.pi / 10.0, [0.0, 0.0, 3.0], a, b)
+
+
+def hover(position=(0.0, 0.0, 0.0), duration: float = 1.0) -> FourierPrimitive:
+    """Hover at ``position`` (N = 0) for ``duration`` seconds."""
+    return FourierPrimitive(2 * math.pi / duration, position, np.zeros((0, 3)), np.zeros((0, 3)),
+                            duration=duration)
+
+
+# -- yaw: the fourth flat output --------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True, eq=False)
+class FourierYaw:
+    """A scalar Fourier series of the Euler yaw angle alpha (rad):
+    ``alpha(t) = a0 + sum_k a_k cos(k W t) + b_k sin(k W t)``."""
+
+    omega: float
+    a0: float = 0.0
+    a: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    b: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "omega", finite_float("FourierYaw.omega", self.omega, positive=True))
+        set_(self, "a0", finite_float("FourierYaw.a0", self.a0))
+        set_(self, "a", finite_array("FourierYaw.a", self.a, (None,)))
+        set_(self, "b", finite_array("FourierYaw.b", self.b, (None,)))
+        if self.a.shape != self.b.shape:
+            raise InvalidInput("FourierYaw.b", self.b, f"the same length as a ({self.a.size})")
+
+    @property
+    def time_scale(self) -> float:
+        n = max(1, self.a.size)
+        return 2 * math.pi / self.omega / n
+
+    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
+        """Yaw and its derivatives 0..max_order at ``t``: array (max_order + 1, T), rad, rad/s, ..."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((max_order + 1, t.size))
+        out[0] = self.a0
+        if self.a.size:
+            coef = np.concatenate([self.a, self.b])
+            for r in range(max_order + 1):
+                out[r] += self.omega**r * (fourier_basis(self.omega * t, self.a.size, r) @ coef)
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstantYaw:
+    """A constant Euler yaw angle alpha, rad (the paper's choice is alpha = 0)."""
+
+    value: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "value", finite_float("yaw", self.value))
+
+    @property
+    def time_scale(self) -> float:
+        return math.inf
+
+    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((max_order + 1, t.size))
+        out[0] = self.value
+        return out
+
+
+def as_yaw(yaw: Any) -> "FourierYaw | ConstantYaw":
+    """Accept a number (constant Euler yaw, rad), a :class:`FourierYaw` or a :class:`ConstantYaw`."""
+    if isinstance(yaw, (FourierYaw, ConstantYaw)):
+        return yaw
+    if hasattr(yaw, "derivatives") and hasattr(yaw, "time_scale"):
+        return yaw
+    return ConstantYaw(finite_float("yaw", yaw))

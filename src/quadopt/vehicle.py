@@ -1,0 +1,184 @@
+"""The vehicle: rigid-body parameters and rotor limits (Sec. III, Table I).
+
+Rotor forces are mass-normalised, ``f_i = F_i / m`` in m/s^2, as in the paper (eq. 8).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from ._validate import finite_array, finite_float
+from .errors import InvalidInput
+
+#: Gravitational acceleration, m/s^2, as in the paper (Sec. III-A uses g along -z).
+G = 9.81
+
+#: Rotor azimuths (rad, from the body x axis towards y) for each frame configuration, in the
+#: paper's numbering: in "plus" rotor 1 is on +x, 2 on +y, 3 on -x, 4 on -y, so that eq. (11)
+#: reads tau_x = L (F2 - F4), tau_y = L (F3 - F1). "x" is the same frame turned by 45 degrees.
+ROTOR_AZIMUTHS = {
+    "plus": (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi),
+    "x": (0.25 * math.pi, 0.75 * math.pi, 1.25 * math.pi, 1.75 * math.pi),
+}
+#: Reaction-torque sign of each rotor: rotors 1 and 3 push +z, 2 and 4 push -z (eq. 11).
+ROTOR_SPIN = (1.0, -1.0, 1.0, -1.0)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Vehicle:
+    """A quadrotor as the paper models it (eqs. 7-13).
+
+    Parameters
+    ----------
+    mass : float
+        m, kg, > 0.
+    arm_length : float
+        L, distance from each rotor to the centre, m, > 0.
+    inertia : (3,) array
+        Principal moments (Ix, Iy, Iz), kg m^2, each > 0 (the vehicle axes are principal axes).
+    k : float
+        Rotor drag-torque to thrust ratio, m (eq. 10), > 0. ``math.inf`` means yaw torque costs
+        no rotor force (the paper's Fig. 6).
+    f_min, f_max : float
+        Per-rotor force limits, mass-normalised, m/s^2 (eq. 12); 0 <= f_min < f_max.
+    configuration : {"plus", "x"}
+        Frame layout. "plus" is the paper's (rotors on the body axes).
+    name : str
+        Free text shown in reports.
+    """
+
+    mass: float
+    arm_length: float
+    inertia: np.ndarray
+    k: float
+    f_min: float
+    f_max: float
+    configuration: str = "plus"
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "mass", finite_float("Vehicle.mass", self.mass, positive=True))
+        set_(self, "arm_length", finite_float("Vehicle.arm_length", self.arm_length, positive=True))
+        inertia = np.broadcast_to(np.asarray(self.inertia, dtype=float), (3,)) \
+            if np.ndim(self.inertia) == 0 else self.inertia
+        inertia = finite_array("Vehicle.inertia", inertia, (3,))
+        if not np.all(inertia > 0):
+            raise InvalidInput("Vehicle.inertia", self.inertia, "three moments (Ix, Iy, Iz) > 0, kg m^2")
+        set_(self, "inertia", inertia)
+        set_(self, "k", finite_float("Vehicle.k", self.k, positive=True, allow_inf=True))
+        set_(self, "f_min", finite_float("Vehicle.f_min", self.f_min, nonnegative=True))
+        set_(self, "f_max", finite_float("Vehicle.f_max", self.f_max, positive=True))
+        if self.f_min > self.f_max:
+            raise InvalidInput("Vehicle.f_min", self.f_min,
+                               f"a value <= f_max = {self.f_max} m/s^2")
+        if self.configuration not in ROTOR_AZIMUTHS:
+            raise InvalidInput("Vehicle.configuration", self.configuration,
+                               "one of " + ", ".join(repr(c) for c in ROTOR_AZIMUTHS))
+        if not 4 * self.f_max > G:
+            raise InvalidInput("Vehicle.f_max", self.f_max,
+                               f"4 f_max > g = {G} m/s^2 so that the vehicle can hover")
+        if not 4 * self.f_min < G:
+            raise InvalidInput("Vehicle.f_min", self.f_min,
+                               f"4 f_min < g = {G} m/s^2 so that the vehicle can hover")
+        set_(self, "_mixer", _mixer(self))
+
+    # -- derived quantities ------------------------------------------------------------------------
+    @property
+    def thrust_min(self) -> float:
+        """Collective thrust lower limit f_min = 4 f_i,min, m/s^2 (eq. 13)."""
+        return 4.0 * self.f_min
+
+    @property
+    def thrust_max(self) -> float:
+        """Collective thrust upper limit f_max = 4 f_i,max, m/s^2 (eq. 13)."""
+        return 4.0 * self.f_max
+
+    @property
+    def mixer(self) -> np.ndarray:
+        """(4, 4) array M with ``f_rotors = M @ (f, tau_x/m, tau_y/m, tau_z/m)`` (eqs. 8, 11)."""
+        return self._mixer  # type: ignore[attr-defined]
+
+    def with_limits(self, f_min: float | None = None, f_max: float | None = None) -> "Vehicle":
+        return dataclasses.replace(self, f_min=self.f_min if f_min is None else f_min,
+                                   f_max=self.f_max if f_max is None else f_max)
+
+    def shrunk(self, margin: float) -> "Vehicle":
+        """The same vehicle with [f_min, f_max] narrowed by ``margin`` m/s^2 at each end."""
+        margin = finite_float("margin", margin, nonnegative=True)
+        lo, hi = self.f_min + margin, self.f_max - margin
+        if lo > hi:
+            raise InvalidInput("margin", margin,
+                               f"a margin < (f_max - f_min)/2 = {(self.f_max - self.f_min) / 2:g} m/s^2")
+        return dataclasses.replace(self, f_min=lo, f_max=hi)
+
+    def replace(self, **changes: Any) -> "Vehicle":
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def preset(cls, name: str) -> "Vehicle":
+        """A named vehicle: ``"fma2011"`` (Table I), ``"crazyflie2"`` (Crazyflie 2.x)."""
+        try:
+            return PRESETS[name]()
+        except KeyError:
+            raise InvalidInput("Vehicle.preset", name,
+                               "one of " + ", ".join(repr(p) for p in PRESETS)) from None
+
+    def __repr__(self) -> str:
+        return (f"Vehicle({self.name!r}, m={self.mass:g} kg, L={self.arm_length:g} m, "
+                f"I={self.inertia.tolist()}, k={self.k:g} m, f_i in [{self.f_min:g}, {self.f_max:g}] "
+                f"m/s^2, {self.configuration})")
+
+
+def _mixer(v: Vehicle) -> np.ndarray:
+    """Invert eqs. (8) and (11) for the rotor forces.
+
+    Rows of the forward map, per unit mass: sum f_i = f; L sum f_i sin(theta_i) = tau_x/m;
+    -L sum f_i cos(theta_i) = tau_y/m; sum s_i f_i = tau_z / (m k). With k = inf the last
+    right-hand side is 0: yaw torque costs no rotor force.
+    """
+    th = np.array(ROTOR_AZIMUTHS[v.configuration])
+    forward = np.vstack([np.ones(4), v.arm_length * np.sin(th), -v.arm_length * np.cos(th),
+                         np.array(ROTOR_SPIN)])
+    inv = np.linalg.inv(forward)
+    inv[np.abs(inv) < 1e-15] = 0.0  # exact zeros keep the "plus" mixing sparse
+    col_yaw = inv[:, 3] / v.k if math.isfinite(v.k) else np.zeros(4)
+    inv = np.column_stack([inv[:, :3], col_yaw])
+    inv.setflags(write=False)
+    return inv
+
+
+def _fma2011() -> Vehicle:
+    # Table I of Schoellig, Hehn, Lupashin, D'Andrea, ACC 2011 (ETH Flying Machine Arena vehicle),
+    # already mass-normalised in the paper. Note Table I prints Iz's unit as "kg m"; kg m^2 is meant.
+    return Vehicle(mass=0.468, arm_length=0.17, inertia=(0.0023, 0.0023, 0.0046), k=0.016,
+                   f_min=0.17, f_max=6.0, configuration="plus", name="fma2011")
+
+
+def _fma2011_k_inf() -> Vehicle:
+    # Table I with k = inf: the paper's Fig. 6, "yaw control needs no additional control effort".
+    return dataclasses.replace(_fma2011(), k=math.inf, name="fma2011_k_inf")
+
+
+def _crazyflie2() -> Vehicle:
+    # Crazyflie 2.x following rotorpy's parameter file (rotorpy/vehicles/crazyflie_params.py,
+    # Folk et al., which cites Forster 2015, "System Identification of the Crazyflie 2.0 Nano
+    # Quadrocopter", ETH Zurich):
+    #   mass 0.03 kg; Ixx = Iyy = 1.43e-5, Izz = 2.89e-5 kg m^2; rotors at d = 0.043 m on the
+    #   diagonals ("x" frame); thrust coefficient k_eta = 2.3e-8 N/(rad/s)^2; yaw-moment
+    #   coefficient k_m = 7.8e-10 N m/(rad/s)^2; rotor speed 0..2500 rad/s.
+    # Converted: k = k_m / k_eta = 0.0339 m (Forster's own identification gives about 0.006 m;
+    # the sources disagree several-fold, so treat yaw-limited verdicts for this preset with care);
+    # F_max = k_eta * 2500^2 = 0.14375 N per rotor, f_max = F_max / m = 4.79 m/s^2; f_min = 0
+    # (rotor speed 0). Thrust-to-weight 4 * 4.79 / 9.81 = 1.95.
+    mass = 0.03
+    k_eta, k_m, w_max = 2.3e-8, 7.8e-10, 2500.0
+    return Vehicle(mass=mass, arm_length=0.043, inertia=(1.43e-5, 1.43e-5, 2.89e-5), k=k_m / k_eta,
+                   f_min=0.0, f_max=k_eta * w_max**2 / mass, configuration="x", name="crazyflie2")
+
+
+PRESETS = {"fma2011": _fma2011, "fma2011_k_inf": _fma2011_k_inf, "crazyflie2": _crazyflie2}
