@@ -17,3 +17,24 @@ __all__ = [
     "Vehicle", "check", "circle", "figure1", "hover", "nominal_inputs", "side_to_side",
 ]
 __version__ = "0.1.0"
+
+# The optimisers, figures and choreography pull in CasADi, cvxpy and matplotlib: import them on
+# first use so that `import quadopt` and the checker stay quick.
+_LAZY = {
+    "max_amplitude": "boundary", "trace_boundary": "boundary", "feasibility_map": "boundary",
+    "Boundary": "boundary", "thrust_limit_convex": "boundary",
+    "repair": "repair", "RepairResult": "repair",
+    "Choreography": "choreography", "Segment": "choreography", "PolynomialPiece": "choreography",
+    "PiecewiseTrajectory": "choreography",
+    "load_problem": "problem", "Problem": "problem",
+}
+__all__ += sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'quadopt' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f".{module}", __name__), name)
