@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q tests
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q tests --nbmake notebooks
 
 demo: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/python -m quadopt demo
