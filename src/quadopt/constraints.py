@@ -1,0 +1,107 @@
+"""The limits (12)-(13) as sampled constraints on the Fourier coefficients, for the optimisers.
+
+The map from coefficients to position derivatives is linear (eq. 2, :func:`fourier_basis`); the
+rest is the one copy of the physics, :func:`quadopt.dynamics.casadi_rigid_body`, mapped over the
+samples. Sampled constraints are a means of optimising only: every result is certified by
+:func:`quadopt.check` over the whole interval, and the samples are refined where it disagrees.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from .dynamics import casadi_rigid_body
+from .primitive import FourierPrimitive, as_yaw, fourier_basis
+from .vehicle import Vehicle
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledLimits:
+    """Thrust and rotor forces at sample phases, as CasADi expressions.
+
+    Attributes
+    ----------
+    thrust : (1, S) expression, m/s^2
+    motors : (4, S) expression, m/s^2 (paper numbering)
+    cos_roll : (1, S) expression
+    """
+
+    thrust: Any
+    motors: Any
+    cos_roll: Any
+
+    def rows(self, vehicle: Vehicle, limit: str = "motors"):
+        """``(g, lbg, ubg)`` for ``lbg <= g <= ubg``: thrust (eq. 13) and, for
+        ``limit="motors"``, the four rotors (eq. 12) at every sample."""
+        import casadi as ca
+
+        s = self.thrust.shape[1]
+        g = [ca.vec(self.thrust)]
+        lb = [np.full(s, vehicle.thrust_min)]
+        ub = [np.full(s, vehicle.thrust_max)]
+        if limit == "motors":
+            g.append(ca.vec(self.motors))
+            lb.append(np.full(4 * s, vehicle.f_min))
+            ub.append(np.full(4 * s, vehicle.f_max))
+        elif limit != "thrust":
+            raise ValueError(f"limit = {limit!r}: expected 'motors' or 'thrust'")
+        return ca.vertcat(*g), np.concatenate(lb), np.concatenate(ub)
+
+
+def fourier_derivatives(coefficients: Any, omega: Any, phases: np.ndarray, n_harmonics: int,
+                        order: int):
+    """Time derivative of the given order at ``phases`` (= omega t): a (3, S) CasADi expression.
+
+    ``coefficients`` is (2N, 3): a_1..a_N stacked on b_1..b_N; ``omega`` a number or a symbol.
+    The constant a0 only enters order 0, which the limits do not use.
+    """
+    import casadi as ca
+
+    basis = fourier_basis(phases, n_harmonics, order)  # (S, 2N), numeric
+    return (omega**order * ca.mtimes(ca.DM(basis), coefficients)).T
+
+
+def sampled_limits(vehicle: Vehicle, coefficients: Any, omega: Any, phases: np.ndarray,
+                   n_harmonics: int, yaw: Any = 0.0) -> SampledLimits:
+    """Thrust and rotor forces of the primitive with ``coefficients`` at ``phases``.
+
+    Parameters
+    ----------
+    coefficients : (2N, 3) CasADi expression (or array)
+        [a_1..a_N; b_1..b_N], m.
+    omega : float or CasADi expression
+        rad/s.
+    phases : (S,) array
+        Sample phases omega t, rad (times t = phases / omega).
+    yaw : float or FourierYaw
+        A varying yaw needs a numeric omega (its derivatives are evaluated at t = phases / omega).
+    """
+    import casadi as ca
+
+    acc, jerk, snap = (fourier_derivatives(coefficients, omega, phases, n_harmonics, r)
+                       for r in (2, 3, 4))
+    yaw = as_yaw(yaw)
+    s = len(phases)
+    if hasattr(yaw, "value"):
+        f = casadi_rigid_body(vehicle, yaw=float(yaw.value)).map(s)
+        out = f(acc, jerk, snap)
+    else:
+        if not isinstance(omega, (int, float)):
+            raise ValueError("a varying yaw needs a fixed omega in the sampled constraints")
+        d = yaw.derivatives(np.asarray(phases) / float(omega), 2)  # (3, S)
+        f = casadi_rigid_body(vehicle, yaw=None).map(s)
+        out = f(acc, jerk, snap, ca.DM(d))
+    return SampledLimits(thrust=out[0], motors=out[1], cos_roll=out[2])
+
+
+def coefficient_matrix(primitive: FourierPrimitive) -> np.ndarray:
+    """[a_1..a_N; b_1..b_N] of a primitive, (2N, 3), m: the layout :func:`sampled_limits` takes."""
+    return np.vstack([primitive.a, primitive.b])
+
+
+def uniform_phases(samples: int) -> np.ndarray:
+    """``samples`` phases evenly over one period, [0, 2 pi)."""
+    return np.linspace(0.0, 2 * np.pi, samples, endpoint=False)

@@ -1,0 +1,125 @@
+"""One small interface over the back-ends: IPOPT through CasADi, Clarabel through cvxpy.
+
+Each back-end's native status is mapped onto :class:`Status`, the way cvxpy maps its solvers'
+statuses onto one shared set. An "almost solved" is never reported as solved.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import time
+from typing import Any
+
+import numpy as np
+
+
+class Status(enum.Enum):
+    """What an optimiser achieved (before certification by the checker)."""
+
+    SOLVED = "solved"
+    ALMOST_SOLVED = "almost_solved"  # tolerances not met: never treated as solved
+    INFEASIBLE = "infeasible"
+    MAX_ITERATIONS = "max_iterations"
+    FAILED = "failed"
+
+    @property
+    def ok(self) -> bool:
+        return self is Status.SOLVED
+
+
+_IPOPT = {
+    "Solve_Succeeded": Status.SOLVED,
+    "Solved_To_Acceptable_Level": Status.ALMOST_SOLVED,
+    "Feasible_Point_Found": Status.ALMOST_SOLVED,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.MAX_ITERATIONS,
+    "Maximum_CpuTime_Exceeded": Status.MAX_ITERATIONS,
+    "Maximum_WallTime_Exceeded": Status.MAX_ITERATIONS,
+}
+
+_CVXPY = {
+    "optimal": Status.SOLVED,
+    "optimal_inaccurate": Status.ALMOST_SOLVED,
+    "infeasible": Status.INFEASIBLE,
+    "infeasible_inaccurate": Status.INFEASIBLE,
+    "user_limit": Status.MAX_ITERATIONS,
+}
+
+
+def ipopt_status(return_status: str) -> Status:
+    """Map IPOPT's ``return_status`` (from ``solver.stats()``) onto :class:`Status`."""
+    return _IPOPT.get(return_status, Status.FAILED)
+
+
+def cvxpy_status(status: str | None) -> Status:
+    """Map a cvxpy problem status onto :class:`Status`."""
+    return _CVXPY.get(status or "", Status.FAILED)
+
+
+#: IPOPT defaults: silent, tight enough that the checker's certification is the only loop left.
+IPOPT_DEFAULTS: dict[str, Any] = {
+    "print_time": 0,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-10,
+    "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.max_iter": 500,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class NlpResult:
+    """The outcome of one NLP solve.
+
+    Attributes
+    ----------
+    x : (n,) array
+        The last iterate (meaningful only when ``status`` is SOLVED; kept for diagnosis otherwise).
+    objective : float
+    status : Status
+    native_status : str
+        IPOPT's own words.
+    iterations : int
+    solve_time : float, s
+    lam_g : (m,) array
+        Constraint multipliers.
+    """
+
+    x: np.ndarray
+    objective: float
+    status: Status
+    native_status: str
+    iterations: int
+    solve_time: float
+    lam_g: np.ndarray
+
+
+def make_ipopt(x: Any, f: Any, g: Any, params: Any = None, options: dict[str, Any] | None = None):
+    """Build an IPOPT ``nlpsol`` for ``min f(x, p) s.t. lbg <= g(x, p) <= ubg`` (CasADi SX/MX)."""
+    import casadi as ca
+
+    nlp = {"x": x, "f": f, "g": g}
+    if params is not None:
+        nlp["p"] = params
+    return ca.nlpsol("quadopt_nlp", "ipopt", nlp, {**IPOPT_DEFAULTS, **(options or {})})
+
+
+def solve_ipopt(solver: Any, x0: Any, lbx: Any = -np.inf, ubx: Any = np.inf, lbg: Any = -np.inf,
+                ubg: Any = np.inf, p: Any = None, lam_g0: Any = None) -> NlpResult:
+    """Run a solver from :func:`make_ipopt` and map its status."""
+    args = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    if p is not None:
+        args["p"] = p
+    if lam_g0 is not None:
+        args["lam_g0"] = lam_g0
+    start = time.perf_counter()
+    sol = solver(**args)
+    elapsed = time.perf_counter() - start
+    stats = solver.stats()
+    native = str(stats.get("return_status", "unknown"))
+    return NlpResult(
+        x=np.asarray(sol["x"], dtype=float).ravel(), objective=float(sol["f"]),
+        status=ipopt_status(native), native_status=native,
+        iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
+        lam_g=np.asarray(sol["lam_g"], dtype=float).ravel())
