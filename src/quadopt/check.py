@@ -1,10 +1,11 @@
 """The feasibility check: collective thrust (eq. 18) and single rotors (eq. 12) over the whole interval.
 
 A sampled test can pass a path whose rotor forces cross a limit between two samples. The checker
-therefore finds the true extremum of every margin: a dense grid (``SAMPLES_PER_FEATURE`` per
-shortest time scale of the path) with exact first derivatives from the jets, a cubic Hermite
-estimate of the minimum in every cell, and Newton's method on the exact first and second
-derivatives in the worst cells of each margin. The reported margins are values of the true
+therefore finds the true extremum of every margin: a grid (``BASE_SAMPLES_PER_FEATURE`` per
+shortest time scale of the path) with exact first derivatives from the jets, every cell tested at
+its midpoint against its cubic Hermite interpolant and split until the interpolant predicts it
+(so narrow spikes are resolved), a Hermite estimate of the minimum in every cell, and Newton's
+method on the exact first and second derivatives in the worst cells of each margin. The reported margins are values of the true
 functions at the located minima, accurate to well below 1e-9 m/s^2.
 """
 
@@ -16,14 +17,23 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from .dynamics import SINGULAR_EPS, evaluate
-from .primitive import SAMPLES_PER_FEATURE, Trajectory, as_yaw
+from . import _compiled
+from .dynamics import evaluate
+from .primitive import Trajectory, as_yaw
 from .vehicle import Vehicle
 
-#: Minimum number of grid cells per smooth piece of a path.
-MIN_CELLS = 64
+#: Minimum number of grid cells per smooth piece of a path (before adaptive splitting).
+MIN_CELLS = 32
+#: Base grid density per shortest time scale of the path; every cell is then tested at its
+#: midpoint (so the effective density is twice this) and split where it must be.
+BASE_SAMPLES_PER_FEATURE = 32
+#: A cell whose cubic Hermite interpolant misses a signal at the midpoint by more than
+#: HERMITE_ATOL + HERMITE_RTOL |value| (m/s^2) is split; repeated at most MAX_SPLITS times.
+HERMITE_ATOL = 1e-4
+HERMITE_RTOL = 1e-4
+MAX_SPLITS = 48
 #: Cells per margin refined by Newton's method (the worst by their Hermite estimate).
-CANDIDATES_PER_MARGIN = 3
+CANDIDATES_PER_MARGIN = 4
 #: Newton iterations on each candidate; the convergence is quadratic from the Hermite estimate,
 #: which is within ~1e-4 of a cell width of the minimiser on the default grid.
 NEWTON_ITERATIONS = 3
@@ -171,23 +181,39 @@ def _signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, 
     """Margins (12, T) and their derivatives up to ``order - 2`` (list of (12, T) arrays).
 
     Rows 0-9 are the slack of the ten bounds (thrust max, min, rotor 1 max, min, ...), row 10 the
-    thrust itself and row 11 cos(roll) (the singularity monitors).
+    thrust itself and row 11 cos(roll) (the singularity monitors). The compiled evaluator of the
+    same physics is used when it is available, the numpy jets otherwise.
     """
-    j = evaluate(trajectory, vehicle, t, yaw, order=order)
-    fmax, fmin = vehicle.thrust_max, vehicle.thrust_min
-    out = []
     n = t.size
-    for k in range(order - 1):
-        scale = math.factorial(k)
-        rows = []
-        f = np.broadcast_to(j.thrust.c[k] * scale, (n,))
-        rows += [(fmax if k == 0 else 0.0) - f, f - (fmin if k == 0 else 0.0)]
-        for m in j.motors:
-            v = np.broadcast_to(m.c[k] * scale, (n,))
-            rows += [(vehicle.f_max if k == 0 else 0.0) - v, v - (vehicle.f_min if k == 0 else 0.0)]
-        rows.append(f)
-        rows.append(np.broadcast_to(j.cos_roll.c[k] * scale, (n,)))
-        out.append(np.vstack(rows))
+    kern = _compiled.kernel(order)
+    if kern is not None:
+        d = trajectory.derivatives(t, order + 2)[2:]  # (K+1, T, 3): acceleration and up
+        raw = kern(d.transpose(1, 0, 2).reshape(n, -1), yaw.derivatives(t, order).T,
+                   _compiled.vehicle_params(vehicle)).T  # (6(K-1), T)
+        per_order = [(raw[6 * k], raw[6 * k + 1: 6 * k + 5], raw[6 * k + 5]) for k in range(order - 1)]
+    else:
+        j = evaluate(trajectory, vehicle, t, yaw, order=order)
+        per_order = []
+        for k in range(order - 1):
+            scale = math.factorial(k)
+            per_order.append((
+                np.broadcast_to(j.thrust.c[k] * scale, (n,)),
+                np.vstack([np.broadcast_to(m.c[k] * scale, (n,)) for m in j.motors]),
+                np.broadcast_to(j.cos_roll.c[k] * scale, (n,))))
+    out = []
+    for k, (f, motors, cos_roll) in enumerate(per_order):
+        rows = np.empty((12, n))
+        if k == 0:
+            rows[0] = vehicle.thrust_max - f
+            rows[1] = f - vehicle.thrust_min
+            rows[2:10:2] = vehicle.f_max - motors
+            rows[3:10:2] = motors - vehicle.f_min
+        else:
+            rows[0], rows[1] = -f, f
+            rows[2:10:2], rows[3:10:2] = -motors, motors
+        rows[10] = f
+        rows[11] = cos_roll
+        out.append(rows)
     return out
 
 
@@ -223,11 +249,46 @@ def _hermite_min(t: np.ndarray, p: np.ndarray, d: np.ndarray):
     return best_v, t[:-1] + best_s * h
 
 
+def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
+                   cells: int):
+    """Sample times with signal values and first derivatives, refined where a cubic Hermite
+    interpolant of a cell does not predict the signals at its midpoint.
+
+    Narrow features (a near-singular attitude makes rotor forces spike) are thereby resolved
+    before the minima are located: a cell is split until its midpoint agrees with the
+    interpolant to ``HERMITE_ATOL + HERMITE_RTOL |value|`` in every signal.
+    """
+    t = np.linspace(t0, t1, cells + 1)
+    p, d = _signals(trajectory, vehicle, t, yaw, order=3)
+    ts, ps, ds = [t], [p], [d]
+    lo, hi = t[:-1], t[1:]
+    p0, p1, d0, d1 = p[:, :-1], p[:, 1:], d[:, :-1], d[:, 1:]
+    for _ in range(MAX_SPLITS):
+        mid = 0.5 * (lo + hi)
+        pm, dm = _signals(trajectory, vehicle, mid, yaw, order=3)
+        ts.append(mid)
+        ps.append(pm)
+        ds.append(dm)
+        h = hi - lo
+        predicted = 0.5 * (p0 + p1) + (d0 - d1) * (h / 8.0)
+        bad = np.any(np.abs(predicted - pm) > HERMITE_ATOL + HERMITE_RTOL * np.abs(pm), axis=0)
+        if not np.any(bad):
+            break
+        lo = np.concatenate([lo[bad], mid[bad]])
+        hi = np.concatenate([mid[bad], hi[bad]])
+        p0 = np.concatenate([p0[:, bad], pm[:, bad]], axis=1)
+        p1 = np.concatenate([pm[:, bad], p1[:, bad]], axis=1)
+        d0 = np.concatenate([d0[:, bad], dm[:, bad]], axis=1)
+        d1 = np.concatenate([dm[:, bad], d1[:, bad]], axis=1)
+    t = np.concatenate(ts)
+    order = np.argsort(t, kind="stable")
+    return t[order], np.concatenate(ps, axis=1)[:, order], np.concatenate(ds, axis=1)[:, order]
+
+
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
                    cells: int):
     """Minimum value and its time for each of the 12 signal rows over [t0, t1]."""
-    t = np.linspace(t0, t1, cells + 1)
-    p, d = _signals(trajectory, vehicle, t, yaw, order=3)
+    t, p, d = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells)
     est_v, est_t = _hermite_min(t, p, d)
     rows = p.shape[0]
     # grid values are true values: start from the best grid point of each row
@@ -276,7 +337,7 @@ def _pieces(trajectory: Trajectory) -> Iterable[tuple[Trajectory, float, float]]
 
 
 def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
-          samples_per_feature: int = SAMPLES_PER_FEATURE) -> FeasibilityReport:
+          samples_per_feature: int = BASE_SAMPLES_PER_FEATURE) -> FeasibilityReport:
     """Can ``vehicle`` fly ``trajectory``? Certified over the whole interval.
 
     Parameters
@@ -287,7 +348,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     yaw : float or FourierYaw
         Euler yaw alpha, rad; constant (the paper's alpha = 0) or a Fourier series.
     samples_per_feature : int
-        Grid density per shortest time scale of the path (and of the yaw).
+        Base grid density per shortest time scale of the path (and of the yaw), before the
+        midpoint test and adaptive splitting.
 
     Returns
     -------

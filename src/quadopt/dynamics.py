@@ -97,7 +97,8 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     w_dot = vdt(w)
     lo = w_dot[0].order
     w_lo = tuple(wi.truncate(lo) for wi in w)
-    jx, jy, jz = (float(i) / vehicle.mass for i in vehicle.inertia)
+    # inertia and mixer may be numbers or symbols (the compiled path takes them as parameters)
+    jx, jy, jz = (vehicle.inertia[i] / vehicle.mass for i in range(3))
     jw = (w_lo[0] * jx, w_lo[1] * jy, w_lo[2] * jz)
     gyro = cross(w_lo, jw)
     torque = (w_dot[0] * jx + gyro[0], w_dot[1] * jy + gyro[1], w_dot[2] * jz + gyro[2])
@@ -108,9 +109,9 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     for row in vehicle.mixer:
         total = None
         for coef, term in zip(row, inputs):
-            if coef == 0.0:
+            if isinstance(coef, float) and coef == 0.0:
                 continue
-            piece = term * float(coef)
+            piece = term * coef
             total = piece if total is None else total + piece
         motors.append(total)
     return RigidBodyJets(thrust, x_b, y_b, z_b, cos_roll, w, w_dot, torque, tuple(motors))

@@ -16,7 +16,7 @@ import numpy as np
 from ._validate import finite_array, finite_float
 from .errors import InvalidInput
 
-#: Default samples per shortest harmonic period used by the checker's dense grid.
+#: Samples per shortest time scale that a plain dense evaluation of a path uses (plots, exports).
 SAMPLES_PER_FEATURE = 64
 
 
@@ -33,7 +33,7 @@ class Trajectory(Protocol):
     time_scale : float
         Shortest time over which the path changes character, s (for a Fourier series the period
         of its highest harmonic). The checker's dense grid takes
-        :data:`SAMPLES_PER_FEATURE` samples per ``time_scale``.
+        its base density per ``time_scale`` (see :mod:`quadopt.check`).
     breakpoints : tuple of float
         Interior times where a piecewise path joins two pieces (derivatives above the path's
         continuity may jump there); the checker never refines across them.
