@@ -1,0 +1,356 @@
+"""Export a show: a sampled CSV of the nominal inputs, and the Crazyflie piecewise-polynomial CSV.
+
+The Crazyflie firmware (and Crazyswarm's ``uav_trajectory.py``) flies a trajectory of degree-7
+polynomial pieces, one row per piece::
+
+    Duration,x^0,...,x^7,y^0,...,y^7,z^0,...,z^7,yaw^0,...,yaw^7
+
+local time from 0 to Duration (s), ascending powers, SI units (m, rad). quadopt fits each smooth
+piece of a show with degree-7 Hermite pieces that match position, velocity, acceleration and
+jerk of the show at every knot (8 conditions, degree 7), adding knots until the position error is
+within a stated tolerance. Degree 7 cannot also match snap, so the flown rotor forces step at the
+knots; :func:`export_crazyflie` therefore reads the written file back, evaluates its polynomials
+and certifies what the vehicle would actually fly with :func:`quadopt.check`.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._validate import finite_float
+from .check import FeasibilityReport, check
+from .choreography import Choreography, PiecewiseTrajectory, PolynomialPiece, hermite_piece
+from .dynamics import nominal_inputs
+from .errors import InvalidInput
+from .vehicle import Vehicle
+
+__all__ = [
+    "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",
+    "fit_crazyflie", "write_crazyflie_csv", "read_crazyflie_csv", "export_crazyflie", "sample_show",
+    "write_samples_csv",
+]
+
+#: Degree of a Crazyflie trajectory piece (firmware ``struct poly4d``: 8 coefficients per axis).
+CRAZYFLIE_DEGREE = 7
+#: Pieces that fit in one upload: the firmware's trajectory memory is 4096 bytes
+#: (crazyflie-firmware, ``TRAJECTORY_MEMORY_SIZE``) and a poly4d piece takes 4 x 8 floats + a
+#: float duration = 132 bytes, so 31 pieces.
+CRAZYFLIE_MAX_PIECES = 31
+#: Default position tolerance of the fit, m: 1 mm, well below a motion-capture arena's tracking
+#: error and the Crazyflie's hover wobble.
+DEFAULT_TOLERANCE = 1e-3
+#: Samples per fitted piece on which the position error is measured. The error of a Hermite
+#: interpolant of degree 7 is x^(8)(xi) tau^4 (h - tau)^4 / 8!: one smooth bump per piece, whose
+#: peak this grid locates to a relative error below 1e-3.
+ERROR_SAMPLES = 64
+#: Upper bound on the knots added to one smooth piece before the fit gives up.
+MAX_SUBPIECES = 4096
+#: Matching derivatives 0..3 at each knot: 8 conditions, a degree-7 polynomial.
+_FIT_ORDER = (CRAZYFLIE_DEGREE - 1) // 2
+
+_AXES = ("x", "y", "z", "yaw")
+CRAZYFLIE_HEADER = ["Duration"] + [f"{a}^{j}" for a in _AXES for j in range(CRAZYFLIE_DEGREE + 1)]
+
+
+def _as_path(obj: Any, yaw: Any) -> tuple[Any, Any]:
+    if isinstance(obj, Choreography):
+        return obj.trajectory(), obj.yaw if yaw is None else yaw
+    if not hasattr(obj, "derivatives"):
+        raise InvalidInput("trajectory", obj, "a Choreography or a trajectory (t0, duration, derivatives)")
+    return obj, 0.0 if yaw is None else yaw
+
+
+def _smooth_pieces(trajectory: Any) -> tuple[Any, ...]:
+    if hasattr(trajectory, "pieces"):
+        return tuple(trajectory.pieces())
+    return (trajectory,)
+
+
+# -- the fit ---------------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True, eq=False)
+class CrazyflieFit:
+    """Degree-7 pieces that follow a show.
+
+    Attributes
+    ----------
+    trajectory : PiecewiseTrajectory
+        The pieces (each a degree-7 :class:`PolynomialPiece` with a yaw polynomial).
+    yaw : float
+        Constant Euler yaw written in every row, rad.
+    tolerance : float
+        Requested largest position error, m.
+    max_error : float
+        Largest position error measured (``ERROR_SAMPLES`` per piece), m.
+    """
+
+    trajectory: PiecewiseTrajectory
+    yaw: float
+    tolerance: float
+    max_error: float
+
+    @property
+    def n_pieces(self) -> int:
+        return len(self.trajectory)
+
+    @property
+    def uploads(self) -> int:
+        """Uploads needed at :data:`CRAZYFLIE_MAX_PIECES` pieces each."""
+        return math.ceil(self.n_pieces / CRAZYFLIE_MAX_PIECES)
+
+
+def _max_position_error(source: Any, fitted: PolynomialPiece) -> float:
+    t = np.linspace(fitted.t0, fitted.t_end, ERROR_SAMPLES + 1)
+    diff = source.derivatives(t, 0)[0] - fitted.derivatives(t, 0)[0]
+    return float(np.max(np.linalg.norm(diff, axis=1)))
+
+
+def _fit_piece(source: Any, tolerance: float) -> tuple[list[PolynomialPiece], float]:
+    t0, duration = float(source.t0), float(source.duration)
+    n = 1  # then jump by the h^8 law of the error: a few rounds reach the tolerance
+    while True:
+        knots = np.linspace(t0, t0 + duration, n + 1)
+        states = source.derivatives(knots, _FIT_ORDER)  # (4, n + 1, 3)
+        pieces = [hermite_piece(states[:, i], states[:, i + 1], knots[i], knots[i + 1] - knots[i])
+                  for i in range(n)]
+        err = max(_max_position_error(source, p) for p in pieces)
+        if err <= tolerance:
+            return pieces, err
+        if n >= MAX_SUBPIECES:
+            raise InvalidInput("tolerance", tolerance,
+                               f"a tolerance the fit can reach with {MAX_SUBPIECES} pieces per "
+                               f"smooth piece (got {err:.3g} m)")
+        # the interpolation error scales as h^8: aim just below the tolerance
+        n = min(MAX_SUBPIECES, max(n + 1, math.ceil(n * 1.05 * (err / tolerance) ** (1 / 8))))
+
+
+def fit_crazyflie(trajectory: Any, yaw: Any = None,
+                  tolerance: float = DEFAULT_TOLERANCE) -> CrazyflieFit:
+    """Degree-7 Crazyflie pieces within ``tolerance`` (m) of a show's position.
+
+    Parameters
+    ----------
+    trajectory : Choreography or trajectory
+        A show, a primitive, or any path with ``derivatives``.
+    yaw : float, optional
+        Constant Euler yaw, rad (default: the show's, else 0).
+    tolerance : float
+        Largest position error allowed, m, > 0.
+
+    Notes
+    -----
+    Each smooth piece of the source is split at equal knots; on each sub-interval the Hermite
+    polynomial of degree 7 matches derivatives 0..3 (through jerk) of the source at both knots, so
+    the fit is continuous through jerk everywhere and exact at the knots.
+    """
+    path, yaw = _as_path(trajectory, yaw)
+    tolerance = finite_float("tolerance", tolerance, positive=True)
+    yaw_value = finite_float("yaw", yaw)  # the Crazyflie rows carry one yaw polynomial: constant here
+    pieces: list[PolynomialPiece] = []
+    worst = 0.0
+    for src in _smooth_pieces(path):
+        fitted, err = _fit_piece(src, tolerance)
+        pieces += fitted
+        worst = max(worst, err)
+    yaw_poly = np.zeros(CRAZYFLIE_DEGREE + 1)
+    yaw_poly[0] = yaw_value
+    pieces = [PolynomialPiece(p.coefficients, p.t0, p.duration, yaw_poly) for p in pieces]
+    return CrazyflieFit(PiecewiseTrajectory(tuple(pieces)), yaw_value, tolerance, worst)
+
+
+# -- the file ----------------------------------------------------------------------------------------------
+def write_crazyflie_csv(fit: CrazyflieFit, path: str | Path) -> Path:
+    """Write the pieces as a Crazyflie/Crazyswarm CSV (header + one row per piece); returns the path."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CRAZYFLIE_HEADER)
+        for p in fit.trajectory.pieces():
+            row = [p.duration] + [c for axis in range(3) for c in p.coefficients[:, axis]]
+            row += list(p.yaw if p.yaw is not None else np.zeros(CRAZYFLIE_DEGREE + 1))
+            w.writerow([repr(float(x)) for x in row])  # repr: shortest exact round trip
+    return path
+
+
+def read_crazyflie_csv(path: str | Path, t0: float = 0.0) -> PiecewiseTrajectory:
+    """Read a Crazyflie/Crazyswarm CSV back into a :class:`PiecewiseTrajectory` starting at ``t0``.
+
+    Each piece is a degree-7 :class:`PolynomialPiece` with its yaw polynomial (rad) attached.
+    """
+    path = Path(path)
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows or [h.strip() for h in rows[0]] != CRAZYFLIE_HEADER:
+        raise InvalidInput(f"{path}: header", rows[0] if rows else None,
+                           "Duration,x^0,...,x^7,y^0,...,y^7,z^0,...,z^7,yaw^0,...,yaw^7")
+    pieces = []
+    t = finite_float("t0", t0)
+    for i, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        if len(row) != len(CRAZYFLIE_HEADER):
+            raise InvalidInput(f"{path}: line {i}", row, f"{len(CRAZYFLIE_HEADER)} numbers")
+        try:
+            vals = np.array([float(x) for x in row])
+        except ValueError as e:
+            raise InvalidInput(f"{path}: line {i}", row, "numbers") from e
+        n = CRAZYFLIE_DEGREE + 1
+        coef = np.column_stack([vals[1 + a * n: 1 + (a + 1) * n] for a in range(3)])
+        try:
+            piece = PolynomialPiece(coef, t, vals[0], vals[1 + 3 * n: 1 + 4 * n])
+        except InvalidInput as e:
+            raise InvalidInput(f"{path}: line {i}: {e.field}", e.value, e.expected) from e
+        pieces.append(piece)
+        t += piece.duration
+    if not pieces:
+        raise InvalidInput(f"{path}", "no rows", "at least one piece")
+    return PiecewiseTrajectory(tuple(pieces))
+
+
+def _constant_yaw(trajectory: PiecewiseTrajectory) -> float:
+    """The file's yaw, which quadopt's checker takes as a constant (what quadopt writes)."""
+    polys = np.array([p.yaw for p in trajectory.pieces()])
+    if np.any(polys[:, 1:] != 0) or np.any(polys[:, 0] != polys[0, 0]):
+        raise InvalidInput("yaw polynomials", polys[:, :3].tolist(),
+                           "a constant yaw (quadopt checks flown yaw only when it is constant)")
+    return float(polys[0, 0])
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CrazyflieExport:
+    """A written Crazyflie file, read back and checked.
+
+    Attributes
+    ----------
+    path : Path
+    n_pieces : int
+    uploads : int
+        Uploads of at most :data:`CRAZYFLIE_MAX_PIECES` pieces each (1: the show fits the firmware's
+        trajectory memory at once).
+    tolerance : float, m
+    fit_error : float, m
+        Largest position error of the fit (before writing).
+    max_error : float, m
+        Largest position error of the file read back against the show, on ``ERROR_SAMPLES``
+        points per piece and at every knot.
+    flown : PiecewiseTrajectory
+        What the vehicle would fly: the polynomials read back from the file.
+    report : FeasibilityReport or None
+        ``check(flown, vehicle, yaw)``, if a vehicle was given.
+    """
+
+    path: Path
+    n_pieces: int
+    uploads: int
+    tolerance: float
+    fit_error: float
+    max_error: float
+    flown: PiecewiseTrajectory
+    report: FeasibilityReport | None
+
+    @property
+    def feasible(self) -> bool | None:
+        return None if self.report is None else self.report.feasible
+
+    @property
+    def within_tolerance(self) -> bool:
+        return self.max_error <= self.tolerance
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"path": str(self.path), "n_pieces": self.n_pieces, "uploads": self.uploads,
+                "tolerance": self.tolerance, "fit_error": self.fit_error, "max_error": self.max_error,
+                "within_tolerance": self.within_tolerance,
+                "report": None if self.report is None else self.report.as_dict()}
+
+    def __str__(self) -> str:
+        lines = [f"Crazyflie trajectory {self.path}: {self.n_pieces} pieces of degree "
+                 f"{CRAZYFLIE_DEGREE}, largest position error {self.max_error * 1e3:.3g} mm "
+                 f"(tolerance {self.tolerance * 1e3:.3g} mm)"]
+        if self.uploads > 1:
+            lines.append(f"  needs {self.uploads} uploads: the firmware holds {CRAZYFLIE_MAX_PIECES} "
+                         f"pieces at once (split the show or loosen the tolerance)")
+        else:
+            lines.append(f"  fits one upload (<= {CRAZYFLIE_MAX_PIECES} pieces)")
+        if self.report is not None:
+            lines.append("  as flown (read back from the file): " + str(self.report).replace("\n", "\n  "))
+        return "\n".join(lines)
+
+
+def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None = None,
+                     yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE) -> CrazyflieExport:
+    """Fit, write, read back and check a show in the Crazyflie piecewise-polynomial format.
+
+    Parameters
+    ----------
+    trajectory : Choreography or trajectory
+    path : str or Path
+        The CSV to write.
+    vehicle : Vehicle, optional
+        Certify the flown polynomials for this vehicle.
+    yaw : float, optional
+        Constant Euler yaw, rad (default: the show's, else 0).
+    tolerance : float
+        Largest position error of the fit, m.
+
+    Returns
+    -------
+    CrazyflieExport
+    """
+    source, yaw = _as_path(trajectory, yaw)
+    fit = fit_crazyflie(source, yaw, tolerance)
+    written = write_crazyflie_csv(fit, path)
+    flown = read_crazyflie_csv(written, t0=float(source.t0))
+    err = 0.0
+    for p in flown.pieces():
+        t = np.linspace(p.t0, p.t0 + p.duration, ERROR_SAMPLES + 1)
+        ref = source.derivatives(t, 0)[0]
+        err = max(err, float(np.max(np.linalg.norm(p.derivatives(t, 0)[0] - ref, axis=1))))
+    report = None if vehicle is None else check(flown, vehicle, _constant_yaw(flown))
+    return CrazyflieExport(written, fit.n_pieces, fit.uploads, tolerance, fit.max_error, err, flown,
+                           report)
+
+
+# -- the sampled CSV ---------------------------------------------------------------------------------------
+#: Columns of the sampled CSV and their units: time s; position m; velocity m/s; acceleration
+#: m/s^2; Euler yaw rad; collective thrust m/s^2 (mass-normalised, eq. 17); body rates rad/s
+#: (w = vee(R^T R_dot)); rotor forces m/s^2 (mass-normalised, paper numbering, eq. 11).
+SAMPLE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "yaw", "thrust",
+                  "wx", "wy", "wz", "f1", "f2", "f3", "f4")
+
+
+def sample_show(trajectory: Any, vehicle: Vehicle, rate: float = 100.0, yaw: Any = None) -> np.ndarray:
+    """The show sampled at ``rate`` Hz: an array (T, 19) with the columns of :data:`SAMPLE_COLUMNS`.
+
+    The samples are ``t0 + k / rate`` and the end time; at a join, the later piece's values.
+    """
+    path, yaw = _as_path(trajectory, yaw)
+    rate = finite_float("rate", rate, positive=True)
+    n = int(math.floor(path.duration * rate + 1e-9))
+    t = path.t0 + np.arange(n + 1) / rate
+    if path.t0 + path.duration - t[-1] > 1e-9:
+        t = np.append(t, path.t0 + path.duration)
+    d = path.derivatives(t, 2)
+    yaw_obj = yaw
+    from .primitive import as_yaw
+
+    yv = as_yaw(yaw_obj).derivatives(t, 0)[0]
+    ni = nominal_inputs(path, vehicle, t, yaw_obj)
+    return np.column_stack([t, d[0], d[1], d[2], yv, ni.thrust, ni.body_rates, ni.motor_forces])
+
+
+def write_samples_csv(trajectory: Any, vehicle: Vehicle, path: str | Path, rate: float = 100.0,
+                      yaw: Any = None) -> Path:
+    """Write :func:`sample_show` as a CSV with the header :data:`SAMPLE_COLUMNS`; returns the path."""
+    data = sample_show(trajectory, vehicle, rate, yaw)
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(SAMPLE_COLUMNS)
+        for row in data:
+            w.writerow([repr(float(x)) for x in row])
+    return path
