@@ -1,18 +1,587 @@
-"""The quadopt command. Until the command-line issue lands: `quadopt demo` checks Fig. 1."""
+"""The ``quadopt`` command: check, trace boundaries, map, repair, plot and show problem files.
+
+Exit codes: 0 feasible or done, 1 infeasible, 2 bad input or solver failure; every failure prints a
+one-line reason on stderr. ``--json`` prints one JSON document on stdout for scripts.
+"""
 
 from __future__ import annotations
 
+import argparse
+import csv
+import inspect
+import json
+import math
 import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .errors import QuadoptError, SolverFailed
+
+EXIT_OK, EXIT_INFEASIBLE, EXIT_ERROR = 0, 1, 2
+
+_EPILOG = {
+    "check": """example:
+  quadopt check problems/fig1_check.toml
+  quadopt check problems/fig1_check.toml --json
+  quadopt check problems/repair_fig1_fast.toml -o rotors.png --csv inputs.csv""",
+    "boundary": """example:
+  quadopt boundary problems/boundary_side_to_side.toml
+  quadopt boundary problems/fig5_circle.toml --csv boundary.csv -o boundary.svg""",
+    "map": """example:
+  quadopt map problems/fig4_side_to_side.toml -o fig4.png
+  quadopt map problems/fig6_circle_k_inf.toml --csv fig6.csv --json""",
+    "repair": """example:
+  quadopt repair problems/repair_fig1_fast.toml -o repaired.toml
+  quadopt check repaired.toml          # the output is itself a problem file
+  quadopt repair problems/repair_side_to_side.toml --figure repair.png --json""",
+    "plot": """example:
+  quadopt plot problems/fig1_check.toml -o fig1.pdf
+  quadopt plot problems/fig5_circle.toml            # writes fig5_circle.png here""",
+    "show": """example:
+  quadopt show problems/show_demo.toml
+  quadopt show problems/show_demo.toml --json --csv show.csv""",
+    "demo": """example:
+  quadopt demo                  # writes ./quadopt-demo/*.png and summary.md
+  quadopt demo -o /tmp/demo""",
+}
+
+
+class _Fail(Exception):
+    """A one-line reason to stop with exit code 2."""
+
+
+# -- output helpers --------------------------------------------------------------------------------
+def _progress(enabled: bool, label: str) -> Callable[[int, int], None] | None:
+    """A text progress bar on stderr, ``progress(done, total)``; None when disabled."""
+    if not enabled:
+        return None
+    width = 28
+
+    def update(done: int, total: int) -> None:
+        frac = done / total if total else 1.0
+        bar = "#" * int(round(frac * width))
+        sys.stderr.write(f"\r{label} [{bar:<{width}}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return update
+
+
+def _call_with_progress(fn: Callable[..., Any], *args: Any, progress: Any = None, **kwargs: Any) -> Any:
+    """Call a sweep, passing ``progress`` only if it takes one (it is optional in the contract)."""
+    if progress is not None and "progress" in inspect.signature(fn).parameters:
+        kwargs["progress"] = progress
+    return fn(*args, **kwargs)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else (None if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _print_json(doc: dict[str, Any]) -> None:
+    print(json.dumps(_jsonable(doc), indent=2))
+
+
+def _write_csv(path: str, header: list[str], rows: Any) -> Path:
+    p = Path(path)
+    if p.parent and not p.parent.exists():
+        p.parent.mkdir(parents=True, exist_ok=True)
+    with p.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in rows:
+            w.writerow([f"{v:.10g}" if isinstance(v, (float, np.floating)) else v for v in row])
+    return p
+
+
+def _save(fig: Any, path: str) -> Path:
+    from .plot.figures import save_figure
+
+    return save_figure(fig, path)
+
+
+def _load(path: str, tasks: tuple[str, ...], command: str):
+    from .problem import load_problem
+
+    problem = load_problem(path)
+    if problem.task not in tasks:
+        raise _Fail(f"{path}: task = {problem.task!r}, but `quadopt {command}` needs a file with task "
+                    + " or ".join(repr(t) for t in tasks))
+    return problem
+
+
+def _module(name: str):
+    import importlib
+
+    try:
+        return importlib.import_module(f"quadopt.{name}")
+    except ImportError as e:
+        raise _Fail(f"quadopt.{name} is not available in this install ({e})") from e
+
+
+# -- tables a person reads at a glance -------------------------------------------------------------
+def format_report_table(report: Any) -> str:
+    """The ten bounds of a :class:`~quadopt.FeasibilityReport` as a short table, worst marked."""
+    binding = report.binding
+    lines = [f"  {'bound':<12} {'limit':>8} {'extreme':>9} {'margin':>9} {'at t [s]':>9}",
+             "  " + "-" * 51]
+    for b in report.bounds:
+        flag = "  VIOLATED" if b.margin < 0 else ""
+        if b is binding:
+            flag += " <- worst" if b.margin < 0 else "  <- tightest"
+        lines.append(f"  {b.quantity + ' ' + b.bound:<12} {b.limit:>8.3f} {b.value:>9.3f} "
+                     f"{b.margin:>+9.3f} {b.time:>9.3f}{flag}")
+    lines.append("  (m/s^2, mass-normalised; margin = slack to the limit, negative when violated)")
+    return "\n".join(lines)
+
+
+def _verdict_line(report: Any) -> str:
+    b = report.binding
+    where = f"{b.quantity} {b.bound} at t = {b.time:.3f} s"
+    if report.feasible:
+        return f"verdict: FEASIBLE, margin {report.margin:+.3f} m/s^2 ({where})"
+    why = report.singular or f"{b.quantity} {b.bound} off by {-b.margin:.3f} m/s^2 at t = {b.time:.3f} s"
+    return f"verdict: INFEASIBLE, {why}"
+
+
+def _header(problem: Any) -> str:
+    v = problem.vehicle
+    yaw = problem.yaw if isinstance(problem.yaw, float) else "Fourier series"
+    return (f"{problem.name}  ({problem.path})\nvehicle {v.name}: f_i in [{v.f_min:g}, {v.f_max:g}] m/s^2, "
+            f"k = {v.k:g} m; yaw {yaw}")
+
+
+# -- the commands ----------------------------------------------------------------------------------
+def cmd_check(args: argparse.Namespace) -> int:
+    from . import check, nominal_inputs
+
+    problem = _load(args.file, ("check", "repair"), "check")
+    samples = getattr(problem.options, "samples_per_feature", 64)
+    report = check(problem.primitive, problem.vehicle, problem.yaw, samples_per_feature=samples)
+    if args.json:
+        _print_json({"command": "check", "file": problem.path, "title": problem.name,
+                     "report": report.as_dict()})
+    else:
+        print(_header(problem))
+        print(f"interval t = [{report.t0:.3f}, {report.t_end:.3f}] s")
+        print(format_report_table(report))
+        print(_verdict_line(report))
+    if args.csv:
+        from .plot.figures import sample_times
+
+        t = sample_times(problem.primitive)
+        ni = nominal_inputs(problem.primitive, problem.vehicle, t, problem.yaw)
+        pos = problem.primitive.derivatives(t, 0)[0]
+        rows = np.column_stack([t, pos, ni.thrust, ni.motor_forces])
+        p = _write_csv(args.csv, ["t_s", "x_m", "y_m", "z_m", "thrust_m_s2", "f1_m_s2", "f2_m_s2",
+                                  "f3_m_s2", "f4_m_s2"], rows)
+        _note(args, f"wrote {p}")
+    if args.output:
+        from .plot import plot_check
+
+        p = _save(plot_check(problem.primitive, problem.vehicle, problem.yaw, report,
+                             title=problem.name), args.output)
+        _note(args, f"wrote {p}")
+    return EXIT_OK if report.feasible else EXIT_INFEASIBLE
+
+
+def _note(args: argparse.Namespace, text: str) -> None:
+    # with --json, stdout carries only the document: notes go to stderr
+    print(text, file=sys.stderr if getattr(args, "json", False) else sys.stdout)
+
+
+def _boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
+    boundary = _module("boundary")
+    return _call_with_progress(boundary.trace_boundary, problem.primitive, problem.vehicle, omegas,
+                               yaw=problem.yaw, progress=_progress(show_progress, "boundary"))
+
+
+def format_boundary_table(b: Any) -> str:
+    lines = [f"  {'omega [rad/s]':>13} {'thrust A [m]':>13} {'rotors A [m]':>13} {'rotors/thrust':>14}",
+             "  " + "-" * 56]
+    for w, at, am in zip(b.omegas, b.thrust_limit, b.motor_limit):
+        ratio = am / at if at > 0 else float("nan")
+        lines.append(f"  {w:>13.3f} {at:>13.4f} {am:>13.4f} {ratio:>14.3f}")
+    return "\n".join(lines)
+
+
+def cmd_boundary(args: argparse.Namespace) -> int:
+    problem = _load(args.file, ("boundary", "map"), "boundary")
+    omegas = problem.options.omegas
+    b = _boundary_of(problem, omegas, _show_progress(args))
+    if args.json:
+        _print_json({"command": "boundary", "file": problem.path, "title": problem.name,
+                     "vehicle": problem.vehicle.name, "omegas": b.omegas,
+                     "thrust_limit": b.thrust_limit, "motor_limit": b.motor_limit})
+    else:
+        print(_header(problem))
+        print("largest feasible amplitude of the shape at each frequency:")
+        print(format_boundary_table(b))
+    if args.csv:
+        p = _write_csv(args.csv, ["omega_rad_s", "thrust_limit_m", "motor_limit_m"],
+                       zip(b.omegas, b.thrust_limit, b.motor_limit))
+        _note(args, f"wrote {p}")
+    if args.output:
+        from .plot import plot_boundary
+
+        p = _save(plot_boundary(b, title=problem.name).figure, args.output)
+        _note(args, f"wrote {p}")
+    return EXIT_OK
+
+
+#: Characters of the text map: feasible, infeasible by single rotors, by collective thrust.
+MAP_GLYPHS = (".", "+", "#")
+
+
+def format_map(amplitudes: np.ndarray, omegas: np.ndarray, fmap: np.ndarray, width: int = 60) -> str:
+    """The feasibility map as text, amplitude up, omega right (. feasible, + rotors, # thrust)."""
+    cols = np.unique(np.linspace(0, omegas.size - 1, min(width, omegas.size)).round().astype(int))
+    lines = []
+    for i in range(amplitudes.size - 1, -1, -1):
+        lab = f"{amplitudes[i]:7.3f} |" if (i % max(1, amplitudes.size // 8) == 0
+                                          or i == amplitudes.size - 1) else "        |"
+        lines.append(lab + "".join(MAP_GLYPHS[int(fmap[i, j])] for j in cols))
+    lines.append("  A [m] +" + "-" * cols.size)
+    lines.append(f"         omega {omegas[0]:g} .. {omegas[-1]:g} rad/s   "
+                 f"({MAP_GLYPHS[0]} feasible, {MAP_GLYPHS[1]} infeasible by single rotors, "
+                 f"{MAP_GLYPHS[2]} by collective thrust)")
+    return "\n".join(lines)
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    problem = _load(args.file, ("map",), "map")
+    opts = problem.options
+    boundary = _module("boundary")
+    show = _show_progress(args)
+    fmap = _call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
+                               opts.amplitudes, opts.omegas, yaw=problem.yaw,
+                               progress=_progress(show, "map"))
+    fmap = np.asarray(fmap, dtype=int)
+    b = _boundary_of(problem, opts.omegas, show) if opts.boundary else None
+    counts = {name: int(np.sum(fmap == k)) for k, name in
+              enumerate(("feasible", "infeasible_motors", "infeasible_thrust"))}
+    if args.json:
+        doc = {"command": "map", "file": problem.path, "title": problem.name,
+               "vehicle": problem.vehicle.name, "amplitudes": opts.amplitudes, "omegas": opts.omegas,
+               "map": fmap, "counts": counts,
+               "legend": {"0": "feasible", "1": "infeasible by single rotors only",
+                          "2": "infeasible by collective thrust"}}
+        if b is not None:
+            doc["boundary"] = {"omegas": b.omegas, "thrust_limit": b.thrust_limit,
+                               "motor_limit": b.motor_limit}
+        _print_json(doc)
+    else:
+        print(_header(problem))
+        print(format_map(opts.amplitudes, opts.omegas, fmap))
+        total = fmap.size
+        print(f"cells: {counts['feasible']}/{total} feasible, {counts['infeasible_motors']} infeasible "
+              f"by single rotors only, {counts['infeasible_thrust']} by collective thrust")
+    if args.csv:
+        rows = ((a, w, int(fmap[i, j])) for i, a in enumerate(opts.amplitudes)
+                for j, w in enumerate(opts.omegas))
+        p = _write_csv(args.csv, ["amplitude_m", "omega_rad_s", "class"], rows)
+        _note(args, f"wrote {p}")
+    if args.output:
+        p = _save(_map_figure(problem, fmap, b), args.output)
+        _note(args, f"wrote {p}")
+    return EXIT_OK
+
+
+def _map_figure(problem: Any, fmap: np.ndarray, boundary: Any):
+    from .plot import maps
+
+    ax = maps.plot_feasibility_map(problem.options.amplitudes, problem.options.omegas, fmap,
+                                   boundary=boundary, title=problem.name)
+    return ax.figure
+
+
+def _repair_of(problem: Any):
+    rep = _module("repair")
+    o = problem.options
+    return rep.repair(problem.primitive, problem.vehicle, fixed=o.fixed, margin=o.margin,
+                      yaw=problem.yaw, weights=o.weights)
+
+
+def format_changes(intent: Any, repaired: Any) -> str:
+    """Which coefficients the repair changed, and by how much (m)."""
+    lines = []
+    if not math.isclose(intent.omega, repaired.omega, rel_tol=1e-12):
+        lines.append(f"  omega {intent.omega:.6g} -> {repaired.omega:.6g} rad/s "
+                     f"(period {intent.period:.4g} -> {repaired.period:.4g} s)")
+    if not np.allclose(intent.a0, repaired.a0, rtol=0, atol=1e-9):
+        lines.append(f"  a0 {np.round(intent.a0, 4).tolist()} -> {np.round(repaired.a0, 4).tolist()} m")
+    n = max(intent.n_harmonics, repaired.n_harmonics)
+
+    def row(p: Any, name: str, k: int) -> np.ndarray:
+        m = getattr(p, name)
+        return m[k] if k < m.shape[0] else np.zeros(3)
+
+    for name in ("a", "b"):
+        for k in range(n):
+            u, v = row(intent, name, k), row(repaired, name, k)
+            if not np.allclose(u, v, rtol=0, atol=1e-9):
+                lines.append(f"  {name}{k + 1} {np.round(u, 4).tolist()} -> {np.round(v, 4).tolist()} m")
+    return "\n".join(lines) if lines else "  (nothing changed)"
+
+
+def cmd_repair(args: argparse.Namespace) -> int:
+    from . import check
+    from .problem import problem_to_toml
+
+    problem = _load(args.file, ("repair", "check"), "repair")
+    if problem.task == "check":
+        from .problem import RepairOptions
+
+        problem = _replace_options(problem, RepairOptions())
+    intent_report = check(problem.primitive, problem.vehicle, problem.yaw)
+    result = _repair_of(problem)
+    if args.json:
+        _print_json({"command": "repair", "file": problem.path, "title": problem.name,
+                     "intent": intent_report.as_dict(), "result": result.as_dict()})
+    else:
+        print(_header(problem))
+        print("intent:  " + _verdict_line(intent_report).removeprefix("verdict: "))
+        print(str(result))
+        print("what changed:")
+        print(format_changes(problem.primitive, result.primitive))
+        print("repaired:")
+        print(format_report_table(result.report))
+        print(_verdict_line(result.report))
+    if args.output:
+        out = Path(args.output)
+        text = problem_to_toml(
+            result.primitive, problem.vehicle, problem.yaw, task="check",
+            title=f"{problem.name} (repaired)",
+            comment=(f"Written by `quadopt repair {problem.path}`: status {result.status}, "
+                     f"distance {result.distance:.6g} m from the intent, certified "
+                     f"{'FEASIBLE' if result.feasible else 'INFEASIBLE'} "
+                     f"(margin {result.report.margin:+.4g} m/s^2).\nCheck it again with "
+                     f"`quadopt check {out.name}`."))
+        if out.parent and not out.parent.exists():
+            out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        _note(args, f"wrote {out}")
+    if args.figure:
+        from .plot import plot_repair
+
+        p = _save(plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
+                              title=problem.name, intent_report=intent_report,
+                              repaired_report=result.report), args.figure)
+        _note(args, f"wrote {p}")
+    if result.feasible:
+        return EXIT_OK
+    if str(result.status) in ("infeasible", "Status.INFEASIBLE"):
+        print(f"quadopt: the repair found no feasible primitive (status {result.status})",
+              file=sys.stderr)
+        return EXIT_INFEASIBLE
+    print(f"quadopt: the repair did not reach a certified answer (status {result.status})",
+          file=sys.stderr)
+    return EXIT_ERROR
+
+
+def _replace_options(problem: Any, options: Any):
+    import dataclasses
+
+    return dataclasses.replace(problem, options=options)
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .problem import load_problem
+
+    problem = load_problem(args.file)
+    out = args.output or f"{Path(args.file).stem}.png"
+    fig = make_figure(problem, show_progress=_show_progress(args))
+    p = _save(fig, out)
+    print(f"wrote {p}")
+    return EXIT_OK
+
+
+def make_figure(problem: Any, show_progress: bool = False):
+    """The figure of a problem's task: check, boundary, map, repair (intent beside repair) or show."""
+    from . import plot
+
+    if problem.task == "check":
+        return plot.plot_check(problem.primitive, problem.vehicle, problem.yaw, title=problem.name)
+    if problem.task == "boundary":
+        b = _boundary_of(problem, problem.options.omegas, show_progress)
+        return plot.plot_boundary(b, title=problem.name).figure
+    if problem.task == "map":
+        boundary = _module("boundary")
+        o = problem.options
+        fmap = _call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
+                                   o.amplitudes, o.omegas, yaw=problem.yaw,
+                                   progress=_progress(show_progress, "map"))
+        b = _boundary_of(problem, o.omegas, show_progress) if o.boundary else None
+        return _map_figure(problem, np.asarray(fmap, dtype=int), b)
+    if problem.task == "repair":
+        result = _repair_of(problem)
+        return plot.plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
+                                title=problem.name, repaired_report=result.report)
+    show_plot = getattr(plot, "plot_show", None)
+    if show_plot is None:
+        raise _Fail("figures of a show need quadopt.plot.show, which is not available")
+    report = _module("choreography").run_show(problem.show, problem.vehicle)
+    out = show_plot(report)
+    return getattr(out, "figure", out)
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    problem = _load(args.file, ("show",), "show")
+    chor = _module("choreography")
+    report = chor.run_show(problem.show, problem.vehicle, repair=args.repair)
+    if args.json:
+        _print_json({"command": "show", "file": problem.path, "title": problem.name,
+                     "report": report.as_dict()})
+    else:
+        print(_header(problem))
+        print(str(report))
+    if args.csv or args.output:
+        export = _module("export")
+        trajectory = report.choreography.trajectory if hasattr(report, "choreography") else \
+            problem.show.trajectory
+        if args.csv:
+            p = export.write_csv(trajectory, problem.vehicle, args.csv)
+            _note(args, f"wrote {p}")
+        if args.output:
+            p = export.write(trajectory, problem.vehicle, args.output)
+            _note(args, f"wrote {p}")
+    return EXIT_OK if report.feasible else EXIT_INFEASIBLE
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    result = run_demo(args.output, progress=_show_progress(args), echo=print)
+    return EXIT_OK if result.ok else EXIT_ERROR
+
+
+def _show_progress(args: argparse.Namespace) -> bool:
+    if getattr(args, "no_progress", False):
+        return False
+    return bool(getattr(args, "progress", False)) or sys.stderr.isatty()
+
+
+# -- the parser ------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="quadopt",
+        description="Can a quadrotor fly this motion primitive, and if not, what is the nearest one it "
+                    "can? (Schoellig et al., ACC 2011.) Every command reads a problem file "
+                    "(TOML; schema: docs/problem-files.md).",
+        epilog="exit codes: 0 feasible or done, 1 infeasible, 2 bad input or solver failure\n\n"
+               "examples:\n  quadopt demo\n  quadopt check problems/fig1_check.toml\n"
+               "  quadopt map problems/fig4_side_to_side.toml -o fig4.png\n"
+               "  quadopt repair problems/repair_fig1_fast.toml -o repaired.toml",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"quadopt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    def add(name: str, help_: str, fn: Callable[[argparse.Namespace], int], file: bool = True):
+        p = sub.add_parser(name, help=help_, description=help_, epilog=_EPILOG[name],
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        if file:
+            p.add_argument("file", metavar="FILE", help="problem file (.toml)")
+        p.set_defaults(func=fn)
+        return p
+
+    def sweeps(p: argparse.ArgumentParser) -> None:
+        g = p.add_mutually_exclusive_group()
+        g.add_argument("--progress", action="store_true", help="progress bar on stderr (default: when "
+                                                                "stderr is a terminal)")
+        g.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = add("check", "Certify a primitive over its whole interval: thrust (eq. 18) and rotors (eq. 12).",
+            cmd_check)
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("-o", "--output", metavar="FIG", help="figure: path, rotor forces, thrust "
+                                                          "(.png, .svg, .pdf)")
+    p.add_argument("--csv", metavar="CSV", help="write t, position, thrust and rotor forces")
+
+    p = add("boundary", "Largest feasible amplitude per frequency: thrust and single-rotor boundaries.",
+            cmd_boundary)
+    p.add_argument("--json", action="store_true", help="print the curves as JSON")
+    p.add_argument("-o", "--output", metavar="FIG", help="figure of the boundaries (.png, .svg, .pdf)")
+    p.add_argument("--csv", metavar="CSV", help="write omega, thrust limit, motor limit")
+    sweeps(p)
+
+    p = add("map", "Feasibility over amplitude x frequency, as in the paper's Figs. 4-6.", cmd_map)
+    p.add_argument("--json", action="store_true", help="print the map as JSON")
+    p.add_argument("-o", "--output", metavar="FIG", help="figure of the map (.png, .svg, .pdf)")
+    p.add_argument("--csv", metavar="CSV", help="write amplitude, omega, class (0/1/2) per cell")
+    sweeps(p)
+
+    p = add("repair", "Find the nearest feasible primitive to the intent (certified by the checker).",
+            cmd_repair)
+    p.add_argument("-o", "--output", metavar="TOML", help="write the repaired primitive as a problem "
+                                                           "file (task = check)")
+    p.add_argument("--figure", metavar="FIG", help="figure: intent beside repair (.png, .svg, .pdf)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+    p = add("plot", "Draw the figure of a problem file's task.", cmd_plot)
+    p.add_argument("-o", "--output", metavar="FIG", help="figure path (.png, .svg, .pdf); default "
+                                                          "FILE's name with .png, here")
+    sweeps(p)
+
+    p = add("show", "Check a choreography: every segment, every transition, and the whole show.",
+            cmd_show)
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--repair", action="store_true", help="repair infeasible segments (tempo kept)")
+    p.add_argument("--csv", metavar="CSV", help="export the show's setpoints as CSV")
+    p.add_argument("-o", "--output", metavar="FILE", help="export the show (format by extension)")
+
+    p = add("demo", "Reproduce the paper (Figs. 1, 4-6) and a repair; write figures and a summary.",
+            cmd_demo, file=False)
+    p.add_argument("-o", "--output", metavar="DIR", default="quadopt-demo",
+                   help="output folder (default ./quadopt-demo)")
+    sweeps(p)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import Vehicle, check, figure1
+    """Run the command line; returns the exit code (0 feasible/done, 1 infeasible, 2 error)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    except SystemExit as e:  # argparse has printed the usage and its one-line reason
+        return int(e.code) if isinstance(e.code, int) else EXIT_ERROR
+    try:
+        return args.func(args)
+    except _Fail as e:
+        print(f"quadopt: error: {e}", file=sys.stderr)
+    except SolverFailed as e:
+        print(f"quadopt: solver failed: {_one_line(e)}", file=sys.stderr)
+    except QuadoptError as e:
+        print(f"quadopt: error: {_one_line(e)}", file=sys.stderr)
+    except BrokenPipeError:  # `quadopt ... | head`: the reader has gone, nothing to report
+        import os
 
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] != ["demo"]:
-        print("usage: quadopt demo", file=sys.stderr)
-        return 2
-    report = check(figure1(), Vehicle.preset("fma2011"))
-    print("The Fig. 1 primitive on the Table I vehicle:")
-    print(report)
-    return 0 if report.feasible else 1
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a real file (captured in tests)
+            pass
+        return EXIT_OK
+    except OSError as e:
+        print(f"quadopt: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
+    return EXIT_ERROR
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())

@@ -1,0 +1,224 @@
+"""``quadopt demo``: the paper reproduced in one command, and a repair.
+
+1. checks the Fig. 1 primitive on the Table I vehicle (figure: path, rotor forces, thrust);
+2. reproduces Figs. 4-6: feasibility maps of the side-to-side motion and the circle (k = 0.016 m and
+   k = inf) with the thrust and single-rotor boundaries drawn over them;
+3. speeds the Fig. 1 primitive up to T = 4 s, where it is infeasible, and repairs it with the tempo
+   kept (figure: intent beside repair; the repaired primitive as a problem file);
+4. writes ``summary.md`` with the numbers, and says where everything is.
+
+The grids are moderate so that the demo runs in seconds; the problem files in ``problems/`` carry
+the finer grids of the figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .check import check
+from .errors import QuadoptError
+from .primitive import circle, figure1, side_to_side
+from .vehicle import G, Vehicle
+
+__all__ = ["DemoResult", "FIGURE_CASES", "run_demo"]
+
+#: Amplitude (m) and frequency (rad/s) ranges of Figs. 4-6 (see problems/fig4_side_to_side.toml for
+#: why: the thrust boundary A W^2 = 21.9 m/s^2 crosses 1 m at 4.7 rad/s, the rotor boundaries peel
+#: away above about 6 rad/s).
+AMPLITUDES = np.linspace(0.0, 1.0, 26)
+OMEGAS = np.linspace(2.0, 20.0, 28)
+BOUNDARY_OMEGAS = np.linspace(2.0, 20.0, 37)
+#: Frequencies at which the summary prints the two boundaries.
+SUMMARY_OMEGAS = (4.0, 8.0, 12.0)
+#: The sped-up Fig. 1 primitive the demo repairs, s.
+REPAIR_PERIOD = 4.0
+
+
+@dataclasses.dataclass(frozen=True)
+class FigureCase:
+    """One of the paper's feasibility figures: a unit shape on a vehicle."""
+
+    name: str
+    title: str
+    shape: Any
+    vehicle: str
+
+
+FIGURE_CASES = (
+    FigureCase("fig4_side_to_side", "Fig. 4: side-to-side", side_to_side(1.0, 1.0), "fma2011"),
+    FigureCase("fig5_circle", "Fig. 5: circle, k = 0.016 m", circle(1.0, 1.0), "fma2011"),
+    FigureCase("fig6_circle_k_inf", "Fig. 6: circle, k = inf", circle(1.0, 1.0), "fma2011_k_inf"),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class DemoResult:
+    """What the demo wrote.
+
+    Attributes
+    ----------
+    out_dir : Path
+    files : tuple of Path
+        Every file written (figures, the repaired problem file, summary.md).
+    summary : str
+        The text of summary.md.
+    failures : tuple of str
+        Steps that could not run, each with its reason (empty when all ran).
+    """
+
+    out_dir: Path
+    files: tuple[Path, ...]
+    summary: str
+    failures: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
+             echo: Callable[[str], Any] | None = None) -> DemoResult:
+    """Run the demo into ``out_dir`` (created if needed).
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder.
+    progress : bool
+        Progress bars on stderr for the sweeps.
+    echo : callable, optional
+        Called with one line of text per step (the CLI passes ``print``).
+    """
+    from .plot import plot_check, plot_repair, save_figure
+
+    say = echo or (lambda _line: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+    failures: list[str] = []
+    md: list[str] = ["# quadopt demo", "",
+                     "Schoellig, Hehn, Lupashin, D'Andrea, \"Feasibility of Motion Primitives for "
+                     "Choreographed Quadrocopter Flight\", ACC 2011, reproduced.", ""]
+    table1 = Vehicle.preset("fma2011")
+    start = time.perf_counter()
+
+    # 1. Fig. 1
+    prim = figure1()
+    report = check(prim, table1)
+    files.append(save_figure(plot_check(prim, table1, 0.0, report, title="Fig. 1 primitive"),
+                             out / "fig1_check.png"))
+    b = report.binding
+    say(f"Fig. 1 primitive: {'FEASIBLE' if report.feasible else 'INFEASIBLE'}, margin "
+        f"{report.margin:+.3f} m/s^2 ({b.quantity} {b.bound} at t = {b.time:.2f} s)")
+    md += ["## Fig. 1 primitive (T = 10 s) on the Table I vehicle", "",
+           f"**{'FEASIBLE' if report.feasible else 'INFEASIBLE'}**, smallest slack "
+           f"{report.margin:+.3f} m/s^2: {b.describe()}.", "",
+           f"- collective thrust margin {report.thrust_margin:+.3f} m/s^2 (eq. 18)",
+           f"- single-rotor margin {report.motor_margin:+.3f} m/s^2 (eq. 12)", "",
+           "![Fig. 1](fig1_check.png)", ""]
+
+    # 2. Figs. 4-6
+    md += ["## Figs. 4-6: feasible amplitudes and frequencies", "",
+           f"Thrust boundary (eqs. 22, 32): A W^2 = sqrt(f_max^2 - g^2) = "
+           f"{math.sqrt(table1.thrust_max**2 - G**2):.2f} m/s^2. Largest feasible amplitude, m:", "",
+           "| figure | " + " | ".join(f"thrust @ {w:g} rad/s | rotors @ {w:g} rad/s"
+                                       for w in SUMMARY_OMEGAS) + " |",
+           "|---|" + "---|" * (2 * len(SUMMARY_OMEGAS))]
+    try:
+        from . import boundary as bd
+        from .plot.maps import plot_feasibility_map
+    except ImportError as e:
+        failures.append(f"Figs. 4-6 need quadopt.boundary and quadopt.plot.maps ({e})")
+        say("Figs. 4-6: skipped, " + failures[-1])
+    else:
+        for case in FIGURE_CASES:
+            vehicle = Vehicle.preset(case.vehicle)
+            bar = _bar(progress, case.name)
+            fmap = _sweep(bd.feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS, progress=bar)
+            curve = _sweep(bd.trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
+                           progress=_bar(progress, case.name + " boundary"))
+            ax = plot_feasibility_map(AMPLITUDES, OMEGAS, np.asarray(fmap), boundary=curve,
+                                      title=f"{case.title} ({vehicle.name})")
+            files.append(save_figure(ax.figure, out / f"{case.name}.png"))
+            cells = [f"{np.interp(w, curve.omegas, curve.thrust_limit):.3f} | "
+                     f"{np.interp(w, curve.omegas, curve.motor_limit):.3f}" for w in SUMMARY_OMEGAS]
+            md.append(f"| {case.title} | " + " | ".join(cells) + " |")
+            say(f"{case.title}: map {len(AMPLITUDES)} x {len(OMEGAS)}, "
+                f"{int(np.sum(np.asarray(fmap) == 0))} feasible cells; wrote {case.name}.png")
+        md += ["", "Interpolated from the traced boundaries. Figs. 5 and 6 differ only in k: "
+               "holding the Euler yaw at 0 on a banked circle takes yaw torque (PHYSICS.md).", ""]
+        md += [f"![{c.title}]({c.name}.png)" for c in FIGURE_CASES] + [""]
+
+    # 3. repair of the sped-up Fig. 1 primitive
+    intent = figure1().with_omega(2 * math.pi / REPAIR_PERIOD)
+    intent_report = check(intent, table1)
+    md += [f"## Fig. 1 primitive sped up to T = {REPAIR_PERIOD:g} s, repaired (tempo kept)", "",
+           f"Intent: **{'FEASIBLE' if intent_report.feasible else 'INFEASIBLE'}**, "
+           f"{intent_report.binding.describe()}.", ""]
+    try:
+        from .repair import repair
+    except ImportError as e:
+        failures.append(f"the repair needs quadopt.repair ({e})")
+        say("repair: skipped, " + failures[-1])
+    else:
+        try:
+            result = repair(intent, table1, fixed=("omega",))
+        except QuadoptError as e:
+            failures.append(f"the repair failed: {e}")
+            say("repair: " + failures[-1])
+        else:
+            from .cli import format_changes
+            from .problem import problem_to_toml
+
+            files.append(save_figure(
+                plot_repair(intent, result.primitive, table1, 0.0,
+                            title=f"Fig. 1 primitive at T = {REPAIR_PERIOD:g} s: intent and repair",
+                            intent_report=intent_report, repaired_report=result.report),
+                out / "fig1_fast_repair.png"))
+            toml_path = out / "fig1_fast_repaired.toml"
+            toml_path.write_text(problem_to_toml(
+                result.primitive, table1, 0.0, task="check",
+                title=f"Fig. 1 primitive at T = {REPAIR_PERIOD:g} s (repaired)",
+                comment=f"Written by `quadopt demo`: status {result.status}, distance "
+                        f"{result.distance:.6g} m from the intent."), encoding="utf-8")
+            files.append(toml_path)
+            verdict = "FEASIBLE" if result.feasible else "INFEASIBLE"
+            say(f"repair of Fig. 1 at T = {REPAIR_PERIOD:g} s: {result.status}, {verdict}, "
+                f"distance {result.distance:.4f} m, margin {result.report.margin:+.3f} m/s^2")
+            if not result.feasible:
+                failures.append(f"the repair did not certify (status {result.status})")
+            md += [f"Repair: status `{result.status}`, certified **{verdict}** "
+                   f"(margin {result.report.margin:+.3f} m/s^2), distance {result.distance:.4f} m, "
+                   f"{result.iterations} iterations, {result.solve_time:.2f} s.", "",
+                   "What changed:", "", "```", format_changes(intent, result.primitive), "```", "",
+                   "![repair](fig1_fast_repair.png)", "",
+                   f"The repaired primitive is `{toml_path.name}`: `quadopt check {toml_path.name}`.",
+                   ""]
+
+    md += [f"Demo time: {time.perf_counter() - start:.1f} s."]
+    if failures:
+        md += ["", "## Not run", ""] + [f"- {f}" for f in failures]
+    summary = "\n".join(md) + "\n"
+    summary_path = out / "summary.md"
+    summary_path.write_text(summary, encoding="utf-8")
+    files.append(summary_path)
+    say(f"wrote {len(files)} files to {out.resolve()}/ (start with summary.md)")
+    return DemoResult(out, tuple(files), summary, tuple(failures))
+
+
+def _bar(enabled: bool, label: str):
+    from .cli import _progress
+
+    return _progress(enabled, label)
+
+
+def _sweep(fn: Callable[..., Any], *args: Any, progress: Any = None) -> Any:
+    from .cli import _call_with_progress
+
+    return _call_with_progress(fn, *args, progress=progress)
