@@ -775,6 +775,11 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
                                "a Choreography or a show problem (task = \"show\")")
         if vehicle is None:
             vehicle = getattr(chor, "vehicle", None)
+        top_yaw = getattr(chor, "yaw", 0.0)
+        if not isinstance(top_yaw, (int, float)):
+            raise InvalidInput("yaw", top_yaw, "a constant Euler yaw (rad) for a show")
+        if top_yaw and not found.yaw:  # the file's top-level yaw, when [show] gives none
+            found = dataclasses.replace(found, yaw=float(top_yaw))
         chor = found
     if not isinstance(vehicle, Vehicle):
         raise InvalidInput("run_show.vehicle", vehicle, "a Vehicle (e.g. Vehicle.preset('fma2011'))")
@@ -941,7 +946,17 @@ def _parse_segment_primitive(raw: Any, source: str, path: str, tempo_omega: floa
             return entry.build(omega=float(omega if omega is not None else tempo_omega), **raw)
         except InvalidInput as e:
             raise ProblemFileError(source, f"{path}.{e.field.rsplit('.', 1)[-1]}", str(e)) from e
-    if "omega" in raw:
+    for k in ("t0", "duration"):
+        if k in raw:
+            raise ProblemFileError(source, f"{path}.{k}", "not in a show: a segment's place and "
+                                   "length come from the beat grid (periods, beats or seconds)")
+    if "period" in raw:
+        try:
+            period = finite_float("period", raw["period"], positive=True)
+        except InvalidInput as e:
+            raise ProblemFileError(source, f"{path}.period", str(e)) from e
+        _check_omega(2.0 * math.pi / period, tempo_omega, source, f"{path}.period")
+    elif "omega" in raw:
         _check_omega(raw["omega"], tempo_omega, source, f"{path}.omega")
     elif tempo_omega is not None:
         raw["omega"] = tempo_omega

@@ -1,0 +1,129 @@
+"""Figures of a show: rotor forces over the whole show with the segment boundaries marked, and the
+path of the show in 3-D with segments and transitions told apart.
+
+The forces come from :func:`quadopt.nominal_inputs` and the verdicts from the show report
+(:func:`quadopt.choreography.run_show`, certified by the checker): nothing is computed here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..choreography import Choreography, ShowReport, run_show
+from ..errors import InvalidInput
+from ..vehicle import Vehicle
+from .figures import _mark, new_figure, plot_path, plot_rotor_forces
+from .style import BINDING_COLOR, INTENT_COLOR, REPAIR_COLOR, style_context
+
+__all__ = ["plot_show", "plot_show_path", "plot_show_report"]
+
+#: Display samples per second of show for the force curves (verdicts come from the checker).
+SHOW_SAMPLES_PER_SECOND = 200
+#: Transitions are shaded in this gray behind the force curves.
+TRANSITION_SHADE = "0.90"
+
+
+def _report_of(show: Any, vehicle: Vehicle | None) -> ShowReport:
+    if isinstance(show, ShowReport):
+        return show
+    if isinstance(show, Choreography):
+        if vehicle is None:
+            raise InvalidInput("vehicle", None, "a Vehicle to check the show for")
+        return run_show(show, vehicle)
+    raise InvalidInput("show", show, "a Choreography or a ShowReport")
+
+
+def plot_show(show: Any, vehicle: Vehicle | None = None, ax: Any = None, *, title: str | None = None,
+              beats: bool = True):
+    """The four rotor forces over the whole show in their band [f_min, f_max] (eq. 12).
+
+    Segment boundaries are vertical lines labelled with the segment names; transitions are
+    shaded; with ``beats`` the minor ticks fall on the beats. An infeasible part's worst bound is
+    circled.
+
+    Parameters
+    ----------
+    show : ShowReport or Choreography
+        A Choreography is checked first (``vehicle`` then required).
+    vehicle : Vehicle, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    rep = _report_of(show, vehicle)
+    chor, veh = rep.choreography, rep.vehicle
+    traj = chor.trajectory()
+    if ax is None:
+        ax = new_figure((9.0, 3.4)).add_subplot()
+    samples = int(np.clip(chor.duration * SHOW_SAMPLES_PER_SECOND, 400, 20000))
+    plot_rotor_forces(traj, veh, chor.yaw, rep.show, ax, samples=samples, mark=False)
+    with style_context():
+        top = ax.get_ylim()[1]
+        for r in rep.items:
+            it = r.item
+            if it.kind != "segment":
+                ax.axvspan(it.t0, it.t_end, color=TRANSITION_SHADE, lw=0, zorder=0)
+            else:
+                ax.text(0.5 * (it.t0 + it.t_end), top, it.name, ha="center", va="bottom", fontsize=8,
+                        color="black" if r.feasible else BINDING_COLOR)
+            ax.axvline(it.t0, color="0.35", lw=0.8, zorder=1)
+            if not r.feasible:
+                worst = r.report.binding
+                _mark(ax, worst, f"{worst.quantity} {worst.bound}: {worst.margin:+.2f}")
+        ax.axvline(chor.segment_boundaries()[-1], color="0.35", lw=0.8, zorder=1)
+        if beats:
+            from matplotlib.ticker import FixedLocator
+
+            ax.xaxis.set_minor_locator(FixedLocator(chor.beat_time(np.arange(chor.n_beats + 1))))
+        verdict = "FEASIBLE" if rep.feasible else "INFEASIBLE"
+        head = f"{title}: " if title else ""
+        ax.set_title(f"{head}{verdict} at {chor.bpm:g} bpm (margin {rep.margin:+.2f} m/s$^2$)",
+                     color="black" if rep.feasible else BINDING_COLOR, pad=14)
+    return ax
+
+
+def plot_show_path(show: Any, ax: Any = None, *, title: str | None = None):
+    """The show's path in 3-D: segments in colour, transitions in gray.
+
+    Parameters
+    ----------
+    show : Choreography or ShowReport
+
+    Returns
+    -------
+    Axes3D
+    """
+    chor = show.choreography if isinstance(show, ShowReport) else show
+    if not isinstance(chor, Choreography):
+        raise InvalidInput("show", show, "a Choreography or a ShowReport")
+    if ax is None:
+        ax = new_figure((5.4, 4.6)).add_subplot(projection="3d")
+    for it in chor.items():
+        seg = it.kind == "segment"
+        plot_path(it.trajectory, ax, color=REPAIR_COLOR if seg else INTENT_COLOR,
+                  arrows=2 if seg else 0, label=it.name if seg else None)
+    if title:
+        with style_context():
+            ax.set_title(title)
+    return ax
+
+
+def plot_show_report(show: Any, vehicle: Vehicle | None = None, *, title: str | None = None):
+    """One figure: the show's path beside its rotor forces with the boundaries marked.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    rep = _report_of(show, vehicle)
+    with style_context():
+        fig = new_figure((12.0, 4.2))
+        grid = fig.add_gridspec(1, 2, width_ratios=(1.0, 2.2))
+        plot_show_path(rep, fig.add_subplot(grid[0, 0], projection="3d"))
+        plot_show(rep, ax=fig.add_subplot(grid[0, 1]))
+        if title:
+            fig.suptitle(title, fontsize=11)
+    return fig

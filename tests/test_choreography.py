@@ -1,0 +1,276 @@
+"""Shows: polynomial pieces, transitions smooth through snap, the beat grid, the show report,
+repair in place, and the [show] table of a problem file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import quadopt
+from quadopt import Vehicle, check, nominal_inputs, side_to_side
+from quadopt.choreography import (Choreography, PiecewiseTrajectory, PolynomialPiece, Segment,
+                                  hermite_piece, load_show, run_show, transition)
+from quadopt.errors import InvalidInput, ProblemFileError
+from quadopt.library import build
+from quadopt.vehicle import G
+
+ROOT = Path(__file__).resolve().parents[1]
+FMA = Vehicle.preset("fma2011")
+
+#: Derivatives through snap agree across a join to this, relative to max(1, |x^(k)|): the 10 x 10
+#: Hermite solve in the unit variable loses a few digits to its condition number (~1e5).
+JOIN_RTOL = 1e-8
+#: Rotor forces (m/s^2) on the two sides of a join: they follow from derivatives through snap,
+#: which agree to JOIN_RTOL.
+FORCE_JUMP_ATOL = 1e-6
+#: Exact polynomial derivatives against numpy's polyder (both exact; round-off only).
+POLY_RTOL = 1e-12
+#: Beat times from float arithmetic (60 / bpm times an integer).
+BEAT_ATOL = 1e-9
+#: A shifted Fourier primitive against the original at local time (trigonometric identities).
+SHIFT_ATOL = 1e-12
+#: Slack (m/s^2) the in-place repair keeps from the rotor limits, so that the transitions rebuilt
+#: from the repaired segment's end states start inside the limits too.
+REPAIR_MARGIN = 0.5
+#: The thrust closed form for side-to-side, eqs. (22) and (17); checker accuracy << this.
+CLOSED_FORM_ATOL = 1e-9
+
+
+def _show(bpm=120.0, transition_beats=4, amplitudes=(0.8, 0.8, 1.2), **kw) -> Choreography:
+    c = (0.0, 0.0, 2.0)
+    segs = [Segment(build("side_to_side", amplitude=amplitudes[0], omega=1.0, centre=c), 4, periods=2,
+                    name="sway"),
+            Segment(build("circle", radius=amplitudes[1], omega=1.0, centre=c), 4, beats=8, name="circle"),
+            Segment(build("figure_eight", size=amplitudes[2], omega=1.0, direction=(0, 1, 0), centre=c),
+                    8, periods=1, name="eight")]
+    return Choreography(segs, bpm, transition_beats=transition_beats, **kw)
+
+
+# -- polynomial pieces ------------------------------------------------------------------------------
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=1, max_size=10), st.floats(0.0, 2.0), st.integers(0, 11))
+def test_polynomial_piece_derivatives_are_exact(coefs, tau, order):
+    c = np.column_stack([coefs, np.multiply(coefs, -0.5), np.ones(len(coefs))])
+    piece = PolynomialPiece(c, t0=1.5, duration=2.0)
+    got = piece.derivatives(1.5 + tau, order)[order, 0]
+    ref = [np.polynomial.polynomial.polyval(tau, np.polynomial.polynomial.polyder(c[:, i], order))
+           if order < len(coefs) else 0.0 for i in range(3)]
+    assert np.allclose(got, ref, rtol=POLY_RTOL, atol=POLY_RTOL * max(1.0, np.max(np.abs(ref))))
+
+
+def test_polynomial_piece_rejects_bad_input():
+    with pytest.raises(InvalidInput, match="duration"):
+        PolynomialPiece(np.zeros((2, 3)), 0.0, 0.0)
+    with pytest.raises(InvalidInput, match="coefficients"):
+        PolynomialPiece(np.zeros((2, 2)), 0.0, 1.0)
+
+
+def test_piecewise_rejects_gaps():
+    a = PolynomialPiece(np.zeros((1, 3)), 0.0, 1.0)
+    b = PolynomialPiece(np.zeros((1, 3)), 1.5, 1.0)
+    with pytest.raises(InvalidInput, match="end of piece 0"):
+        PiecewiseTrajectory((a, b))
+
+
+def test_hermite_piece_matches_both_ends():
+    rng = np.random.default_rng(1)
+    start, end = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    p = transition(start, end, t0=2.0, duration=0.7)
+    assert p.degree == 9
+    d = p.derivatives([2.0, 2.7], 4)
+    for k in range(5):
+        assert np.allclose(d[k, 0], start[k], rtol=JOIN_RTOL, atol=JOIN_RTOL)
+        assert np.allclose(d[k, 1], end[k], rtol=JOIN_RTOL, atol=JOIN_RTOL)
+    assert hermite_piece(start[:4], end[:4], 0.0, 1.0).degree == 7
+
+
+# -- the show -----------------------------------------------------------------------------------------
+def test_tempo_sets_omega_and_beats_land_on_boundaries():
+    show = _show(bpm=120.0, lead_in_beats=4, lead_out_beats=4)
+    items = show.items()
+    assert items[1].trajectory.omega == pytest.approx(math.pi, rel=1e-15)  # 2 pi * 2 Hz / 4 beats
+    assert items[5].trajectory.omega == pytest.approx(math.pi / 2, rel=1e-15)
+    beat = 60.0 / 120.0
+    for it in items:
+        assert it.t0 == pytest.approx(it.beat * beat, abs=BEAT_ATOL)
+        assert it.t_end == pytest.approx((it.beat + it.beats) * beat, abs=BEAT_ATOL)
+    assert [it.beats for it in items] == [4, 8, 4, 8, 4, 8, 4]
+    assert show.n_beats == 40 and show.duration == pytest.approx(20.0)
+    # consecutive items meet exactly on the beat grid
+    for a, b in zip(items[:-1], items[1:]):
+        assert b.beat == a.beat + a.beats
+    bounds = np.array(show.segment_boundaries())
+    assert np.allclose(bounds / beat, np.round(bounds / beat), atol=BEAT_ATOL)
+
+
+def test_lengths_off_the_beat_are_rejected():
+    prim = side_to_side(0.5, 1.0)
+    with pytest.raises(InvalidInput, match="whole number of beats"):
+        Choreography([Segment(prim, 3, periods=1.5)], 120)  # 4.5 beats
+    with pytest.raises(InvalidInput, match="whole number of beats"):
+        Choreography([Segment(prim, 4, seconds=1.3)], 120)
+    with pytest.raises(InvalidInput, match="exactly one of"):
+        Segment(prim, 4, periods=1, beats=4)
+    Choreography([Segment(prim, 4, seconds=1.5)], 120)  # 3 beats: fine
+
+
+def test_segments_start_at_phase_zero():
+    show = _show()
+    for it, seg in zip([i for i in show.items() if i.kind == "segment"], show.segments):
+        local = seg.local_primitive(show.bpm)
+        tau = np.linspace(0, local.duration, 7)
+        assert np.allclose(it.trajectory.derivatives(it.t0 + tau, 4), local.derivatives(tau, 4),
+                           atol=SHIFT_ATOL)
+
+
+def _jumps(traj: PiecewiseTrajectory):
+    pieces = traj.pieces()
+    for left, right in zip(pieces[:-1], pieces[1:]):
+        t = right.t0
+        yield t, left.derivatives(t, 4)[:, 0], right.derivatives(t, 4)[:, 0], left, right
+
+
+@pytest.mark.parametrize("kw", [{}, {"lead_in_beats": 2, "lead_out_beats": 3}, {"transition_beats": 1}])
+def test_transitions_are_continuous_through_snap(kw):
+    show = _show(**kw)
+    traj = show.trajectory()
+    n = 0
+    for t, left, right, lp, rp in _jumps(traj):
+        scale = np.maximum(1.0, np.abs(left))
+        assert np.all(np.abs(left - right) <= JOIN_RTOL * scale), (t, np.abs(left - right).max())
+        # and so are the rotor forces, which depend on snap (eqs. 7-11)
+        f_left = nominal_inputs(lp, FMA, t).motor_forces
+        f_right = nominal_inputs(rp, FMA, t).motor_forces
+        assert np.max(np.abs(f_left - f_right)) <= FORCE_JUMP_ATOL
+        n += 1
+    assert n == len(traj) - 1 == 4 + (2 if kw.get("lead_in_beats") else 0)
+
+
+def test_lead_in_and_out_rest_at_the_ends():
+    show = _show(lead_in_beats=4, lead_out_beats=4)
+    traj = show.trajectory()
+    d = traj.derivatives([traj.t0, traj.t_end], 4)
+    assert np.allclose(d[1:], 0.0, atol=JOIN_RTOL)
+    first = show.items()[1].trajectory
+    assert np.allclose(d[0, 0], first.derivatives(first.t0, 0)[0, 0], atol=JOIN_RTOL)
+
+
+def test_direct_join_needs_matching_states():
+    prim = side_to_side(0.5, 1.0)
+    same = Choreography([Segment(prim, 4, periods=1), Segment(prim, 4, periods=2)], 120,
+                        transition_beats=0)
+    assert len(same.trajectory()) == 2
+    with pytest.raises(InvalidInput, match="do not meet through snap"):
+        Choreography([Segment(prim, 4, periods=1), Segment(side_to_side(0.3, 1.0), 4, periods=1)], 120,
+                     transition_beats=0).items()
+
+
+# -- the report ----------------------------------------------------------------------------------------
+def test_show_report_agrees_with_the_checker_on_every_part():
+    show = _show(lead_in_beats=4, lead_out_beats=4)
+    rep = run_show(show, FMA)
+    assert rep.feasible
+    for r in rep.items:
+        again = check(r.item.trajectory, FMA, show.yaw)
+        assert r.report.margin == pytest.approx(again.margin, abs=CLOSED_FORM_ATOL)
+    # check() works unchanged on the whole show: its margin is the worst part's
+    assert rep.show.margin == pytest.approx(min(r.report.margin for r in rep.items), abs=CLOSED_FORM_ATOL)
+    text = str(rep)
+    assert "FEASIBLE" in text and "transition 1->2" in text and "lead-out" in text
+    d = rep.as_dict()
+    assert d["feasible"] and len(d["items"]) == 7 and d["items"][2]["kind"] == "transition"
+
+
+def test_sway_segment_thrust_matches_closed_form():
+    show = _show()
+    rep = run_show(show, FMA)
+    sway = rep.items[0]
+    a, w = 0.8, math.pi
+    # side-to-side: f = sqrt(g^2 + (A W^2 cos W t)^2), largest A W^2 (eqs. 17, 22)
+    assert sway.report.bound("thrust", "max").value == pytest.approx(math.hypot(G, a * w**2),
+                                                                     abs=CLOSED_FORM_ATOL)
+
+
+def test_infeasible_segment_is_caught():
+    # 2.5 m at pi rad/s: A W^2 = 24.7 > sqrt(24^2 - g^2) = 21.9 m/s^2 (eq. 22)
+    show = _show(amplitudes=(2.5, 0.8, 1.2))
+    rep = run_show(show, FMA)
+    assert not rep.feasible
+    bad = [r.item.name for r in rep.infeasible]
+    assert "sway" in bad and "circle" not in bad and "eight" not in bad
+    sway = rep.segments()[0].report
+    assert not sway.thrust_feasible
+    assert "INFEASIBLE" in str(rep)
+
+
+def test_infeasible_segment_is_repaired_in_place_and_the_show_rechecked():
+    # sway at 2.5 m, pi rad/s: A W^2 = 24.7 > 21.9 m/s^2, infeasible by thrust (eq. 22). A repair
+    # that keeps REPAIR_MARGIN of slack leaves room for the rebuilt transitions around it.
+    show = _show(amplitudes=(2.5, 0.8, 1.2), transition_beats=6)
+    before = run_show(show, FMA)
+    assert not before.segments()[0].feasible
+    rep = run_show(show, FMA, repair=True, margin=REPAIR_MARGIN)
+    assert rep.original is not None and not rep.original.feasible
+    assert [r.index for r in rep.repairs] == [0]
+    fixed = rep.choreography.segments[0].local_primitive(show.bpm)
+    assert fixed.omega == pytest.approx(math.pi, rel=1e-12)  # tempo fixed
+    assert rep.segments()[0].feasible  # certified by the checker on the placed segment
+    assert rep.feasible, str(rep)
+    assert rep.choreography.segments[1] is show.segments[1]  # the others untouched
+    assert "repaired segment 0" in str(rep)
+
+
+# -- the problem file -------------------------------------------------------------------------------------
+def _table(**over):
+    t = {"bpm": 120, "transition_beats": 4, "segments": [
+        {"name": "a", "beats_per_period": 4, "periods": 2,
+         "primitive": {"library": "side_to_side", "amplitude": 0.5, "centre": [0, 0, 2]}},
+        {"beats_per_period": 4, "beats": 8,
+         "primitive": {"a0": [0, 0, 2], "a": [[0.5, 0, 0]], "b": [[0, 0.5, 0]]}},
+    ]}
+    t.update(over)
+    return t
+
+
+def test_load_show_builds_the_choreography():
+    show = load_show(_table(), "x.toml")
+    assert len(show.segments) == 2 and show.bpm == 120
+    assert show.items()[2].trajectory.omega == pytest.approx(math.pi)
+
+
+def test_load_show_errors_name_the_key_path():
+    t = _table()
+    t["segments"][1]["primitive"]["omega"] = 3.0
+    with pytest.raises(ProblemFileError, match=r"show\.segments\[1\]\.primitive\.omega"):
+        load_show(t, "x.toml")
+    t = _table(colour="red")
+    with pytest.raises(ProblemFileError, match=r"show\.colour.*unknown key"):
+        load_show(t, "x.toml")
+    t = _table()
+    t["segments"][0]["periods"] = 1.3
+    with pytest.raises(ProblemFileError, match=r"show\.segments\[0\]\.periods.*whole number of beats"):
+        load_show(t, "x.toml")
+    t = _table()
+    t["segments"][0]["primitive"]["library"] = "moonwalk"
+    with pytest.raises(ProblemFileError, match=r"segments\[0\]\.primitive\.library"):
+        load_show(t, "x.toml")
+    t = _table()
+    t["segments"][0]["primitive"]["radius"] = 1.0
+    with pytest.raises(ProblemFileError, match=r"segments\[0\]\.primitive\.radius.*unknown parameter"):
+        load_show(t, "x.toml")
+    t = _table()
+    del t["bpm"]
+    with pytest.raises(ProblemFileError, match=r"show\.bpm"):
+        load_show(t, "x.toml")
+
+
+def test_shipped_show_is_feasible_as_is():
+    problem = quadopt.load_problem(ROOT / "problems" / "show_three_primitives.toml")
+    rep = run_show(problem)
+    assert rep.feasible, str(rep)
+    assert rep.choreography.bpm == 120 and len(rep.choreography.segments) == 3
