@@ -40,8 +40,8 @@ _EPILOG = {
   quadopt plot problems/fig1_check.toml -o fig1.pdf
   quadopt plot problems/fig5_circle.toml            # writes fig5_circle.png here""",
     "show": """example:
-  quadopt show problems/show_demo.toml
-  quadopt show problems/show_demo.toml --json --csv show.csv""",
+  quadopt show problems/show_three_primitives.toml
+  quadopt show problems/show_three_primitives.toml --csv samples.csv -o crazyflie.csv""",
     "demo": """example:
   quadopt demo                  # writes ./quadopt-demo/*.png and summary.md
   quadopt demo -o /tmp/demo""",
@@ -357,10 +357,13 @@ def cmd_repair(args: argparse.Namespace) -> int:
     else:
         print(_header(problem))
         print("intent:  " + _verdict_line(intent_report).removeprefix("verdict: "))
-        print(str(result))
+        print(f"repair:  {result.status}, distance {result.distance:.4g} m RMS from the intent "
+              f"(kept: {', '.join(result.fixed) or 'nothing'}; margin {result.margin:g} m/s^2; "
+              f"{result.solve_time:.2f} s)")
+        print(f"         {result.reason}")
         print("what changed:")
         print(format_changes(problem.primitive, result.primitive))
-        print("repaired:")
+        print("repaired primitive, certified by the checker:")
         print(format_report_table(result.report))
         print(_verdict_line(result.report))
     if args.output:
@@ -386,11 +389,10 @@ def cmd_repair(args: argparse.Namespace) -> int:
         _note(args, f"wrote {p}")
     if result.feasible:
         return EXIT_OK
-    if str(result.status) in ("infeasible", "Status.INFEASIBLE"):
-        print(f"quadopt: the repair found no feasible primitive (status {result.status})",
-              file=sys.stderr)
+    if result.status == "impossible":
+        print(f"quadopt: no feasible primitive within what is fixed: {result.reason}", file=sys.stderr)
         return EXIT_INFEASIBLE
-    print(f"quadopt: the repair did not reach a certified answer (status {result.status})",
+    print(f"quadopt: the repair did not reach a certified answer ({result.status}): {result.reason}",
           file=sys.stderr)
     return EXIT_ERROR
 
@@ -433,11 +435,10 @@ def make_figure(problem: Any, show_progress: bool = False):
         result = _repair_of(problem)
         return plot.plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
                                 title=problem.name, repaired_report=result.report)
-    show_plot = getattr(plot, "plot_show", None)
+    show_plot = getattr(plot, "plot_show_report", None)
     if show_plot is None:
         raise _Fail("figures of a show need quadopt.plot.show, which is not available")
-    report = _module("choreography").run_show(problem.show, problem.vehicle)
-    out = show_plot(report)
+    out = show_plot(problem.show, problem.vehicle, title=problem.name)
     return getattr(out, "figure", out)
 
 
@@ -453,14 +454,12 @@ def cmd_show(args: argparse.Namespace) -> int:
         print(str(report))
     if args.csv or args.output:
         export = _module("export")
-        trajectory = report.choreography.trajectory if hasattr(report, "choreography") else \
-            problem.show.trajectory
         if args.csv:
-            p = export.write_csv(trajectory, problem.vehicle, args.csv)
-            _note(args, f"wrote {p}")
+            p = export.write_samples_csv(report.choreography, problem.vehicle, args.csv)
+            _note(args, f"wrote {p} (samples of the nominal inputs)")
         if args.output:
-            p = export.write(trajectory, problem.vehicle, args.output)
-            _note(args, f"wrote {p}")
+            export.export_crazyflie(report.choreography, args.output, problem.vehicle)
+            _note(args, f"wrote {args.output} (Crazyflie piecewise polynomials)")
     return EXIT_OK if report.feasible else EXIT_INFEASIBLE
 
 
@@ -544,8 +543,9 @@ def build_parser() -> argparse.ArgumentParser:
             cmd_show)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--repair", action="store_true", help="repair infeasible segments (tempo kept)")
-    p.add_argument("--csv", metavar="CSV", help="export the show's setpoints as CSV")
-    p.add_argument("-o", "--output", metavar="FILE", help="export the show (format by extension)")
+    p.add_argument("--csv", metavar="CSV", help="write samples of the show's nominal inputs (CSV)")
+    p.add_argument("-o", "--output", metavar="CSV", help="export the show as Crazyflie piecewise "
+                                                          "polynomials (CSV), fitted and re-checked")
 
     p = add("demo", "Reproduce the paper (Figs. 1, 4-6) and a repair; write figures and a summary.",
             cmd_demo, file=False)
