@@ -175,10 +175,12 @@ class LibraryEntry:
             if k not in self.parameters:
                 raise InvalidInput(f"{self.name}.{k}", params[k],
                                    f"one of the parameters {', '.join(self.parameters)}")
-        if self.size not in params:
-            raise InvalidInput(f"{self.name}.{self.size}", None, f"the size of the {self.name}, m")
-        if "omega" not in params:
-            raise InvalidInput(f"{self.name}.omega", None, "the tempo, rad/s")
+        import inspect
+
+        for k, p in inspect.signature(self.builder).parameters.items():
+            if p.default is inspect.Parameter.empty and k not in params:
+                what = "the tempo, rad/s" if k == "omega" else f"the size of the {self.name}, m"
+                raise InvalidInput(f"{self.name}.{k}", None, what)
         return self.builder(**params)
 
     def shape(self, omega: float, **shape: Any) -> FourierPrimitive:
@@ -319,17 +321,12 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
     omegas_arr = np.array([finite_float("omegas", w, positive=True) for w in omegas])
     key = {"version": CACHE_VERSION, "name": name, "shape": _shape_key(entry, shape),
            "vehicle": _vehicle_key(vehicle), "omegas": omegas_arr.tolist()}
-    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:24]
-    path = cache_dir() / f"region-{name}-{digest}.json"
-    if use_cache and path.is_file():
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            data = None  # a torn or foreign file: recompute and overwrite it
-        if data is not None and data.get("key") == key:
-            return FeasibleRegion(name, key["shape"], vehicle.name, np.array(data["omegas"]),
-                                  np.array(data["thrust_limit"]), np.array(data["motor_limit"]),
-                                  cached=True)
+    path = _cache_path("region", name, key)
+    data = _cache_read(path, key) if use_cache else None
+    if data is not None:
+        return FeasibleRegion(name, key["shape"], vehicle.name, np.array(data["omegas"]),
+                              np.array(data["thrust_limit"]), np.array(data["motor_limit"]),
+                              cached=True)
     from .boundary import trace_boundary
 
     unit = entry.shape(float(omegas_arr[0]), **shape)
@@ -338,10 +335,7 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
                             np.asarray(boundary.thrust_limit, dtype=float),
                             np.asarray(boundary.motor_limit, dtype=float))
     if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps({"key": key, **region.to_json()}, indent=1))
-        tmp.replace(path)  # atomic: a concurrent reader sees the old file or the new one
+        _cache_write(path, key, region.to_json())
     return region
 
 
@@ -375,21 +369,60 @@ class TempoAnswer:
                 f"({self.beats_per_period:g} beats per period, omega = {self.omega:.4g} rad/s)")
 
 
-def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period: float = 4.0,
-                      yaw: float = 0.0, **shape: Any) -> TempoAnswer:
-    """Largest size of a library primitive at a tempo, certified (boundary.max_amplitude)."""
-    from .boundary import max_amplitude
+def _cache_path(kind: str, name: str, key: dict[str, Any]) -> Path:
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:24]
+    return cache_dir() / f"{kind}-{name}-{digest}.json"
 
+
+def _cache_read(path: Path, key: dict[str, Any]) -> dict[str, Any] | None:
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None  # a torn or foreign file: recompute and overwrite it
+    return data if isinstance(data, dict) and data.get("key") == key else None
+
+
+def _cache_write(path: Path, key: dict[str, Any], payload: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps({"key": key, **payload}, indent=1))
+    tmp.replace(path)  # atomic: a concurrent reader sees the old file or the new one
+
+
+def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period: float = 4.0,
+                      yaw: float = 0.0, *, use_cache: bool = True, **shape: Any) -> TempoAnswer:
+    """Largest size of a library primitive at a tempo, certified, cached on disk.
+
+    Computed with :func:`quadopt.boundary.max_amplitude` (the checker accepts the size and
+    rejects it enlarged by that module's ``RTOL_CERTIFY``); cached under :func:`cache_dir` by
+    name, shape parameters, vehicle values, omega and yaw.
+    """
     entry = _get(name)
     omega = tempo_omega(bpm, beats_per_period)
-    unit = entry.shape(omega, **shape)
-    size = float(max_amplitude(unit, vehicle, omega=omega, limit="motors", yaw=yaw))
+    yaw = finite_float("yaw", yaw)
+    shape_nc = {k: v for k, v in shape.items() if k != "centre"}
+    key = {"version": CACHE_VERSION, "name": name, "shape": _shape_key(entry, shape_nc),
+           "vehicle": _vehicle_key(vehicle), "omega": omega, "yaw": yaw}
+    path = _cache_path("tempo", name, key)
+    data = _cache_read(path, key) if use_cache else None
+    if data is not None:
+        size = float(data["max_size"])
+    else:
+        from .boundary import max_amplitude
+
+        unit = entry.shape(omega, **shape)
+        size = float(max_amplitude(unit, vehicle, omega=omega, limit="motors", yaw=yaw))
+        if use_cache:
+            _cache_write(path, key, {"max_size": size})
     prim = entry.build(**{entry.size: size, "omega": omega}, **shape)
     return TempoAnswer(name, entry.size, float(bpm), float(beats_per_period), omega, size, prim)
 
 
 def what_at_tempo(vehicle: Vehicle, bpm: float, beats_per_period: float = 4.0,
-                  names: Sequence[str] | None = None) -> tuple[TempoAnswer, ...]:
-    """"What may I do at 120 bpm?": the largest size of each library primitive (default shapes)."""
-    return tuple(max_size_at_tempo(n, vehicle, bpm, beats_per_period)
+                  names: Sequence[str] | None = None, *, use_cache: bool = True) -> tuple[TempoAnswer, ...]:
+    """"What may I do at 120 bpm?": the largest size of each library primitive (default shapes),
+    certified by the checker and cached (see :func:`max_size_at_tempo`)."""
+    return tuple(max_size_at_tempo(n, vehicle, bpm, beats_per_period, use_cache=use_cache)
                  for n in (names if names is not None else LIBRARY))
