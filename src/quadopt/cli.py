@@ -106,7 +106,8 @@ def _write_csv(path: str, header: list[str], rows: Any) -> Path:
         w = csv.writer(fh)
         w.writerow(header)
         for row in rows:
-            w.writerow([f"{v:.10g}" if isinstance(v, (float, np.floating)) else v for v in row])
+            # repr: the shortest text that reads back as the same float
+            w.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
     return p
 
 
@@ -304,8 +305,7 @@ def cmd_map(args: argparse.Namespace) -> int:
 
 
 def _map_figure(problem: Any, fmap: np.ndarray, boundary: Any):
-    from .plot import maps
-
+    maps = _module("plot.maps")
     ax = maps.plot_feasibility_map(problem.options.amplitudes, problem.options.omegas, fmap,
                                    boundary=boundary, title=problem.name)
     return ax.figure

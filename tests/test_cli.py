@@ -1,0 +1,223 @@
+"""The quadopt command end to end: every shipped problem file, bad files, figures, CSV, JSON, the
+repair round trip, the demo, and the console script itself."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import quadopt as q
+from quadopt.cli import main
+from quadopt.problem import load_problem
+
+ROOT = Path(__file__).parent.parent
+PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+#: The command each task runs, and extra arguments that keep the run short.
+COMMAND = {"check": "check", "boundary": "boundary", "map": "map", "repair": "repair", "show": "show"}
+#: Table I thrust boundary of the side-to-side motion (eq. 22): A W^2 = sqrt(24^2 - 9.81^2) m/s^2.
+THRUST_BOUND = math.sqrt(24.0**2 - 9.81**2)
+#: The boundary engineer certifies the thrust curve on the safe side of eq. (22) to ~1e-9 relative;
+#: the CLI's JSON carries it unchanged.
+RTOL_THRUST_CURVE = 1e-6
+#: Fig. 1 margin from the checker (rotor 1 lower limit, 2.212 m/s^2), to the printed precision.
+FIG1_MARGIN, ATOL_PRINTED = 2.212, 5e-4
+#: The CSV writes floats with repr (exact round trip); the values are recomputed at the same times.
+RTOL_CSV = 1e-14
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def expected_code(path: Path) -> int:
+    """0 for feasible or done, 1 for an infeasible check/show, from the checker itself."""
+    p = load_problem(path)
+    if p.task == "check":
+        return 0 if q.check(p.primitive, p.vehicle, p.yaw).feasible else 1
+    if p.task == "show":
+        from quadopt.choreography import run_show
+
+        return 0 if run_show(p.show, p.vehicle).feasible else 1
+    return 0  # boundary, map: done; repair: the shipped repairs all succeed
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
+def test_every_shipped_file_end_to_end(capsys, tmp_path, path):
+    task = load_problem(path).task
+    args = [COMMAND[task], path, "--json"]
+    if task in ("boundary", "map", "check"):
+        args += ["--csv", tmp_path / "out.csv"]
+    if task in ("boundary", "map", "check"):
+        args += ["-o", tmp_path / "fig.png"]
+    if task == "repair":
+        args += ["-o", tmp_path / "repaired.toml", "--figure", tmp_path / "fig.png"]
+    code, out, err = run(capsys, *args)
+    assert code == expected_code(path), err
+    doc = json.loads(out)
+    assert doc["command"] == COMMAND[task] and doc["file"] == str(path)
+    for f in tmp_path.iterdir():
+        assert f.stat().st_size > 0, f
+    if task != "show":
+        assert (tmp_path / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    if task == "check":
+        assert doc["report"]["feasible"] == (code == 0)
+        assert len(doc["report"]["bounds"]) == 10
+    if task == "map":
+        fmap = np.array(doc["map"])
+        assert fmap.shape == (len(doc["amplitudes"]), len(doc["omegas"]))
+        assert set(np.unique(fmap)) <= {0, 1, 2}
+        # every cell above the thrust boundary of eq. (22)/(32) is dark gray, and amplitude 0 is hover
+        a, w = np.meshgrid(doc["amplitudes"], doc["omegas"], indexing="ij")
+        beyond = a * w**2 > THRUST_BOUND * (1 + 1e-9)
+        assert np.all(fmap[beyond] == 2)
+        assert np.all(fmap[0] == 0)
+        rows = list(csv.reader((tmp_path / "out.csv").open()))
+        assert rows[0] == ["amplitude_m", "omega_rad_s", "class"] and len(rows) == fmap.size + 1
+    if task == "boundary":
+        w = np.array(doc["omegas"])
+        np.testing.assert_allclose(doc["thrust_limit"], THRUST_BOUND / w**2, rtol=RTOL_THRUST_CURVE)
+        assert np.all(np.array(doc["motor_limit"]) <= np.array(doc["thrust_limit"]))
+    if task == "repair":
+        assert doc["result"]["feasible"]
+        again = load_problem(tmp_path / "repaired.toml")
+        assert again.task == "check"
+        rep = q.check(again.primitive, again.vehicle, again.yaw)
+        assert rep.feasible
+        assert rep.margin >= doc["result"]["margin"] - 1e-9  # the file keeps the certified slack
+
+
+def test_check_table_is_readable(capsys):
+    code, out, err = run(capsys, "check", ROOT / "problems/fig1_check.toml")
+    assert code == 0 and err == ""
+    lines = out.splitlines()
+    verdict = [ln for ln in lines if ln.startswith("verdict:")]
+    assert verdict and "FEASIBLE" in verdict[0] and "rotor 1 min" in verdict[0]
+    assert float(verdict[0].split("margin ")[1].split()[0]) == pytest.approx(FIG1_MARGIN,
+                                                                            abs=ATOL_PRINTED)
+    rows = [ln for ln in lines if ln.strip().startswith(("thrust ", "rotor "))]
+    assert len(rows) == 10 and sum("<- tightest" in r for r in rows) == 1
+
+
+def test_infeasible_check_exits_1_and_marks_violations(capsys, tmp_path):
+    fast = tmp_path / "fast.toml"
+    fast.write_text((ROOT / "problems/repair_fig1_fast.toml").read_text()
+                    .replace('task = "repair"', 'task = "check"').replace("[repair]", "[check]")
+                    .replace('fixed = ["omega"]', "").replace("margin = 0.0", ""))
+    code, out, _ = run(capsys, "check", fast)
+    assert code == 1
+    assert "INFEASIBLE" in out and out.count("VIOLATED") >= 1
+
+
+def test_check_csv_has_the_nominal_inputs(capsys, tmp_path):
+    out_csv = tmp_path / "inputs.csv"
+    code, _, _ = run(capsys, "check", ROOT / "problems/fig1_check.toml", "--csv", out_csv)
+    assert code == 0
+    data = np.loadtxt(out_csv, delimiter=",", skiprows=1)
+    p = q.figure1()
+    ni = q.nominal_inputs(p, q.Vehicle.preset("fma2011"), data[:, 0])
+    np.testing.assert_allclose(data[:, 5:9], ni.motor_forces, rtol=RTOL_CSV)
+    np.testing.assert_allclose(data[:, 1:4], p.derivatives(data[:, 0], 0)[0], rtol=RTOL_CSV)
+
+
+@pytest.mark.parametrize("ext, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"), (".pdf", b"%PDF")])
+def test_figure_format_follows_extension(capsys, tmp_path, ext, magic):
+    out = tmp_path / f"fig{ext}"
+    code, _, _ = run(capsys, "plot", ROOT / "problems/fig1_check.toml", "-o", out)
+    assert code == 0
+    assert out.read_bytes()[: len(magic)] == magic
+
+
+def test_plot_of_a_repair_file(capsys, tmp_path):
+    out = tmp_path / "rep.png"
+    code, stdout, _ = run(capsys, "plot", ROOT / "problems/repair_side_to_side.toml", "-o", out)
+    assert code == 0 and out.stat().st_size > 0 and str(out) in stdout
+
+
+BAD_FILES = [
+    ('task = "check"\n[vehicle]\npreset = "fma2011"\n[primitive]\nomega = 1.0\na = [[1, 2]]\n',
+     "primitive.a[0]", "expected a list of 3 numbers"),
+    ('task = "check"\nvehicle = "fma2011"\n[primitive]\nbuilder = "circle"\nradius = 1.0\nomega = 1\n'
+     "speed = 2\n", "primitive.speed", "unknown key"),
+    ('task = "check"\n[primitive]\nbuilder = "figure1"\n', "vehicle", "missing"),
+    ('task = "check"\nvehicle = "fma2011"\n[primitive]\nbuilder = "figure1"\nperiod = "slow"\n',
+     "primitive.period", "expected a number > 0"),
+]
+
+
+@pytest.mark.parametrize("text, key, words", BAD_FILES, ids=[b[1] for b in BAD_FILES])
+def test_bad_file_exits_2_with_one_line(capsys, tmp_path, text, key, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, "check", path)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1, err
+    assert str(path) in err and key in err and words in err
+
+
+def test_wrong_task_for_command(capsys):
+    code, _, err = run(capsys, "map", ROOT / "problems/fig1_check.toml")
+    assert code == 2 and "task = 'check'" in err and "quadopt map" in err
+
+
+def test_bad_figure_extension(capsys, tmp_path):
+    code, _, err = run(capsys, "check", ROOT / "problems/fig1_check.toml", "-o", tmp_path / "f.jpg")
+    assert code == 2 and ".png" in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_file_and_bad_usage(capsys, tmp_path):
+    code, _, err = run(capsys, "check", tmp_path / "nothere.toml")
+    assert code == 2 and "cannot read the file" in err
+    code, _, err = run(capsys, "frobnicate")
+    assert code == 2 and "invalid choice" in err
+
+
+@pytest.mark.parametrize("command", ["check", "boundary", "map", "repair", "plot", "show", "demo"])
+def test_help_has_an_example(capsys, command):
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0 and "example:" in out and f"quadopt {command}" in out
+
+
+def test_progress_bar_goes_to_stderr(capsys):
+    code, out, err = run(capsys, "boundary", ROOT / "problems/boundary_side_to_side.toml", "--progress")
+    assert code == 0
+    assert "boundary [" in err and "19/19" in err
+    assert "omega [rad/s]" in out
+
+
+def test_demo_into_a_folder(capsys, tmp_path):
+    out_dir = tmp_path / "demo"
+    code, out, err = run(capsys, "demo", "-o", out_dir, "--no-progress")
+    assert code == 0, out + err
+    names = {p.name for p in out_dir.iterdir()}
+    assert {"fig1_check.png", "fig4_side_to_side.png", "fig5_circle.png", "fig6_circle_k_inf.png",
+            "fig1_fast_repair.png", "fig1_fast_repaired.toml", "summary.md"} <= names
+    for p in out_dir.iterdir():
+        assert p.stat().st_size > 0
+    assert str(out_dir.resolve()) in out
+    summary = (out_dir / "summary.md").read_text()
+    assert "FEASIBLE" in summary and "Fig. 5" in summary and "Not run" not in summary
+    repaired = load_problem(out_dir / "fig1_fast_repaired.toml")
+    assert repaired.primitive.period == pytest.approx(4.0, rel=1e-12)
+    assert q.check(repaired.primitive, repaired.vehicle).feasible
+
+
+def test_console_script_and_module_entry_points(tmp_path):
+    exe = shutil.which("quadopt", path=str(Path(sys.executable).parent))
+    assert exe is not None, "the console script `quadopt` is not installed next to this python"
+    res = subprocess.run([exe, "check", str(ROOT / "problems/fig1_check.toml"), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["report"]["feasible"] is True
+    res = subprocess.run([sys.executable, "-m", "quadopt", "check", str(tmp_path / "none.toml")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "cannot read the file" in res.stderr
