@@ -84,16 +84,30 @@ def sampled_limits(vehicle: Vehicle, coefficients: Any, omega: Any, phases: np.n
     acc, jerk, snap = (fourier_derivatives(coefficients, omega, phases, n_harmonics, r)
                        for r in (2, 3, 4))
     yaw = as_yaw(yaw)
-    s = len(phases)
     if hasattr(yaw, "value"):
-        f = casadi_rigid_body(vehicle, yaw=float(yaw.value)).map(s)
-        out = f(acc, jerk, snap)
+        return limits_at(vehicle, acc, jerk, snap, float(yaw.value))
+    if not isinstance(omega, (int, float)):
+        raise ValueError("a varying yaw needs a fixed omega in the sampled constraints")
+    d = yaw.derivatives(np.asarray(phases) / float(omega), 2)  # (3, S)
+    return limits_at(vehicle, acc, jerk, snap, ca.DM(d))
+
+
+def limits_at(vehicle: Vehicle, acc: Any, jerk: Any, snap: Any, yaw: Any = 0.0) -> SampledLimits:
+    """Thrust and rotor forces at S samples whose path derivatives are given directly.
+
+    Parameters
+    ----------
+    acc, jerk, snap : (3, S) CasADi expressions (or arrays)
+        Position derivatives of order 2, 3, 4 at each sample, m/s^2, m/s^3, m/s^4. They may be
+        symbols or parameters of an NLP, so one built solver serves any set of sample times.
+    yaw : float or (3, S) expression
+        A constant Euler yaw (rad), or (alpha, alpha_dot, alpha_ddot) at each sample.
+    """
+    s = int(acc.shape[1])
+    if isinstance(yaw, (int, float)):
+        out = casadi_rigid_body(vehicle, yaw=float(yaw)).map(s)(acc, jerk, snap)
     else:
-        if not isinstance(omega, (int, float)):
-            raise ValueError("a varying yaw needs a fixed omega in the sampled constraints")
-        d = yaw.derivatives(np.asarray(phases) / float(omega), 2)  # (3, S)
-        f = casadi_rigid_body(vehicle, yaw=None).map(s)
-        out = f(acc, jerk, snap, ca.DM(d))
+        out = casadi_rigid_body(vehicle, yaw=None).map(s)(acc, jerk, snap, yaw)
     return SampledLimits(thrust=out[0], motors=out[1], cos_roll=out[2])
 
 

@@ -1,0 +1,675 @@
+"""Feasibility boundaries and maps: how big may a motion be at a given tempo (the paper's Figs. 4-6).
+
+A choreographer fixes a primitive's shape and tempo omega and asks for the largest amplitude A such
+that "A times shape" (every oscillating coefficient a_k, b_k times A, the centre a0 kept) can be
+flown. Three tools answer:
+
+- :func:`max_amplitude`: the first boundary above zero, posed as the paper's limits (12)-(13)
+  sampled on the Fourier coefficients and solved by CasADi/IPOPT, then certified by
+  :func:`quadopt.check` over the whole interval, re-solving with the checker's worst times added
+  until the checker agrees to :data:`RTOL_CERTIFY`;
+- :func:`thrust_limit_convex`: the collective-thrust limit (eq. 18, upper bound) as a second-order
+  cone program (cvxpy/Clarabel), exact for the paper's eq. (22)/(32);
+- :func:`trace_boundary` and :func:`feasibility_map`: the curves and the gray regions of Figs. 4-6,
+  by continuation in omega with one built solver.
+
+Every number these functions return is a verdict of the checker; the sampled constraints are only
+a means of finding it quickly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ._validate import finite_float
+from .check import FeasibilityReport, check
+from .dynamics import SINGULAR_EPS, rigid_body
+from .errors import InvalidInput, SolverFailed
+from .jet import Jet
+from .primitive import FourierPrimitive, as_yaw
+from .vehicle import G, Vehicle
+
+__all__ = ["Boundary", "feasibility_map", "max_amplitude", "thrust_limit_convex", "trace_boundary"]
+
+#: Relative accuracy of every certified amplitude: the checker accepts the returned A and rejects
+#: A (1 + RTOL_CERTIFY) (the issue asks for agreement with the checker to 1e-6 relative).
+RTOL_CERTIFY = 1e-6
+#: Uniform samples per shortest time scale of the primitive in the NLP. Few samples keep each IPOPT
+#: solve cheap; the checker's worst times added after each round make the answer exact.
+NLP_SAMPLES_PER_FEATURE = 16
+#: Extra sample slots of the NLP for the checker's worst times (the NLP is built once per size).
+NLP_EXTRA_SAMPLES = 24
+#: Rounds of "solve, certify, add the violating times" before falling back to bracketing.
+MAX_ROUNDS = 12
+#: Samples per shortest time scale of the screening grid used by the maps and the first-boundary
+#: scan: a sample value is a true value, so a negative sampled margin is a certain violation.
+SCREEN_SAMPLES_PER_FEATURE = 64
+#: A sampled minimum can overestimate the true one by at most max|m''| h^2 / 8 (h the spacing);
+#: m'' is estimated from second differences of the samples, and this factor covers the estimate's
+#: own error (the fourth-order Taylor term) with room to spare. Cells closer than this to a limit
+#: are decided by the checker.
+SCREEN_SAFETY = 4.0
+#: Below this thrust (m/s^2) or cos(roll) on a screening sample, the cell goes to the checker: the
+#: attitude is nearly undefined and second differences mean nothing there.
+SCREEN_SINGULAR = 1e-2
+#: Amplitudes screened below a candidate answer to make sure it is the first boundary above zero
+#: (the feasible amplitudes of a general shape need not form one interval).
+SCAN_AMPLITUDES = 16
+#: IPOPT options on top of :data:`quadopt.solvers.IPOPT_DEFAULTS`: the adaptive barrier update and
+#: a small initial barrier parameter (the start is the neighbour's answer) take the solves from
+#: ~13 to ~6 iterations on Figs. 4-6.
+IPOPT_OPTIONS: dict[str, Any] = {"ipopt.mu_strategy": "adaptive", "ipopt.mu_init": 1e-4,
+                                 "ipopt.warm_start_init_point": "yes"}
+#: Clarabel tolerances: tight, so that the checker's bracketing has little left to do.
+CLARABEL_OPTIONS: dict[str, Any] = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+#: Continuation seeds: the neighbour's worst times and these offsets (fractions of the interval)
+#: around them, so that the shifted minimum at the next omega is already among the samples.
+SEED_OFFSETS = (-2e-3, 2e-3)
+#: Relative step of the upward search when a solver stopped short of the boundary.
+GROW = 2.0
+
+_LIMITS = ("motors", "thrust")
+
+
+# -- validation --------------------------------------------------------------------------------------
+def _shape_at(shape: Any, omega: Any) -> FourierPrimitive:
+    if not isinstance(shape, FourierPrimitive):
+        raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
+    if omega is None:
+        return shape
+    return shape.with_omega(finite_float("omega", omega, positive=True))
+
+
+def _vehicle(vehicle: Any) -> Vehicle:
+    if isinstance(vehicle, str):
+        return Vehicle.preset(vehicle)
+    if not isinstance(vehicle, Vehicle):
+        raise InvalidInput("vehicle", vehicle, "a quadopt.Vehicle or a preset name such as 'fma2011'")
+    return vehicle
+
+
+def _limit(limit: Any) -> str:
+    if limit not in _LIMITS:
+        raise InvalidInput("limit", limit, "'motors' (eq. 12, includes the thrust) or 'thrust' (eq. 18)")
+    return limit
+
+
+def _grid(field: str, values: Any, *, positive: bool) -> np.ndarray:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InvalidInput(field, values, "a 1-D array of finite numbers") from e
+    what = "> 0" if positive else ">= 0"
+    if arr.ndim != 1 or arr.size == 0:
+        raise InvalidInput(field, values, f"a non-empty 1-D array of finite numbers {what}")
+    bad = ~np.isfinite(arr) | ((arr <= 0) if positive else (arr < 0))
+    if np.any(bad):
+        raise InvalidInput(field, values, f"finite numbers {what} (entry {int(np.argmax(bad))} is not)")
+    return arr
+
+
+def _progress(progress: Any) -> Callable[[int, int], None] | None:
+    if progress is not None and not callable(progress):
+        raise InvalidInput("progress", progress, "a callable progress(done, total) or None")
+    return progress
+
+
+# -- the per-problem context: vehicle, yaw, limit, one built NLP --------------------------------------
+def _ok(report: FeasibilityReport, limit: str) -> bool:
+    if limit == "thrust_max":  # the convex part of eq. (18) alone: the SOC program's question
+        return report.bound("thrust", "max").ok
+    return bool(report.feasible if limit == "motors" else report.thrust_feasible)
+
+
+def _margin(report: FeasibilityReport, limit: str) -> float:
+    if limit == "thrust_max":
+        return float(report.bound("thrust", "max").margin)
+    m = report.margin if limit == "motors" else report.thrust_margin
+    if limit == "motors" and report.singular and m >= 0:
+        return -SINGULAR_EPS  # infeasible although every bound holds: keep the sign honest
+    return float(m)
+
+
+def _sample_times(prim: FourierPrimitive, per_feature: int, minimum: int, endpoint: bool) -> np.ndarray:
+    n = max(minimum, int(math.ceil(prim.duration / prim.time_scale * per_feature)))
+    return prim.t0 + prim.duration * np.linspace(0.0, 1.0, n + 1 if endpoint else n, endpoint=endpoint)
+
+
+#: Built NLPs by (vehicle parameters, yaw, limit, samples): building one costs ~0.1 s, a solve ~1 ms.
+_NLP_CACHE: dict[tuple, Any] = {}
+
+
+class _Problem:
+    """Vehicle, yaw and limit of one family of questions, with its NLP built once and reused."""
+
+    def __init__(self, vehicle: Vehicle, yaw: Any, limit: str):
+        self.vehicle = vehicle
+        self.yaw = as_yaw(yaw)
+        self.limit = limit
+        self.const_yaw = float(self.yaw.value) if hasattr(self.yaw, "value") else None
+        self.checks = 0
+        self.solves = 0
+
+    # the checker, the last word
+    def check(self, prim: FourierPrimitive, amplitude: float) -> FeasibilityReport:
+        self.checks += 1
+        return check(prim.scaled(amplitude), self.vehicle, self.yaw)
+
+    # the NLP: max A s.t. lbg <= g(A d2, A d3, A d4[, yaw]) <= ubg at S parametric samples
+    def nlp(self, n: int):
+        v = self.vehicle
+        key = (v.mass, v.arm_length, tuple(v.inertia), v.k, v.f_min, v.f_max, v.configuration,
+               self.const_yaw is None, self.const_yaw, self.limit, n)
+        if key not in _NLP_CACHE:
+            import casadi as ca
+
+            from .constraints import limits_at
+            from .solvers import make_ipopt
+
+            amp = ca.SX.sym("A")
+            p = ca.SX.sym("p", (9 if self.const_yaw is not None else 12) * n)
+            d2, d3, d4 = (ca.reshape(p[3 * n * i: 3 * n * (i + 1)], 3, n) for i in range(3))
+            yaw = self.const_yaw if self.const_yaw is not None else ca.reshape(p[9 * n:], 3, n)
+            lim = limits_at(self.vehicle, amp * d2, amp * d3, amp * d4, yaw)
+            g, lbg, ubg = lim.rows(self.vehicle, self.limit)
+            _NLP_CACHE[key] = (make_ipopt(amp, -amp, g, params=p, options=IPOPT_OPTIONS), lbg, ubg)
+        return _NLP_CACHE[key]
+
+    def params(self, prim: FourierPrimitive, t: np.ndarray) -> np.ndarray:
+        d = prim.derivatives(t, 4)  # (5, S, 3), unit amplitude, exact (eq. 2)
+        parts = [d[r].T.ravel(order="F") for r in (2, 3, 4)]
+        if self.const_yaw is None:
+            parts.append(self.yaw.derivatives(t, 2).ravel(order="F"))
+        return np.concatenate(parts)
+
+    def solve(self, prim: FourierPrimitive, t: np.ndarray, guess: float, cap: float):
+        from .solvers import solve_ipopt
+
+        solver, lbg, ubg = self.nlp(t.size)
+        self.solves += 1
+        return solve_ipopt(solver, x0=[min(max(guess, 0.0), cap)], lbx=[0.0], ubx=[cap], lbg=lbg,
+                           ubg=ubg, p=self.params(prim, t))
+
+    # the screen: sampled margins of many amplitudes at once, through the one copy of the physics
+    def screen(self, prim: FourierPrimitive, amplitudes: np.ndarray, t: np.ndarray | None = None):
+        """Classify each amplitude by sampled margins: +1 surely inside, -1 surely violated, 0 unsure.
+
+        Returns ``(thrust_class, motor_class)``, each (len(amplitudes),) int arrays.
+        """
+        if t is None:
+            t = _sample_times(prim, SCREEN_SAMPLES_PER_FEATURE, 2 * SCREEN_SAMPLES_PER_FEATURE, True)
+        amps = np.asarray(amplitudes, dtype=float)
+        n, s = amps.size, t.size
+        d = prim.derivatives(t, 4)
+        acc = tuple(Jet.from_derivatives([(amps[:, None] * d[2 + r][None, :, i]).ravel()
+                                          for r in range(3)]) for i in range(3))
+        if self.const_yaw is not None:
+            yaw_jet: Any = self.const_yaw
+        else:
+            yd = self.yaw.derivatives(t, 2)
+            yaw_jet = Jet.from_derivatives([np.broadcast_to(yd[r], (n, s)).ravel() for r in range(3)])
+        rb = rigid_body(acc, yaw_jet, self.vehicle, guard=lambda x: np.maximum(x, SINGULAR_EPS))
+        v = self.vehicle
+        f = np.broadcast_to(rb.thrust.c[0], (n * s,)).reshape(n, s)
+        cos_roll = np.broadcast_to(rb.cos_roll.c[0], (n * s,)).reshape(n, s)
+        unsure = (f.min(axis=1) < SCREEN_SINGULAR) | (cos_roll.min(axis=1) < SCREEN_SINGULAR)
+        thrust_rows = np.stack([v.thrust_max - f, f - v.thrust_min], axis=1)
+        m = np.stack([np.broadcast_to(mi.c[0], (n * s,)).reshape(n, s) for mi in rb.motors], axis=1)
+        motor_rows = np.concatenate([v.f_max - m, m - v.f_min], axis=1)
+        return self._classify(thrust_rows, unsure), self._classify(motor_rows, unsure)
+
+    @staticmethod
+    def _classify(rows: np.ndarray, unsure: np.ndarray) -> np.ndarray:
+        lowest = rows.min(axis=2)  # (n, R)
+        curvature = np.abs(np.diff(rows, 2, axis=2)).max(axis=2) if rows.shape[2] > 2 else np.inf
+        lower = lowest - SCREEN_SAFETY * curvature / 8.0
+        out = np.zeros(rows.shape[0], dtype=int)
+        out[np.all(lower > 0, axis=1)] = 1
+        out[np.any(lowest < 0, axis=1)] = -1  # a sample value is a true value: certain
+        out[unsure & (out == 1)] = 0
+        return out
+
+
+# -- the certified first boundary ---------------------------------------------------------------------
+@dataclasses.dataclass
+class _Bracket:
+    """A checked feasible amplitude ``lo`` and a checked infeasible ``hi`` above it, m."""
+
+    lo: float
+    hi: float
+    m_lo: float
+    m_hi: float
+    times: list[float]  # the checker's worst times, as fractions of the interval
+    report: FeasibilityReport | None = None  # the checker's report at ``lo``
+
+
+def _refine(pb: _Problem, prim: FourierPrimitive, br: _Bracket) -> _Bracket:
+    """Shrink ``[lo, hi]`` with the checker (Illinois regula falsi) until hi <= lo (1 + RTOL)."""
+    last = 0  # which end moved last: +1 lo, -1 hi (Illinois: halve the stale end's margin)
+    while br.hi > br.lo * (1.0 + RTOL_CERTIFY) and br.hi - br.lo > 1e-15:
+        if br.m_lo > 0 > br.m_hi:
+            x = br.lo + (br.hi - br.lo) * (br.m_lo / (br.m_lo - br.m_hi))
+        else:
+            x = 0.5 * (br.lo + br.hi)
+        # stay strictly inside, a tenth of the tolerance away from both ends
+        pad = 0.1 * RTOL_CERTIFY * br.lo
+        x = min(max(x, br.lo + pad), br.hi - pad) if br.hi - br.lo > 2 * pad else 0.5 * (br.lo + br.hi)
+        rep = pb.check(prim, x)
+        m = _margin(rep, pb.limit)
+        if _ok(rep, pb.limit):
+            br.lo, br.m_lo, br.report = x, max(m, 1e-300), rep
+            if last == 1:
+                br.m_hi *= 0.5
+            last = 1
+        else:
+            br.hi, br.m_hi = x, min(m, -1e-300)
+            br.times = (br.times + _worst_times(rep, prim, pb.limit))[-NLP_EXTRA_SAMPLES:]
+            if last == -1:
+                br.m_lo *= 0.5
+            last = -1
+    return br
+
+
+def _worst_times(rep: FeasibilityReport, prim: FourierPrimitive, limit: str) -> list[float]:
+    return [(b.time - prim.t0) / prim.duration for b in rep.bounds
+            if b.margin < 0 and (limit == "motors" or b.quantity == "thrust")
+            and (limit != "thrust_max" or b.bound == "max")]
+
+
+def _cap(prim: FourierPrimitive, vehicle: Vehicle) -> float:
+    """An amplitude above which the thrust surely exceeds 4 f_max: ||A a + g e3|| >= A |a| - g."""
+    t = _sample_times(prim, NLP_SAMPLES_PER_FEATURE, NLP_SAMPLES_PER_FEATURE, False)
+    peak = float(np.max(np.linalg.norm(prim.derivatives(t, 2)[2], axis=1)))
+    return math.inf if peak == 0.0 else 2.0 * (vehicle.thrust_max + G) / peak
+
+
+def _first_boundary(pb: _Problem, prim: FourierPrimitive, guess: float | None = None,
+                    seeds: Sequence[float] = (), cap: float | None = None) -> _Bracket:
+    """Certified bracket of the first boundary above zero of "A times ``prim``"."""
+    cap = _cap(prim, pb.vehicle) if cap is None else cap
+    if not math.isfinite(cap):
+        raise _Unbounded
+    uniform = _sample_times(prim, NLP_SAMPLES_PER_FEATURE, NLP_SAMPLES_PER_FEATURE, False)
+    extra = [float(s) for s in seeds][-NLP_EXTRA_SAMPLES:]
+    lo, m_lo, hi, m_hi = 0.0, math.nan, math.inf, math.nan
+    br: _Bracket | None = None
+    guess = 0.0 if guess is None else guess
+    for _ in range(MAX_ROUNDS):
+        slots = np.full(NLP_EXTRA_SAMPLES, uniform[0])
+        if extra:
+            slots[: len(extra)] = prim.t0 + prim.duration * np.asarray(extra[-NLP_EXTRA_SAMPLES:])
+        res = pb.solve(prim, np.concatenate([uniform, slots]), guess, cap)
+        if not res.status.ok:
+            break
+        a_s = float(res.x[0])
+        below, above = a_s * (1 - 0.45 * RTOL_CERTIFY), a_s * (1 + 0.45 * RTOL_CERTIFY)
+        rep = pb.check(prim, below)
+        if _ok(rep, pb.limit):
+            lo, m_lo = max(lo, below), _margin(rep, pb.limit)
+            rep_hi = pb.check(prim, above)
+            if not _ok(rep_hi, pb.limit):
+                br = _Bracket(below, above, m_lo, _margin(rep_hi, pb.limit), extra, rep)
+                break
+            # the solver stopped short (a local answer): search upwards with the checker
+            lo, m_lo = above, _margin(rep_hi, pb.limit)
+            break
+        if below < hi:
+            hi, m_hi = below, _margin(rep, pb.limit)
+        new = _worst_times(rep, prim, pb.limit)
+        extra = (extra + new)[-NLP_EXTRA_SAMPLES:]
+        guess = a_s
+    if br is None:
+        br = _bracket_by_search(pb, prim, lo, m_lo, hi, m_hi, cap, extra)
+    br = _refine(pb, prim, br)
+    return _first_below(pb, prim, br)
+
+
+def _bracket_by_search(pb: _Problem, prim: FourierPrimitive, lo: float, m_lo: float, hi: float,
+                       m_hi: float, cap: float, times: list[float]) -> _Bracket:
+    """Fallback when the NLP did not close the loop: grow from ``lo`` with the checker."""
+    if math.isnan(m_lo):
+        m_lo = _margin(pb.check(prim, lo), pb.limit)
+    if not math.isfinite(hi):
+        step = max(lo, cap * 1e-3)
+        x = lo + step
+        while True:
+            rep = pb.check(prim, min(x, cap))
+            if not _ok(rep, pb.limit):
+                hi, m_hi = min(x, cap), _margin(rep, pb.limit)
+                break
+            if x >= cap:
+                raise SolverFailed(f"no infeasible amplitude found below the thrust cap {cap:g} m")
+            lo, m_lo = x, _margin(rep, pb.limit)
+            step *= GROW
+            x = lo + step
+    return _Bracket(lo, hi, m_lo, m_hi, times)
+
+
+def _first_below(pb: _Problem, prim: FourierPrimitive, br: _Bracket) -> _Bracket:
+    """Make sure no amplitude in (0, lo) is infeasible: screen a grid, check the unsure points."""
+    grid = br.lo * np.arange(1, SCAN_AMPLITUDES) / SCAN_AMPLITUDES
+    tc, mc = pb.screen(prim, grid)
+    cls = tc if pb.limit == "thrust" else np.minimum(tc, mc)
+    for i in range(grid.size):
+        if cls[i] == 1:
+            continue
+        rep = None
+        if cls[i] == 0:
+            rep = pb.check(prim, grid[i])
+            if _ok(rep, pb.limit):
+                continue
+        # grid[i] is infeasible: the first boundary lies below it
+        rep = rep or pb.check(prim, grid[i])
+        below = grid[i - 1] if i > 0 else 0.0
+        rep_lo = pb.check(prim, below)
+        if not _ok(rep_lo, pb.limit):  # unsure cell screened wrongly: start from zero
+            below, rep_lo = 0.0, pb.check(prim, 0.0)
+        inner = _Bracket(below, float(grid[i]), max(_margin(rep_lo, pb.limit), 0.0),
+                         _margin(rep, pb.limit), _worst_times(rep, prim, pb.limit), rep_lo)
+        return _first_below(pb, prim, _refine(pb, prim, inner))
+    return br
+
+
+class _Unbounded(Exception):
+    """The shape has no acceleration: every amplitude is flown like hover."""
+
+
+def _hover_ok(pb: _Problem, prim: FourierPrimitive) -> None:
+    rep = pb.check(prim, 0.0)
+    if not _ok(rep, pb.limit):
+        raise InvalidInput("yaw", pb.yaw, "a yaw the vehicle can follow while hovering (amplitude 0 "
+                           f"is infeasible: {rep.binding.describe()})")
+
+
+def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float | None = None,
+                  limit: str = "motors", yaw: Any = 0.0) -> float:
+    """The largest amplitude A such that "A times ``shape``" is feasible for every A' in [0, A].
+
+    Parameters
+    ----------
+    shape : FourierPrimitive
+        The unit shape: A multiplies every a_k, b_k (k >= 1) and keeps a0 (eq. 2).
+    vehicle : Vehicle or str
+        A vehicle or a preset name.
+    omega : float, optional
+        rad/s; replaces the shape's omega (the number of periods of its interval is kept).
+    limit : {"motors", "thrust"}
+        "motors": the single-rotor limits, eq. (12) (they include the thrust); "thrust": the
+        collective-thrust test, eq. (18), alone.
+    yaw : float or FourierYaw
+        Euler yaw alpha, rad (the paper's alpha = 0); a FourierYaw is a function of time and is not
+        retimed with omega.
+
+    Returns
+    -------
+    float
+        A in the units of the shape's coefficients times m (for a unit shape, m). Certified: the
+        checker accepts A and rejects A (1 + RTOL_CERTIFY). ``inf`` if the shape has no acceleration.
+
+    Notes
+    -----
+    The feasible amplitudes of a general shape need not form one interval; this returns the first
+    boundary above zero (later feasible islands are ignored; :func:`feasibility_map` shows them).
+    IPOPT maximises A subject to (12)-(13) sampled at ``NLP_SAMPLES_PER_FEATURE`` times per feature;
+    sampling alone overestimates (PHYSICS.md: ~1.6 % for side-to-side at 8 rad/s with 64 samples),
+    so the checker's worst times are added and the NLP re-solved until the checker agrees.
+    """
+    prim = _shape_at(shape, omega)
+    pb = _Problem(_vehicle(vehicle), yaw, _limit(limit))
+    _hover_ok(pb, prim)
+    try:
+        return _first_boundary(pb, prim).lo
+    except _Unbounded:
+        return math.inf
+
+
+# -- the thrust limit as a second-order cone program ---------------------------------------------------
+def thrust_limit_convex(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float | None = None) -> float:
+    """The amplitude at which the collective thrust first reaches 4 f_max, by cvxpy/Clarabel.
+
+    For fixed omega, ``|| A s_ddot(t_j) + g e3 || <= f_max`` is a second-order cone constraint in
+    the coefficients (here in the single scale A), so the sampled problem is solved exactly; the
+    checker's worst times are then added until the checker agrees to RTOL_CERTIFY.
+
+    Returns
+    -------
+    float
+        A, m (inf if the shape has no acceleration). Certified for the upper thrust bound of
+        eq. (13)/(18) only (the lower bound 4 f_min is not convex; :func:`max_amplitude` with
+        ``limit="thrust"`` includes it). Equals eq. (22)/(32), ``sqrt(f_max^2 - g^2) / W^2``, for
+        side-to-side and circle.
+    """
+    import cvxpy as cp
+
+    from .solvers import cvxpy_status
+
+    prim = _shape_at(shape, omega)
+    v = _vehicle(vehicle)
+    if not math.isfinite(_cap(prim, v)):
+        return math.inf
+    uniform = _sample_times(prim, NLP_SAMPLES_PER_FEATURE, NLP_SAMPLES_PER_FEATURE, False)
+    n = uniform.size + NLP_EXTRA_SAMPLES
+    acc = cp.Parameter((3, n))
+    amp = cp.Variable(nonneg=True)
+    gravity = np.tile([[0.0], [0.0], [G]], (1, n))
+    problem = cp.Problem(cp.Maximize(amp), [cp.norm(amp * acc + gravity, 2, axis=0) <= v.thrust_max])
+    extra: list[float] = []
+    pb = _Problem(v, 0.0, "thrust_max")
+    lo, m_lo, hi, m_hi = 0.0, math.nan, math.inf, math.nan
+    for _ in range(MAX_ROUNDS):
+        slots = np.full(NLP_EXTRA_SAMPLES, uniform[0])
+        if extra:
+            slots[: len(extra)] = prim.t0 + prim.duration * np.asarray(extra)
+        acc.value = prim.derivatives(np.concatenate([uniform, slots]), 2)[2].T
+        problem.solve(solver=cp.CLARABEL, **CLARABEL_OPTIONS)
+        status = cvxpy_status(problem.status)
+        if not status.ok:
+            raise SolverFailed(f"Clarabel: thrust limit not solved ({problem.status}, mapped to "
+                               f"{status.value})")
+        a_s = float(amp.value)
+        below, above = a_s * (1 - 0.45 * RTOL_CERTIFY), a_s * (1 + 0.45 * RTOL_CERTIFY)
+        rep = pb.check(prim, below)
+        if _ok(rep, pb.limit):
+            lo, m_lo = below, _margin(rep, pb.limit)
+            rep = pb.check(prim, above)
+            if not _ok(rep, pb.limit):
+                hi, m_hi = above, _margin(rep, pb.limit)
+            else:  # the cone solver's own tolerance: finish with the checker
+                lo, m_lo = above, _margin(rep, pb.limit)
+            break
+        hi, m_hi = below, _margin(rep, pb.limit)
+        extra = (extra + _worst_times(rep, prim, pb.limit))[-NLP_EXTRA_SAMPLES:]
+    br = _bracket_by_search(pb, prim, lo, m_lo, hi, m_hi, _cap(prim, v), extra)
+    return _refine(pb, prim, br).lo
+
+
+# -- boundaries over omega -----------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Boundary:
+    """Certified feasibility boundaries of "A times shape" over a range of tempi (Figs. 4-6).
+
+    Attributes
+    ----------
+    omegas : (W,) array, rad/s
+    thrust_limit : (W,) array, m
+        First amplitude at which the collective-thrust test, eq. (18), fails (the dark gray edge).
+    motor_limit : (W,) array, m
+        First amplitude at which a single-rotor limit, eq. (12), fails (the light gray edge);
+        never above ``thrust_limit``.
+    """
+
+    omegas: np.ndarray
+    thrust_limit: np.ndarray
+    motor_limit: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("omegas", "thrust_limit", "motor_limit"):
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.ndim != 1 or arr.shape != np.shape(self.omegas):
+                raise InvalidInput(f"Boundary.{name}", getattr(self, name),
+                                   f"a 1-D array of the length of omegas ({np.size(self.omegas)})")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k).tolist() for k in ("omegas", "thrust_limit", "motor_limit")}
+
+
+def _scales_with_omega(prim: FourierPrimitive) -> bool:
+    """Thrust depends on A W^2 alone when the phase interval does not move with W."""
+    periods = prim.duration / prim.period
+    return prim.t0 == 0.0 or abs(periods - round(periods)) < 1e-12
+
+
+def _thrust_curve(pb: _Problem, shape: FourierPrimitive, omegas: np.ndarray) -> np.ndarray:
+    """Eq. (18) boundary at each omega; s_ddot = A W^2 (unit shape at W = 1), so A W^2 is constant."""
+    if _scales_with_omega(shape):
+        w_ref = float(omegas[np.argmin(np.abs(omegas - shape.omega))])
+        try:
+            u = _first_boundary(pb, shape.with_omega(w_ref)).lo * w_ref**2
+        except _Unbounded:
+            return np.full(omegas.size, np.inf)
+        # round down by one ulp-sized relative step so every point stays on the certified side
+        return u / omegas**2 * (1 - 1e-12)
+    out = np.empty(omegas.size)
+    for i, w in enumerate(omegas):
+        try:
+            out[i] = _first_boundary(pb, shape.with_omega(float(w))).lo
+        except _Unbounded:
+            out[i] = np.inf
+    return out
+
+
+def _continuation_seeds(br: _Bracket, prim: FourierPrimitive, frac_prev: np.ndarray | None,
+                        w_prev: float | None, w: float, omegas: np.ndarray, order: np.ndarray,
+                        done: int) -> tuple[list[float], np.ndarray | None]:
+    """Sample times for the next omega: where each of the ten bounds was tightest here, and where
+    it will be, extrapolated linearly from the last two omegas (bounds matched by index)."""
+    if br.report is None:
+        return list(br.times[-NLP_EXTRA_SAMPLES:]), None
+    frac = np.array([(b.time - prim.t0) / prim.duration for b in br.report.bounds])
+    seeds = list(frac)
+    if frac_prev is not None and w_prev is not None and done < omegas.size and w != w_prev:
+        w_next = float(omegas[order[done]])
+        step = (frac - frac_prev + 0.5) % 1.0 - 0.5  # shortest way round the period
+        seeds += list((frac + step * (w_next - w) / (w - w_prev)) % 1.0)
+    return seeds[:NLP_EXTRA_SAMPLES], frac
+
+
+def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any, yaw: Any = 0.0,
+                   progress: Callable[[int, int], None] | None = None) -> Boundary:
+    """Thrust and single-rotor boundaries of "A times ``shape``" at each omega, by continuation.
+
+    Parameters
+    ----------
+    shape : FourierPrimitive
+    vehicle : Vehicle or str
+    omegas : (W,) array_like, rad/s, > 0
+    yaw : float or FourierYaw
+    progress : callable, optional
+        ``progress(done, total)`` after each omega.
+
+    Returns
+    -------
+    Boundary
+
+    Notes
+    -----
+    One NLP is built and solved at every omega from the neighbour's answer, with the neighbour's
+    worst times among its samples; each point is certified by the checker (see
+    :func:`max_amplitude`). The thrust curve is ``u / W^2`` with u certified once (eqs. 17-18
+    depend on the path only through s_ddot = A W^2 x shape'' (W t)), when the interval starts at 0
+    or spans whole periods.
+    """
+    omegas = _grid("omegas", omegas, positive=True)
+    v = _vehicle(vehicle)
+    progress = _progress(progress)
+    if not isinstance(shape, FourierPrimitive):
+        raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
+    motors = _Problem(v, yaw, "motors")
+    _hover_ok(motors, shape)
+    thrust = _thrust_curve(_Problem(v, yaw, "thrust"), shape, omegas)
+    order = np.argsort(omegas)
+    motor = np.empty(omegas.size)
+    guess: float | None = None
+    seeds: list[float] = []
+    w_prev = None
+    frac_prev: np.ndarray | None = None
+    for done, i in enumerate(order, start=1):
+        w = float(omegas[i])
+        prim = shape.with_omega(w)
+        try:
+            cap = thrust[i] * (1 + 1e-3) if math.isfinite(thrust[i]) and _scales_with_omega(shape) else None
+            g0 = None if guess is None else guess * (w_prev / w) ** 2
+            br = _first_boundary(motors, prim, g0, seeds, cap)
+            motor[i] = min(br.lo, thrust[i])
+            seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done)
+            guess, w_prev = br.lo, w
+        except _Unbounded:
+            motor[i] = np.inf
+        if progress is not None:
+            progress(done, omegas.size)
+    return Boundary(omegas=omegas, thrust_limit=thrust, motor_limit=motor)
+
+
+# -- the map ---------------------------------------------------------------------------------------------
+def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes: Any, omegas: Any,
+                    yaw: Any = 0.0, progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+    """Feasibility of "A times ``shape``" on a grid: what Figs. 4-6 shade.
+
+    Parameters
+    ----------
+    shape : FourierPrimitive
+    vehicle : Vehicle or str
+    amplitudes : (M,) array_like, m, >= 0
+    omegas : (W,) array_like, rad/s, > 0
+    yaw : float or FourierYaw
+    progress : callable, optional
+        ``progress(done, total)`` after each omega column.
+
+    Returns
+    -------
+    (M, W) int array
+        0 feasible; 1 infeasible by single rotors only (eq. 12; light gray); 2 infeasible by
+        collective thrust (eq. 18; dark gray). A cell is what :func:`quadopt.check` says of it:
+        2 if not ``thrust_feasible``, else 1 if not ``feasible`` (a singular attitude counts as 1).
+
+    Notes
+    -----
+    The feasible amplitudes need not form one interval, so no boundary is assumed: amplitudes
+    beyond the certified thrust limit of the convex program are dark gray (the upper thrust bound
+    is convex in A); every other cell is screened with sampled margins of all its amplitudes at once
+    (a negative sample is a certain violation; a margin larger than the sampling-error bound is a
+    certain pass) and the checker decides the cells in between.
+    """
+    amps = _grid("amplitudes", amplitudes, positive=False)
+    omegas = _grid("omegas", omegas, positive=True)
+    v = _vehicle(vehicle)
+    progress = _progress(progress)
+    if not isinstance(shape, FourierPrimitive):
+        raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
+    pb = _Problem(v, yaw, "motors")
+    out = np.empty((amps.size, omegas.size), dtype=int)
+    u_max = math.inf
+    if _scales_with_omega(shape):
+        # above this A W^2 the thrust exceeds 4 f_max for sure (convex in A, checker-rejected)
+        u_max = thrust_limit_convex(shape, v) * shape.omega**2 * (1 + 2 * RTOL_CERTIFY)
+    for j, w in enumerate(omegas):
+        prim = shape.with_omega(float(w))
+        col = np.full(amps.size, 2)
+        live = np.flatnonzero(amps * w**2 <= u_max)
+        if live.size:
+            tc, mc = pb.screen(prim, amps[live])
+            cls = np.where(tc == -1, 2, np.where(mc == -1, 1, 0))
+            for k in np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0))):
+                rep = pb.check(prim, float(amps[live[k]]))
+                cls[k] = 2 if not rep.thrust_feasible else (0 if rep.feasible else 1)
+            col[live] = cls
+        out[:, j] = col
+        if progress is not None:
+            progress(j + 1, omegas.size)
+    return out
