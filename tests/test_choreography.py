@@ -274,3 +274,20 @@ def test_shipped_show_is_feasible_as_is():
     rep = run_show(problem)
     assert rep.feasible, str(rep)
     assert rep.choreography.bpm == 120 and len(rep.choreography.segments) == 3
+
+
+def test_show_figure_marks_every_boundary(tmp_path):
+    from quadopt.plot.figures import save_figure
+    from quadopt.plot.show import plot_show, plot_show_report
+
+    show = _show(amplitudes=(2.5, 0.8, 1.2))
+    rep = run_show(show, FMA)
+    ax = plot_show(rep)
+    boundaries = {round(float(line.get_xdata()[0]), 9) for line in ax.lines
+                  if len(line.get_xdata()) == 2 and line.get_xdata()[0] == line.get_xdata()[1]}
+    assert {round(t, 9) for t in show.segment_boundaries()} <= boundaries
+    assert "INFEASIBLE" in ax.get_title()
+    beats = ax.xaxis.get_minor_locator().tick_values(0, show.duration)  # beats on the minor ticks
+    assert np.allclose(beats, show.beat_time(np.arange(show.n_beats + 1)), atol=BEAT_ATOL)
+    fig = plot_show_report(show, FMA, title="demo")
+    assert save_figure(fig, tmp_path / "show.png").stat().st_size > 0

@@ -812,8 +812,7 @@ A show is a list of segments at one tempo; quadopt inserts transitions smooth th
     yaw = 0.0                      # constant Euler yaw, rad (optional, default 0)
     lead_in_beats = 4              # optional: rise from hover at the start point (default 0)
     lead_out_beats = 4             # optional: settle back to hover at the end (default 0)
-    repair = false                 # optional: repair infeasible segments in place, tempo fixed
-    margin = 0.0                   # optional: slack kept from the rotor limits by repair, m/s^2
+    t0 = 0.0                       # optional: show start time, s
 
     [[show.segments]]
     name = "sway"                  # optional
@@ -829,18 +828,19 @@ A show is a list of segments at one tempo; quadopt inserts transitions smooth th
     beats = 8
     beats_per_period = 4
     [show.segments.primitive]      # ... or Fourier coefficients (eq. 2), as in a check problem
-    a0 = [0, 0, 2]
+    a0 = [0, 0, 2]                 # (or builder = "circle", radius = 0.5: quadopt.problem's builders)
     a = [[0.5, 0, 0]]
     b = [[0, 0.5, 0]]
 
 Every length must come to a whole number of beats, so segments start on beats. The tempo sets
 each primitive's frequency, omega = 2 pi (bpm/60) / beats_per_period; a primitive table may
-give ``omega`` only if it agrees (or leave out ``beats_per_period`` to keep it). Unknown keys are
-errors.
+give ``omega`` (or ``period``) only if it agrees, or leave out ``beats_per_period`` to keep the
+primitive's own. ``t0`` and ``duration`` are not allowed in a segment's primitive (the beat grid
+places it). Unknown keys are errors. Repair is a run option: ``quadopt show FILE --repair``.
 '''
 
 _SHOW_KEYS = {"name", "bpm", "transition_beats", "yaw", "lead_in_beats", "lead_out_beats", "segments",
-              "repair", "margin", "t0"}
+              "t0"}
 _SEGMENT_KEYS = {"name", "beats_per_period", "periods", "beats", "seconds", "primitive"}
 #: Relative tolerance for a primitive table's omega against the tempo's.
 OMEGA_RTOL = 1e-9
