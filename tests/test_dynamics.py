@@ -99,7 +99,8 @@ def euler_zyx(r):
 
 
 # -- strategies: primitives a quadrotor can fly, away from free fall --------------------------------
-coef = st.floats(-1.0, 1.0, allow_nan=False)
+# (tiny non-zero coefficients only exercise floating-point underflow)
+coef = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False).map(lambda x: 0.0 if abs(x) < 1e-100 else x)
 
 
 @st.composite

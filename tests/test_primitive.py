@@ -40,7 +40,9 @@ RTOL_EXACT = 1e-12
 MAX_ORDER = 6
 
 # -- strategies --------------------------------------------------------------------------------
-coef = st.floats(-2.0, 2.0, allow_nan=False, allow_infinity=False)
+# subnormal coefficients only test the arithmetic of denormals, not the primitive
+coef = st.floats(-2.0, 2.0, allow_nan=False, allow_infinity=False, allow_subnormal=False).map(
+    lambda x: 0.0 if abs(x) < 1e-100 else x)  # and near-underflow ones, whose differences underflow
 omegas = st.floats(0.2, 6.0)
 
 
