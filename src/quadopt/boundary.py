@@ -64,8 +64,9 @@ SCAN_AMPLITUDES = 16
 #: ~13 to ~6 iterations on Figs. 4-6.
 IPOPT_OPTIONS: dict[str, Any] = {"ipopt.mu_strategy": "adaptive", "ipopt.mu_init": 1e-4,
                                  "ipopt.warm_start_init_point": "yes"}
-#: Clarabel tolerances: tight, so that the checker's bracketing has little left to do.
-CLARABEL_OPTIONS: dict[str, Any] = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
+#: Clarabel tolerances: tighter than its 1e-8 defaults so the checker has little left to do (1e-10
+#: ends "optimal_inaccurate" on these problems).
+CLARABEL_OPTIONS: dict[str, Any] = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
 #: Continuation seeds: the neighbour's worst times and these offsets (fractions of the interval)
 #: around them, so that the shifted minimum at the next omega is already among the samples.
 SEED_OFFSETS = (-2e-3, 2e-3)
