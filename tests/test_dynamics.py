@@ -303,12 +303,13 @@ def test_body_rates_are_vee_RT_Rdot_and_w_dot_their_derivative(p, yaw, u):
 
 
 # -- forward simulation ---------------------------------------------------------------------------
-def simulate(p, vehicle, yaw, n_eval=33):
+def simulate(p, vehicle, yaw, n_eval=33, perturb=None):
     """Fly the rigid body open loop over one duration of ``p`` from its initial nominal state.
 
     State: position, velocity, R (row-major 9), w. Translation by eq. (7) with f = sum f_i (eq. 8);
     rotation by R_dot = R [w]x and I w_dot = tau - w x I w (eq. 11), tau from the rotor forces by
     the rotor geometry. Only the rotor forces come from quadopt (the inputs being tested).
+    ``perturb`` (4,) m/s^2 is added to them, to show that the reference notices a wrong input.
     """
     inertia = np.asarray(vehicle.inertia, dtype=float)
     t0 = p.t0
@@ -318,6 +319,8 @@ def simulate(p, vehicle, yaw, n_eval=33):
 
     def rhs(t, x):
         f = nominal_inputs(p, vehicle, [t], yaw=yaw).motor_forces[0]
+        if perturb is not None:
+            f = f + perturb
         r = x[6:15].reshape(3, 3)
         w = x[15:18]
         acc = r[:, 2] * np.sum(f) - np.array([0.0, 0.0, G])
@@ -355,6 +358,15 @@ def test_forward_simulation_paper_primitives(p, yaw):
     t, x = simulate(p, FMA, yaw)
     err = np.max(np.abs(x[:, :3] - p.derivative(t, 0)))
     assert err <= ATOL_FLOWN_POSITION, f"flown position off by {err:.3g} m"
+
+
+def test_forward_simulation_notices_a_small_error_in_the_rotor_forces():
+    """The reference is not vacuous: a pitch-torque error of 1e-4 m/s^2 on rotors 1 and 3 moves the
+    flown path by far more than ATOL_FLOWN_POSITION over Fig. 1's 10 s (open loop, the attitude
+    error integrates twice into position)."""
+    p = figure1()
+    t, x = simulate(p, FMA, 0.0, perturb=np.array([1e-4, 0.0, -1e-4, 0.0]))
+    assert np.max(np.abs(x[:, :3] - p.derivative(t, 0))) > 1e3 * ATOL_FLOWN_POSITION
 
 
 # -- numeric jets vs the CasADi function ------------------------------------------------------------
