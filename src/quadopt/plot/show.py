@@ -15,12 +15,14 @@ from ..choreography import Choreography, ShowReport, run_show
 from ..errors import InvalidInput
 from ..vehicle import Vehicle
 from .figures import _mark, new_figure, plot_path, plot_rotor_forces
-from .style import BINDING_COLOR, INTENT_COLOR, REPAIR_COLOR, style_context
+from .style import BINDING_COLOR, INTENT_COLOR, style_context
 
 __all__ = ["plot_show", "plot_show_path", "plot_show_report"]
 
 #: Display samples per second of show for the force curves (verdicts come from the checker).
 SHOW_SAMPLES_PER_SECOND = 200
+#: Segment colours in the 3-D view (Okabe-Ito, after the rotor colours); transitions stay gray.
+SEGMENT_COLORS = ("#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#D55E00")
 #: Transitions are shaded in this gray behind the force curves.
 TRANSITION_SHADE = "0.90"
 
@@ -86,7 +88,7 @@ def plot_show(show: Any, vehicle: Vehicle | None = None, ax: Any = None, *, titl
 
 
 def plot_show_path(show: Any, ax: Any = None, *, title: str | None = None):
-    """The show's path in 3-D: segments in colour, transitions in gray.
+    """The show's path in 3-D: segments in colour, transitions (and lead-in/out) in gray.
 
     Parameters
     ----------
@@ -101,12 +103,18 @@ def plot_show_path(show: Any, ax: Any = None, *, title: str | None = None):
         raise InvalidInput("show", show, "a Choreography or a ShowReport")
     if ax is None:
         ax = new_figure((5.4, 4.6)).add_subplot(projection="3d")
-    for it in chor.items():
-        seg = it.kind == "segment"
-        plot_path(it.trajectory, ax, color=REPAIR_COLOR if seg else INTENT_COLOR,
-                  arrows=2 if seg else 0, label=it.name if seg else None)
-    if title:
-        with style_context():
+    # the whole show in gray (start marker, axes, equal scale), then the segments over it
+    traj = chor.trajectory()
+    plot_path(traj, ax, color=INTENT_COLOR, arrows=0,
+              samples=int(np.clip(chor.duration * SHOW_SAMPLES_PER_SECOND, 400, 20000)))
+    with style_context():
+        for k, it in enumerate(i for i in chor.items() if i.kind == "segment"):
+            t = np.linspace(it.t0, it.t_end, max(200, int(it.trajectory.duration * SHOW_SAMPLES_PER_SECOND)))
+            p = it.trajectory.derivatives(t, 0)[0]
+            ax.plot(p[:, 0], p[:, 1], p[:, 2], color=SEGMENT_COLORS[k % len(SEGMENT_COLORS)], lw=1.8,
+                    label=it.name)
+        ax.legend(loc="upper left", fontsize=8)
+        if title:
             ax.set_title(title)
     return ax
 
@@ -121,6 +129,7 @@ def plot_show_report(show: Any, vehicle: Vehicle | None = None, *, title: str | 
     rep = _report_of(show, vehicle)
     with style_context():
         fig = new_figure((12.0, 4.2))
+        fig.get_layout_engine().set(wspace=0.12)  # room for the 3-D z label, which layout ignores
         grid = fig.add_gridspec(1, 2, width_ratios=(1.0, 2.2))
         plot_show_path(rep, fig.add_subplot(grid[0, 0], projection="3d"))
         plot_show(rep, ax=fig.add_subplot(grid[0, 1]))
