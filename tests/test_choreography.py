@@ -291,3 +291,24 @@ def test_show_figure_marks_every_boundary(tmp_path):
     assert np.allclose(beats, show.beat_time(np.arange(show.n_beats + 1)), atol=BEAT_ATOL)
     fig = plot_show_report(show, FMA, title="demo")
     assert save_figure(fig, tmp_path / "show.png").stat().st_size > 0
+
+
+def test_short_transitions_are_lengthened_until_certified():
+    from quadopt.choreography import lengthen_transitions
+
+    show = _show(transition_beats=1)
+    before = run_show(show, FMA)
+    bad = [r.item.index for r in before.transitions() if not r.feasible]
+    assert bad  # one beat is too abrupt for these joins
+    longer, beats = lengthen_transitions(show, FMA, max_beats=12)
+    after = run_show(longer, FMA)
+    assert after.feasible, str(after)
+    for i in bad:
+        assert beats[i] is not None and beats[i] > 1
+        # the shortest feasible length: one beat less still fails
+        it = [t for t in longer.items() if t.kind == "transition" and t.index == i][0]
+        shorter = transition(it.trajectory.derivatives(it.t0, 4)[:, 0],
+                             it.trajectory.derivatives(it.t_end, 4)[:, 0], it.t0,
+                             (beats[i] - 1) * longer.beat)
+        assert not check(shorter, FMA).feasible
+    assert all(r.item.beat == round(r.item.t0 / longer.beat) for r in after.items)

@@ -35,7 +35,7 @@ from .vehicle import Vehicle
 
 __all__ = [
     "PolynomialPiece", "PiecewiseTrajectory", "Segment", "Choreography", "ShowItem", "ItemReport",
-    "ShowReport", "SegmentRepair", "transition", "hermite_piece", "repair_segments", "run_show", "load_show",
+    "ShowReport", "SegmentRepair", "transition", "hermite_piece", "lengthen_transitions", "repair_segments", "run_show", "load_show",
     "SHOW_TABLE_DOC",
 ]
 
@@ -745,6 +745,39 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
             segments[it.index] = seg.with_primitive(
                 FourierPrimitive(p.omega, p.a0, p.a, p.b))
     return choreography.with_segments(segments), tuple(done)
+
+
+def lengthen_transitions(choreography: Choreography, vehicle: Vehicle, *, max_beats: int = 16,
+                         ) -> tuple[Choreography, tuple[int | None, ...]]:
+    """Give each infeasible transition more beats until the checker accepts it.
+
+    Transition i is rebuilt with ``transition_beats[i] + 1, + 2, ...`` up to ``max_beats`` beats
+    (its end states do not change, so the other parts are untouched) and certified on its own
+    with :func:`quadopt.check`.
+
+    Returns
+    -------
+    (Choreography, tuple)
+        The new show, and per join the beats now used (None where no length up to ``max_beats``
+        is feasible; that join keeps its old length).
+    """
+    if isinstance(max_beats, bool) or int(max_beats) != max_beats or max_beats < 1:
+        raise InvalidInput("max_beats", max_beats, "an integer >= 1")
+    beats = list(choreography.transition_beats)
+    found: list[int | None] = list(beats)
+    by_join = {it.index: it for it in choreography.items() if it.kind == "transition"}
+    for i, it in sorted(by_join.items()):
+        if check(it.trajectory, vehicle, choreography.yaw).feasible:
+            continue
+        start = it.trajectory.derivatives(it.t0, TRANSITION_ORDER)[:, 0]
+        end = it.trajectory.derivatives(it.t_end, TRANSITION_ORDER)[:, 0]
+        found[i] = None
+        for n in range(beats[i] + 1, int(max_beats) + 1):
+            trial = transition(start, end, it.t0, n * choreography.beat)
+            if check(trial, vehicle, choreography.yaw).feasible:
+                found[i] = beats[i] = n
+                break
+    return dataclasses.replace(choreography, transition_beats=tuple(beats)), tuple(found)
 
 
 def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, repair: bool = False,
