@@ -263,6 +263,17 @@ def test_load_show_errors_name_the_key_path():
     t["segments"][0]["primitive"]["radius"] = 1.0
     with pytest.raises(ProblemFileError, match=r"segments\[0\]\.primitive\.radius.*unknown parameter"):
         load_show(t, "x.toml")
+    t = _table(transition_beats=0)
+    with pytest.raises(ProblemFileError, match=r"show\.transition_beats.*do not meet through snap"):
+        load_show(t, "x.toml")
+    t = _table()
+    t["segments"][0]["tempo"] = 3
+    with pytest.raises(ProblemFileError, match=r"show\.segments\[0\]\.tempo.*unknown key"):
+        load_show(t, "x.toml")
+    t = _table()
+    t["segments"][1]["primitive"]["duration"] = 3
+    with pytest.raises(ProblemFileError, match=r"segments\[1\]\.primitive\.duration"):
+        load_show(t, "x.toml")
     t = _table()
     del t["bpm"]
     with pytest.raises(ProblemFileError, match=r"show\.bpm"):

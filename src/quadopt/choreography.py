@@ -946,7 +946,9 @@ def load_show(table: dict, source: str, key: str = "show") -> Choreography:
     kwargs = {k: table[k] for k in ("transition_beats", "yaw", "lead_in_beats", "lead_out_beats", "t0")
               if k in table}
     try:
-        return Choreography(tuple(segments), bpm, name=str(table.get("name", "show")), **kwargs)
+        chor = Choreography(tuple(segments), bpm, name=str(table.get("name", "show")), **kwargs)
+        chor.items()  # build the transitions now: a join that cannot be made is a file error
+        return chor
     except InvalidInput as e:
         field = e.field.split(".", 1)[-1].split("[", 1)[0]
         sub = field if field in table else ""
