@@ -81,7 +81,8 @@ def test_every_shipped_file_end_to_end(capsys, tmp_path, path):
         beyond = a * w**2 > THRUST_BOUND * (1 + 1e-9)
         assert np.all(fmap[beyond] == 2)
         assert np.all(fmap[0] == 0)
-        rows = list(csv.reader((tmp_path / "out.csv").open()))
+        with (tmp_path / "out.csv").open(newline="") as fh:
+            rows = list(csv.reader(fh))
         assert rows[0] == ["amplitude_m", "omega_rad_s", "class"] and len(rows) == fmap.size + 1
     if task == "boundary":
         w = np.array(doc["omegas"])

@@ -7,21 +7,10 @@ Every function returns matplotlib objects made without pyplot; save them with :f
 
 from .figures import *  # noqa: F401,F403
 from .figures import __all__ as _figures_all
+from .maps import *  # noqa: F401,F403
+from .maps import __all__ as _maps_all
+from .show import *  # noqa: F401,F403
+from .show import __all__ as _show_all
 from .style import style_context  # noqa: F401
 
-__all__ = list(_figures_all) + ["style_context"]
-
-# The feasibility maps (boundary issue) and the show figures (choreography issue) are written by
-# other modules of this package; until they land, their names are simply absent.
-try:
-    from .maps import *  # noqa: F401,F403
-    from .maps import __all__ as _maps_all
-    __all__ += list(_maps_all)
-except ImportError:
-    pass
-try:
-    from .show import *  # noqa: F401,F403
-    from .show import __all__ as _show_all
-    __all__ += list(_show_all)
-except ImportError:
-    pass
+__all__ = list(_figures_all) + list(_maps_all) + list(_show_all) + ["style_context"]
