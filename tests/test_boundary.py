@@ -237,3 +237,37 @@ def test_bad_grids_and_shapes_raise(fma):
 def test_preset_name_is_accepted():
     assert q.max_amplitude(q.side_to_side(1.0, 8.0), "fma2011") == pytest.approx(
         q.max_amplitude(q.side_to_side(1.0, 8.0), q.Vehicle.preset("fma2011")), rel=RTOL_ACCEPT)
+
+
+FIGURE_FILES = ["fig4_side_to_side.toml", "fig5_circle.toml", "fig6_circle_k_inf.toml"]
+PROBLEMS = __import__("pathlib").Path(__file__).resolve().parent.parent / "problems"
+#: Coarsening of the figure files' grids in the cell-by-cell test (every 4th amplitude and omega).
+FIGURE_GRID_STRIDE = 4
+
+
+@pytest.mark.parametrize("name", FIGURE_FILES)
+def test_figure_problem_files_map_agrees_with_checker_and_renders(name, tmp_path):
+    from quadopt.plot.maps import plot_feasibility_map
+
+    p = q.load_problem(PROBLEMS / name)
+    amps = p.options.amplitudes[::FIGURE_GRID_STRIDE]
+    omegas = p.options.omegas[::FIGURE_GRID_STRIDE]
+    fmap = q.feasibility_map(p.primitive, p.vehicle, amps, omegas, yaw=p.yaw)
+    ref = np.array([[checker_category(p.primitive.with_omega(w), p.vehicle, a, p.yaw) for w in omegas]
+                    for a in amps])
+    np.testing.assert_array_equal(fmap, ref)
+    b = q.trace_boundary(p.primitive, p.vehicle, omegas, yaw=p.yaw)
+    ax = plot_feasibility_map(amps, omegas, fmap, b, title=p.title)
+    assert ax.get_xlabel().startswith("frequency") and ax.get_ylabel().startswith("amplitude")
+    out = tmp_path / "fig.png"
+    ax.figure.savefig(out)
+    assert out.stat().st_size > 0
+
+
+def test_plot_feasibility_map_rejects_a_wrong_shape():
+    from quadopt.plot.maps import plot_feasibility_map
+
+    with pytest.raises(InvalidInput, match="fmap"):
+        plot_feasibility_map([0.0, 1.0], [1.0, 2.0, 3.0], np.zeros((3, 2), dtype=int))
+    with pytest.raises(InvalidInput, match="fmap"):
+        plot_feasibility_map([0.0, 1.0], [1.0], np.full((2, 1), 5))
