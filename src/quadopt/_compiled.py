@@ -86,7 +86,7 @@ def _source(orders: tuple[int, ...]) -> str:
         acc = tuple(Jet.from_derivatives([d[3 * k + i] for k in range(order + 1)]) for i in range(3))
         yaw = Jet.from_derivatives([y[k] for k in range(order + 1)])
         rb = rigid_body(acc, yaw, _SymbolicVehicle(p),  # type: ignore[arg-type]
-                        guard=lambda x: ca.fmax(x, SINGULAR_EPS))
+                        guard=lambda x: ca.fmax(x, SINGULAR_EPS**2))
         outs = []
         for k in range(order - 1):
             fk = math.factorial(k)
@@ -170,3 +170,11 @@ def kernel(order: int) -> _Kernel | None:
 def vehicle_params(vehicle) -> np.ndarray:
     return np.concatenate([np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
                            np.asarray(vehicle.mixer, dtype=float).ravel()])
+
+
+def acceleration_derivatives(trajectory, t: np.ndarray, order: int) -> np.ndarray:
+    """Derivatives 2..order+2 of the position, (T, 3 (order + 1)), in the kernel's input layout."""
+    if hasattr(trajectory, "derivatives_flat"):
+        return trajectory.derivatives_flat(t, 2, order + 2)
+    d = trajectory.derivatives(t, order + 2)[2:]
+    return d.transpose(1, 0, 2).reshape(t.size, -1)

@@ -34,14 +34,16 @@ HERMITE_RTOL = 1e-4
 MAX_SPLITS = 48
 #: Cells per margin refined by Newton's method (the worst by their Hermite estimate).
 CANDIDATES_PER_MARGIN = 4
-#: Newton iterations on each candidate; the convergence is quadratic from the Hermite estimate,
-#: which is within ~1e-4 of a cell width of the minimiser on the default grid.
-NEWTON_ITERATIONS = 3
+#: Newton iterations at most on each candidate (it stops early when the steps vanish): the
+#: convergence is quadratic at a simple minimum; at a degenerate touch (a squared monitor that is
+#: quartic in time) it is linear, hence the allowance.
+NEWTON_ITERATIONS = 8
 #: Newton stops when every step is below this fraction of the interval: the margin error is then
 #: about m'' (NEWTON_TOL T)^2 / 2, far below 1e-9 m/s^2.
 NEWTON_TOL = 1e-10
-#: A point is singular (attitude undefined) where thrust or cos(roll) falls below this.
-SINGULAR_LIMIT = 1e-6
+#: A point is singular (attitude undefined) where thrust (m/s^2) or cos(roll) falls below this:
+#: roll within 0.006 degrees of 90, or a thrust of 1e-4 m/s^2, is free fall or gimbal lock.
+SINGULAR_LIMIT = 1e-4
 
 _QUANTITIES = ("thrust", "rotor 1", "rotor 2", "rotor 3", "rotor 4")
 
@@ -181,15 +183,14 @@ def _signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, 
     """Margins (12, T) and their derivatives up to ``order - 2`` (list of (12, T) arrays).
 
     Rows 0-9 are the slack of the ten bounds (thrust max, min, rotor 1 max, min, ...), row 10 the
-    thrust itself and row 11 cos(roll) (the singularity monitors). The compiled evaluator of the
+    squared thrust and row 11 the squared cos(roll) (the singularity monitors). The compiled evaluator of the
     same physics is used when it is available, the numpy jets otherwise.
     """
     n = t.size
     kern = _compiled.kernel(order)
     if kern is not None:
-        d = trajectory.derivatives(t, order + 2)[2:]  # (K+1, T, 3): acceleration and up
-        raw = kern(d.transpose(1, 0, 2).reshape(n, -1), yaw.derivatives(t, order).T,
-                   _compiled.vehicle_params(vehicle)).T  # (6(K-1), T)
+        raw = kern(_compiled.acceleration_derivatives(trajectory, t, order),
+                   yaw.derivatives(t, order).T, _compiled.vehicle_params(vehicle)).T  # (6(K-1), T)
         per_order = [(raw[6 * k], raw[6 * k + 1: 6 * k + 5], raw[6 * k + 5]) for k in range(order - 1)]
     else:
         j = evaluate(trajectory, vehicle, t, yaw, order=order)
@@ -211,9 +212,16 @@ def _signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, 
         else:
             rows[0], rows[1] = -f, f
             rows[2:10:2], rows[3:10:2] = -motors, motors
-        rows[10] = f
-        rows[11] = cos_roll
         out.append(rows)
+    # The monitors are squared: |s_ddot + g e3| and cos(roll) are norms with a kink where the
+    # vector passes through zero, their squares are smooth, so Newton converges onto a zero.
+    for row, k_sig in ((10, 0), (11, 2)):
+        x = [po[k_sig] for po in per_order]
+        out[0][row] = x[0] * x[0]
+        if len(x) > 1:
+            out[1][row] = 2 * x[0] * x[1]
+        if len(x) > 2:
+            out[2][row] = 2 * (x[1] * x[1] + x[0] * x[2])
     return out
 
 
@@ -362,11 +370,12 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     """
     yaw = as_yaw(yaw)
     best_v = np.full(12, np.inf)
-    best_t = np.zeros(12)
+    best_t = np.full(12, float(trajectory.t0))
     for piece, a, b in _pieces(trajectory):
         scale = min(piece.time_scale, yaw.time_scale)
         cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
         v, t = _piece_extrema(piece, vehicle, a, b, yaw, cells)
+        v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
         better = v < best_v
         best_v[better], best_t[better] = v[better], t[better]
 
@@ -379,14 +388,19 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
         bounds.append(BoundMargin(quantity, kind, limits[i], float(best_v[i]), float(best_t[i]),
                                   float(value)))
     singular = None
-    if best_v[10] < SINGULAR_LIMIT:
+    # the smallest thrust seen by either the squared monitor or the lower-bound margin
+    thrust_low = min(math.sqrt(max(best_v[10], 0.0)), best_v[1] + vehicle.thrust_min)
+    if best_t[1] != best_t[10] and thrust_low < math.sqrt(max(best_v[10], 0.0)):
+        best_t[10] = best_t[1]
+    if thrust_low < SINGULAR_LIMIT:
         singular = (f"free fall at t = {best_t[10]:.3f} s: the path asks for zero thrust, so the "
                     f"attitude is undefined there")
-    elif best_v[11] < SINGULAR_LIMIT:
+    elif best_v[11] < SINGULAR_LIMIT**2:
         singular = (f"roll reaches 90 degrees at t = {best_t[11]:.3f} s: the thrust points along "
                     f"the heading's lateral axis and the Euler attitude (eq. 3) is undefined there")
     thrust_ok = bounds[0].ok and bounds[1].ok
-    motors_ok = all(b.ok for b in bounds[2:])
+    # where the attitude is undefined, so are the body rates and the rotor forces
+    motors_ok = all(b.ok for b in bounds[2:]) and singular is None
     return FeasibilityReport(
         feasible=bool(thrust_ok and motors_ok and singular is None),
         thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok), bounds=tuple(bounds),

@@ -60,9 +60,9 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
         Euler yaw alpha, rad (a float is a constant yaw).
     vehicle : Vehicle
     guard : callable, optional
-        Applied to the value of the thrust and of cos(roll) before dividing by them; the numeric
-        path passes ``max(x, SINGULAR_EPS)`` so that singular points give finite numbers (the
-        checker reports them), the symbolic path passes nothing.
+        Applied to the squared thrust and the squared cos(roll) before their square roots; the
+        numeric paths pass ``max(x, SINGULAR_EPS**2)`` so that singular points give finite
+        numbers (the checker reports them), the optimisers pass nothing.
 
     Notes
     -----
@@ -75,9 +75,7 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     from the vehicle's mixer (eqs. 8, 11).
     """
     a = (acc[0], acc[1], acc[2] + G)
-    thrust = dot(a, a).sqrt()
-    if guard is not None:
-        thrust = Jet([guard(thrust.c[0])] + thrust.c[1:])
+    thrust = _guarded_norm(dot(a, a), guard)
     z_b = scale(a, 1.0 / thrust)
 
     if isinstance(yaw, Jet):
@@ -87,9 +85,7 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     else:
         s, c = math.sin(yaw), math.cos(yaw)
         n = _heading_cross(s, c, z_b)
-    cos_roll = dot(n, n).sqrt()
-    if guard is not None:
-        cos_roll = Jet([guard(cos_roll.c[0])] + cos_roll.c[1:])
+    cos_roll = _guarded_norm(dot(n, n), guard)
     x_b = scale(n, 1.0 / cos_roll)
     y_b = cross(z_b, x_b)
 
@@ -117,6 +113,14 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     return RigidBodyJets(thrust, x_b, y_b, z_b, cos_roll, w, w_dot, torque, tuple(motors))
 
 
+def _guarded_norm(square: Jet, guard: Callable[[Any], Any] | None) -> Jet:
+    """sqrt of a squared-norm jet; the guard keeps its value away from 0, where sqrt's own
+    derivatives (1 / (2 sqrt)) would divide by zero."""
+    if guard is not None:
+        square = Jet([guard(square.c[0])] + square.c[1:])
+    return square.sqrt()
+
+
 def _heading_cross(s: float, c: float, z: Vec) -> Vec:
     """``y_c x z`` for a constant heading, skipping the terms that are exactly zero."""
     def lin(p: float, u: Jet, q: float, v: Jet):
@@ -130,7 +134,7 @@ def _heading_cross(s: float, c: float, z: Vec) -> Vec:
 
 # -- numeric front ---------------------------------------------------------------------------------
 def _np_guard(x: np.ndarray) -> np.ndarray:
-    return np.maximum(x, SINGULAR_EPS)
+    return np.maximum(x, SINGULAR_EPS**2)  # applied to squared norms
 
 
 def evaluate(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0,
@@ -250,3 +254,21 @@ def casadi_rigid_body(vehicle: Vehicle, yaw: float | None = 0.0):
     names = ["acc", "jerk", "snap"] + (["yaw"] if yaw is None else [])
     return ca.Function("rigid_body", args, [rb.thrust.c[0], motors, rb.cos_roll.c[0]],
                        names, ["thrust", "motors", "cos_roll"])
+
+
+def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0) -> np.ndarray:
+    """Mass-normalised rotor forces f1..f4 at times ``t``: (T, 4) array, m/s^2, paper numbering.
+
+    The fast path for many samples: the compiled evaluator of :func:`rigid_body` when a C compiler
+    is available (see :mod:`quadopt._compiled`), the numpy jets otherwise. Same numbers as
+    :func:`nominal_inputs` ``.motor_forces``.
+    """
+    from . import _compiled
+
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    kern = _compiled.kernel(2)
+    if kern is None:
+        return nominal_inputs(trajectory, vehicle, t, yaw).motor_forces
+    out = kern(_compiled.acceleration_derivatives(trajectory, t, 2), as_yaw(yaw).derivatives(t, 2).T,
+               _compiled.vehicle_params(vehicle))
+    return out[:, 1:5]

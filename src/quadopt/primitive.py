@@ -140,28 +140,42 @@ class FourierPrimitive:
 
         Returns an array of shape (max_order + 1, T, 3) in m, m/s, m/s^2, ...
         """
+        flat = self.derivatives_flat(t, 0, max_order)  # (T, 3 (K+1))
+        return flat.reshape(flat.shape[0], max_order + 1, 3).transpose(1, 0, 2)
+
+    def derivatives_flat(self, t: Any, lo: int, hi: int) -> np.ndarray:
+        """Derivatives of orders lo..hi side by side: (T, 3 (hi - lo + 1)) array, one matrix product.
+
+        Column ``3 (r - lo) + i`` is the r-th derivative of coordinate i; this is the layout the
+        compiled evaluator reads, so no copy is needed on the hot path.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.zeros((max_order + 1, t.size, 3))
-        if self.n_harmonics:
-            k = np.arange(1, self.n_harmonics + 1, dtype=float)
-            arg = np.outer(t, self.omega * k)
-            c, s = np.cos(arg), np.sin(arg)
-            wk = self.omega * k
-            # d^r cos(x) = cos(x + r pi/2): the pair (cos, sin) cycles through
-            # (c, s), (-s, c), (-c, -s), (s, -c); fold the signs into the coefficients.
-            for r in range(max_order + 1):
-                ar, br = self.a * (wk**r)[:, None], self.b * (wk**r)[:, None]
-                q = r % 4
-                if q == 0:
-                    out[r] = c @ ar + s @ br
-                elif q == 1:
-                    out[r] = c @ br - s @ ar
-                elif q == 2:
-                    out[r] = -(c @ ar + s @ br)
-                else:
-                    out[r] = s @ ar - c @ br
-        out[0] += self.a0
+        if self.n_harmonics == 0:
+            out = np.zeros((t.size, 3 * (hi - lo + 1)))
+        else:
+            arg = np.outer(t, self.omega * np.arange(1, self.n_harmonics + 1))
+            basis = np.hstack([np.cos(arg), np.sin(arg)])
+            out = np.empty((t.size, 3 * (hi - lo + 1)))
+            for j, block in enumerate(self._derivative_blocks(lo, hi)):
+                # order by order: the same numbers whatever lo and hi
+                out[:, 3 * j:3 * j + 3] = basis @ block
+        if lo == 0:
+            out[:, :3] += self.a0
         return out
+
+    def _derivative_blocks(self, lo: int, hi: int) -> list[np.ndarray]:
+        """(2N, 3) matrices M_r, r = lo..hi, with ``[cos(k W t) | sin(k W t)] @ M_r`` = r-th derivative.
+
+        d^r/dt^r cos(x) = cos(x + r pi/2), so order r maps (a, b) to (a, b), (b, -a), (-a, -b),
+        (-b, a) for r = 0, 1, 2, 3 (mod 4), each scaled by (k W)^r.
+        """
+        wk = (self.omega * np.arange(1, self.n_harmonics + 1))[:, None]
+        blocks = []
+        for r in range(lo, hi + 1):
+            ar, br = self.a * wk**r, self.b * wk**r
+            blocks.append([np.vstack([ar, br]), np.vstack([br, -ar]), np.vstack([-ar, -br]),
+                           np.vstack([-br, ar])][r % 4])
+        return blocks
 
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the position: (T, 3) for array t, (3,) for scalar t."""
