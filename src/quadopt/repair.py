@@ -459,6 +459,16 @@ class _Nlp:
     varying_yaw: bool
 
 
+#: IPOPT for the rotor stage. A quasi-Newton Hessian: the exact one costs ~50 us per sample per
+#: iteration in CasADi's virtual machine (about 5000 instructions of the rigid body), and the
+#: limited-memory one reaches the same optima in about as many iterations (benchmarks/bench_repair.py).
+NLP_OPTIONS = {"ipopt.mu_strategy": "adaptive", "ipopt.hessian_approximation": "limited-memory"}
+WARM_START = True
+#: Re-solves after a refinement start from the last primal-dual point.
+WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6}
+
+
 def _geometry_key(v: Vehicle) -> tuple:
     return (v.mass, v.arm_length, tuple(v.inertia.tolist()), v.k, v.configuration)
 
@@ -467,14 +477,14 @@ _NLP_CACHE: dict[tuple, _Nlp] = {}
 
 
 def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool,
-               yaw_value: float | None) -> _Nlp:
+               yaw_value: float | None, warm: bool = False) -> _Nlp:
     """IPOPT on the sampled limits (12)-(13), built once per vehicle geometry, N, slot count, mode
     and constant yaw (the limits themselves are bounds, passed per solve).
 
     Parameters p: phases (slots), target coefficients (2N x 3), weights (2N x 3), the intent's
     omega, the tie weight, and for a varying yaw its (alpha, alpha', alpha'') per slot.
     """
-    key = (_geometry_key(vehicle), n, slots, mode, omega_free, yaw_value)
+    key = (_geometry_key(vehicle), n, slots, mode, omega_free, yaw_value, warm)
     hit = _NLP_CACHE.get(key)
     if hit is not None:
         return hit
@@ -514,7 +524,7 @@ def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool
         out = casadi_rigid_body(vehicle, yaw=yaw_value).map(slots)(acc, jerk, snap)
     g = ca.vertcat(ca.vec(out[0]), ca.vec(out[1]))  # thrust (slots), then rotors slot by slot
     solver = make_ipopt(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params),
-                        options={"ipopt.mu_strategy": "adaptive"})
+                        options={**NLP_OPTIONS, **(WARM_OPTIONS if warm else {})})
     nlp = _Nlp(solver, slots, n, mode, omega_free, yaw_value is None)
     _NLP_CACHE[key] = nlp
     return nlp
@@ -530,8 +540,9 @@ class _NlpFamily:
     omega_free: bool
     yaw_value: float | None
 
-    def __call__(self, slots: int) -> _Nlp:
-        return _rotor_nlp(self.vehicle, self.n, slots, self.mode, self.omega_free, self.yaw_value)
+    def __call__(self, slots: int, warm: bool = False) -> _Nlp:
+        return _rotor_nlp(self.vehicle, self.n, slots, self.mode, self.omega_free, self.yaw_value,
+                          warm)
 
 
 def _bounds(vehicle: Vehicle, active: np.ndarray, backoff: float):
@@ -586,18 +597,26 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
     if nlp_for.omega_free:
         lbx[-1], ubx[-1] = omega_bounds
     x = x0
+    lam = None
     last_bad = None
     for it in range(MAX_REFINEMENTS + 1):
         while used > tiers[tier]:
             tier += 1
         slots = tiers[tier]
-        nlp = nlp_for(slots)
+        nlp = nlp_for(slots, warm=lam is not None and WARM_START)
         p = [phases[:slots], c0.T.ravel(), w.T.ravel(), [intent.omega], [OMEGA_TIE * rms2]]
         if nlp.varying_yaw:
             p.append(yaw.derivatives(phases[:slots] / intent.omega, 2).T.ravel())
         lbg, ubg, _ = _bounds(veh, active[:slots], backoff)
+        lam0 = None
+        if lam is not None and WARM_START:  # pad the multipliers to this solver's slots
+            prev = lam.size // 5
+            lam0 = np.zeros(5 * slots)
+            lam0[:prev] = lam[:prev]
+            lam0[slots: slots + 4 * prev] = lam[prev:]
         res: NlpResult = solve_ipopt(nlp.solver, x, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
-                                     p=np.concatenate([np.ravel(v) for v in p]))
+                                     p=np.concatenate([np.ravel(v) for v in p]), lam_g0=lam0)
+        lam = res.lam_g
         out.iterations += res.iterations
         out.status, out.native = res.status, res.native_status
         out.refinements = it
