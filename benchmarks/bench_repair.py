@@ -1,0 +1,139 @@
+"""Benchmark: repair of N = 3 intents, beside scipy.optimize SLSQP on the same sampled problem.
+
+Ours: :func:`quadopt.repair.repair` (tempo fixed): Clarabel thrust projection, IPOPT on the rotor
+limits refined with the checker's worst times, certified by the checker. Baseline: SLSQP on the
+same objective (Parseval) and the same sampled constraints (eqs. 12-13 at the repair's base sample
+phases through the one copy of the physics, with exact CasADi Jacobians), from the intent. Both
+answers are judged by :func:`quadopt.check` over the whole interval.
+
+Writes ``benchmarks/results/repair.md``. Run: ``.venv/bin/python benchmarks/bench_repair.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+import quadopt as q
+from quadopt.constraints import sampled_limits
+from quadopt.repair import _base_phases, parseval_distance, repair
+
+REPEATS = 5  # timed runs per intent (after one warm-up run that builds and caches the solvers)
+SLSQP_OPTIONS = {"maxiter": 500, "ftol": 1e-10}
+VEHICLE = q.Vehicle.preset("fma2011")
+
+
+def intents() -> dict[str, q.FourierPrimitive]:
+    out = {"Fig. 1 at T = 4 s": q.figure1().with_omega(2 * math.pi / 4),
+           "Fig. 1 at T = 3 s": q.figure1().with_omega(2 * math.pi / 3)}
+    rng = np.random.default_rng(2011)
+    for i in range(6):
+        shape = q.FourierPrimitive(2.0, [0, 0, 2.0], rng.normal(size=(3, 3)), rng.normal(size=(3, 3)))
+        from quadopt.boundary import max_amplitude
+
+        out[f"random N = 3 #{i + 1} (2 x max amplitude)"] = shape.scaled(2 * max_amplitude(shape, VEHICLE))
+    return out
+
+
+def slsqp(intent: q.FourierPrimitive):
+    """SLSQP on the repair's sampled problem: same phases, same limits, exact Jacobians."""
+    import casadi as ca
+
+    n = intent.n_harmonics
+    phases = _base_phases(intent, 0.0, omega_free=False)
+    coef = ca.MX.sym("c", 2 * n, 3)
+    lim = sampled_limits(VEHICLE, coef, intent.omega, phases, n, 0.0)
+    g, lbg, ubg = lim.rows(VEHICLE, "motors")
+    x = ca.vec(coef)
+    fun = ca.Function("g", [x], [g, ca.jacobian(g, x)])
+    c0 = np.vstack([intent.a, intent.b]).T.ravel()
+
+    def cons(z):
+        gv = np.asarray(fun(z)[0]).ravel()
+        return np.concatenate([gv - lbg, ubg - gv])
+
+    def cons_jac(z):
+        jv = np.asarray(fun(z)[1])
+        return np.vstack([jv, -jv])
+
+    start = time.perf_counter()
+    res = minimize(lambda z: 0.25 * np.sum((z - c0) ** 2), c0, jac=lambda z: 0.5 * (z - c0),
+                   method="SLSQP", constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+                   options=SLSQP_OPTIONS)
+    elapsed = time.perf_counter() - start
+    c = res.x.reshape(3, 2 * n).T
+    prim = q.FourierPrimitive(intent.omega, intent.a0, c[:n], c[n:])
+    return elapsed, prim, res.success
+
+
+def machine() -> str:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores (nproc), {cpu}, Python {platform.python_version()}"
+
+
+def main() -> None:
+    rows = []
+    ours_all, base_all = [], []
+    for name, intent in intents().items():
+        first = time.perf_counter()
+        r = repair(intent, VEHICLE)
+        first = time.perf_counter() - first
+        times = []
+        for _ in range(REPEATS):
+            t = time.perf_counter()
+            r = repair(intent, VEHICLE)
+            times.append(time.perf_counter() - t)
+        ours = statistics.median(times)
+        ours_all.append(ours)
+        s_times = []
+        for _ in range(REPEATS):
+            st, s_prim, s_ok = slsqp(intent)
+            s_times.append(st)
+        base = statistics.median(s_times)
+        base_all.append(base)
+        s_rep = q.check(s_prim, VEHICLE)
+        rows.append(f"| {name} | {ours * 1e3:.0f} ({first * 1e3:.0f} first) | {r.distance:.4f} | "
+                    f"{'yes' if q.check(r.primitive, VEHICLE).feasible else 'NO'} ({r.status}) | "
+                    f"{base * 1e3:.0f} | {parseval_distance(intent, s_prim):.4f} | "
+                    f"{'yes' if s_rep.feasible else 'no'} (margin {s_rep.margin:+.3g} m/s^2"
+                    f"{'' if s_ok else ', SLSQP failed'}) |")
+        print(rows[-1], flush=True)
+    table = [
+        "# Repair benchmark (N = 3, tempo fixed, Table I vehicle)",
+        "",
+        f"Machine: {machine()}. Median of {REPEATS} runs after one warm-up run (which builds the "
+        "CasADi solvers; its time is in brackets). The baseline is scipy.optimize SLSQP on the "
+        "repair's base sampled problem (same phases, same limits, exact CasADi Jacobians) from the "
+        "intent; both answers are judged by the checker over the whole interval.",
+        "",
+        "| intent | repair ms | repair distance m | repair passes checker | SLSQP ms | "
+        "SLSQP distance m | SLSQP passes checker |",
+        "|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+        f"Median over intents: repair {statistics.median(ours_all) * 1e3:.0f} ms, "
+        f"SLSQP {statistics.median(base_all) * 1e3:.0f} ms.",
+        "",
+    ]
+    out = Path(__file__).parent / "results" / "repair.md"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text("\n".join(table))
+    print("\n".join(table))
+
+
+if __name__ == "__main__":
+    main()
