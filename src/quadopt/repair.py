@@ -462,7 +462,10 @@ class _Nlp:
 #: IPOPT for the rotor stage. A quasi-Newton Hessian: the exact one costs ~50 us per sample per
 #: iteration in CasADi's virtual machine (about 5000 instructions of the rigid body), and the
 #: limited-memory one reaches the same optima in about as many iterations (benchmarks/bench_repair.py).
-NLP_OPTIONS = {"ipopt.mu_strategy": "adaptive", "ipopt.hessian_approximation": "limited-memory"}
+#: The tolerances are looser than IPOPT_DEFAULTS: the checker, not IPOPT, decides feasibility, and
+#: the sampled bounds are backed off by BACKOFF > constr_viol_tol.
+NLP_OPTIONS = {"ipopt.mu_strategy": "adaptive", "ipopt.hessian_approximation": "limited-memory",
+               "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9}
 WARM_START = True
 #: Re-solves after a refinement start from the last primal-dual point.
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
@@ -645,9 +648,9 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
             used += 1
             added = True
         if not added or it + 1 >= POINTS_ONLY_REFINEMENTS:
-            backoff += BACKOFF_GROWTH * -rep.margin
-            if backoff > MAX_BACKOFF * min(G / 4 - veh.f_min, veh.f_max - G / 4):
-                return out  # the sampled problem no longer resembles the true one
+            # capped: beyond it the sampled problem no longer resembles the true one
+            backoff = min(backoff + BACKOFF_GROWTH * -rep.margin,
+                          MAX_BACKOFF * min(G / 4 - veh.f_min, veh.f_max - G / 4))
     return out
 
 
