@@ -225,36 +225,27 @@ def _signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, 
     return out
 
 
-def _hermite_min(t: np.ndarray, p: np.ndarray, d: np.ndarray):
-    """Cubic Hermite estimate of the minimum of each row in each cell.
+def _hermite_min(p0, p1, m0, m1):
+    """Cubic Hermite estimate of the interior minimum of cells on s in [0, 1].
 
-    Returns (value, time) of shape (rows, cells).
+    ``p0, p1`` are the end values, ``m0 < 0 < m1`` the end slopes times the cell width (so the
+    interpolant H has exactly one interior minimum). Returns (value, s).
     """
-    h = np.diff(t)
-    p0, p1 = p[:, :-1], p[:, 1:]
-    m0, m1 = d[:, :-1] * h, d[:, 1:] * h  # derivatives in the cell's unit variable s in [0, 1]
-    # H(s) = p0 h00 + m0 h10 + p1 h01 + m1 h11; H'(s) = A s^2 + B s + C
+    # H(s) = p0 h00 + m0 h10 + p1 h01 + m1 h11; H'(s) = A s^2 + B s + C, H'(0) < 0 < H'(1)
     a = 6 * p0 + 3 * m0 - 6 * p1 + 3 * m1
     b = -6 * p0 - 4 * m0 + 6 * p1 - 2 * m1
     c = m0
-    best_v = np.minimum(p0, p1)
-    best_s = np.where(p0 <= p1, 0.0, 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        disc = b * b - 4 * a * c
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        for sign in (1.0, -1.0):
-            s_lin = np.where(b != 0, -c / b, -1.0)
-            s = np.where(np.abs(a) > 1e-14 * (np.abs(b) + np.abs(c) + 1e-300),
-                         (-b + sign * sq) / (2 * a), s_lin)
-            ok = (disc >= 0) & (s > 0) & (s < 1) & np.isfinite(s)
-            s = np.where(ok, s, 0.0)
-            s2, s3 = s * s, s * s * s
-            v = (p0 * (2 * s3 - 3 * s2 + 1) + m0 * (s3 - 2 * s2 + s) + p1 * (-2 * s3 + 3 * s2)
-                 + m1 * (s3 - s2))
-            better = ok & (v < best_v)
-            best_v = np.where(better, v, best_v)
-            best_s = np.where(better, s, best_s)
-    return best_v, t[:-1] + best_s * h
+        sq = np.sqrt(np.maximum(b * b - 4 * a * c, 0.0))
+        # H' changes sign once in (0, 1); of its two roots (the stable pair q/a and c/q, which is
+        # -c/b when a = 0) take the one inside
+        q = -0.5 * (b + np.copysign(sq, b))
+        r1, r2 = q / a, c / q
+        s = np.where((r1 >= 0) & (r1 <= 1), r1, r2)
+    s = np.clip(np.nan_to_num(s, nan=0.5, posinf=1.0, neginf=0.0), 0.0, 1.0)
+    s2, s3 = s * s, s * s * s
+    v = p0 * (2 * s3 - 3 * s2 + 1) + m0 * (s3 - 2 * s2 + s) + p1 * (-2 * s3 + 3 * s2) + m1 * (s3 - s2)
+    return v, s
 
 
 def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
@@ -297,39 +288,43 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
                    cells: int):
     """Minimum value and its time for each of the 12 signal rows over [t0, t1]."""
     t, p, d = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells)
-    est_v, est_t = _hermite_min(t, p, d)
     rows = p.shape[0]
     # grid values are true values: start from the best grid point of each row
     g = np.argmin(p, axis=1)
     best_v = p[np.arange(rows), g].copy()
     best_t = t[g].copy()
-    # candidates: the worst cells of each row by the Hermite estimate
-    k = min(CANDIDATES_PER_MARGIN, est_v.shape[1])
-    cand = np.argpartition(est_v, k - 1, axis=1)[:, :k]
-    row_idx = np.repeat(np.arange(rows), k)
-    cell = cand.ravel()
-    tc = est_t[row_idx, cell]
+    # an interior minimum lies in a cell where the slope turns from - to +: estimate it there,
+    # and refine the worst CANDIDATES_PER_MARGIN such cells of each row
+    r_idx, c_idx = np.nonzero((d[:, :-1] < 0) & (d[:, 1:] > 0))
+    if r_idx.size == 0:
+        return best_v, best_t
+    h = t[c_idx + 1] - t[c_idx]
+    est, frac = _hermite_min(p[r_idx, c_idx], p[r_idx, c_idx + 1], d[r_idx, c_idx] * h,
+                             d[r_idx, c_idx + 1] * h)
+    order = np.lexsort((est, r_idx))  # by row, then by estimate
+    r_sorted = r_idx[order]
+    first = np.searchsorted(r_sorted, r_sorted, side="left")
+    keep = order[(np.arange(order.size) - first) < CANDIDATES_PER_MARGIN]
+    row_idx, cell = r_idx[keep], c_idx[keep]
+    tc = t[cell] + frac[keep] * h[keep]
     lo, hi = t[cell], t[cell + 1]
-    interior = (tc > lo) & (tc < hi)
-    if np.any(interior):
-        row_idx, tc, lo, hi = row_idx[interior], tc[interior], lo[interior], hi[interior]
-        sel = np.arange(tc.size)
-        for it in range(NEWTON_ITERATIONS + 1):
-            last = it == NEWTON_ITERATIONS
-            sig = _signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
-            val = sig[0][row_idx, sel]
-            for i in np.flatnonzero(val < best_v[row_idx]):  # keep each row's smallest
-                r = row_idx[i]
-                if val[i] < best_v[r]:
-                    best_v[r], best_t[r] = val[i], tc[i]
-            if last:
-                break
-            g1, g2 = sig[1][row_idx, sel], sig[2][row_idx, sel]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = np.where(g2 > 0, g1 / g2, 0.0)
-            if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
-                break
-            tc = np.clip(tc - step, lo, hi)
+    sel = np.arange(tc.size)
+    for it in range(NEWTON_ITERATIONS + 1):
+        last = it == NEWTON_ITERATIONS
+        sig = _signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
+        val = sig[0][row_idx, sel]
+        for i in np.flatnonzero(val < best_v[row_idx]):  # keep each row's smallest
+            r = row_idx[i]
+            if val[i] < best_v[r]:
+                best_v[r], best_t[r] = val[i], tc[i]
+        if last:
+            break
+        g1, g2 = sig[1][row_idx, sel], sig[2][row_idx, sel]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(g2 > 0, g1 / g2, 0.0)
+        if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
+            break
+        tc = np.clip(tc - step, lo, hi)
     return best_v, best_t
 
 

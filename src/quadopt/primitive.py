@@ -169,12 +169,17 @@ class FourierPrimitive:
         d^r/dt^r cos(x) = cos(x + r pi/2), so order r maps (a, b) to (a, b), (b, -a), (-a, -b),
         (-b, a) for r = 0, 1, 2, 3 (mod 4), each scaled by (k W)^r.
         """
+        cache = self.__dict__.setdefault("_blocks", {})  # the primitive is frozen: safe to keep
+        if (lo, hi) in cache:
+            return cache[(lo, hi)]
         wk = (self.omega * np.arange(1, self.n_harmonics + 1))[:, None]
         blocks = []
         for r in range(lo, hi + 1):
             ar, br = self.a * wk**r, self.b * wk**r
-            blocks.append([np.vstack([ar, br]), np.vstack([br, -ar]), np.vstack([-ar, -br]),
-                           np.vstack([-br, ar])][r % 4])
+            q = r % 4
+            top, bottom = [(ar, br), (br, -ar), (-ar, -br), (-br, ar)][q]
+            blocks.append(np.vstack([top, bottom]))
+        cache[(lo, hi)] = blocks
         return blocks
 
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
