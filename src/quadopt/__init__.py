@@ -25,8 +25,9 @@ _LAZY = {
     "Boundary": "boundary", "thrust_limit_convex": "boundary",
     "repair": "repair", "RepairResult": "repair",
     "Choreography": "choreography", "Segment": "choreography", "PolynomialPiece": "choreography",
-    "PiecewiseTrajectory": "choreography",
-    "load_problem": "problem", "Problem": "problem",
+    "PiecewiseTrajectory": "choreography", "run_show": "choreography", "load_show": "choreography",
+    "ShowReport": "choreography",
+    "load_problem": "problem", "loads_problem": "problem", "Problem": "problem",
 }
 __all__ += sorted(_LAZY)
 
