@@ -251,3 +251,28 @@ def test_result_cannot_claim_feasible_when_checker_rejects():
     with pytest.raises(InvalidInput):
         RepairResult(intent, intent, check(intent, FMA), 0.0, "repaired", "", 0, 0, 0.0, FMA,
                      ("omega",), 0.0)
+
+
+def test_varying_yaw_repair_is_certified_with_that_yaw():
+    intent = side_to_side(0.5, 8.0)
+    yaw = FourierYaw(8.0, 0.0, [0.1], [0.0])
+    r = repair(intent, FMA, yaw=yaw)
+    assert_certified(r, FMA, yaw)
+    assert r.primitive.omega == intent.omega
+    assert r.distance <= (1 - max_amplitude(intent, FMA, yaw=yaw)) * rms(intent) * (1 + RTOL_NOT_FARTHER)
+
+
+def test_free_tempo_and_coefficients_within_narrow_bounds():
+    intent = side_to_side(0.5, 8.0)
+    r = repair(intent, FMA, fixed=(), omega_bounds=(0.95, 1.05))
+    assert_certified(r, FMA)
+    assert 0.95 * 8.0 * (1 - 1e-9) <= r.primitive.omega <= 1.05 * 8.0 * (1 + 1e-9)
+    assert r.distance <= scaling_distance(intent, FMA) * (1 + RTOL_NOT_FARTHER)
+
+
+def test_fixed_shape_with_margin_is_max_amplitude_of_the_shrunk_vehicle():
+    intent = side_to_side(0.5, 8.0)
+    r = repair(intent, FMA, fixed=("shape", "omega"), margin=0.1)
+    assert_certified(r, FMA.shrunk(0.1))
+    assert r.scale == pytest.approx(max_amplitude(intent, FMA.shrunk(0.1)), rel=RTOL_SCALE)
+    assert check(r.primitive, FMA).margin >= 0.1 - ATOL_MARGIN

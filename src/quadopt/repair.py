@@ -568,6 +568,8 @@ class _Outcome:
     iterations: int = 0
     refinements: int = 0
     scale: float | None = None
+    backoff: float = 0.0
+    polished: bool = False
 
 
 def _slot_tiers(base: int) -> tuple[int, ...]:
@@ -630,6 +632,7 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
         rep = check(cand, veh, yaw)
         out.primitive, out.report, out.scale = cand, rep, scale
         if rep.feasible:
+            out.backoff = backoff
             if last_bad is not None:
                 _polish(intent, veh, yaw, nlp_for, x, out)
             return out
@@ -690,6 +693,7 @@ def _polish(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp: Any, x: np.nd
         if rep.feasible:
             if parseval_distance(intent, cand) <= parseval_distance(intent, out.primitive):
                 out.primitive, out.report, out.scale = cand, rep, scale
+                out.polished = True
             return
         lam = max(0.0, lam - SCALE_XTOL)
 
@@ -866,6 +870,9 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     iterations += out.iterations
     certified = out.report is not None and out.report.feasible
     what = (f"IPOPT: {out.native} after {out.refinements} refinement(s) of the samples"
+            + (f" (bounds backed off {out.backoff:.3g} m/s^2" if out.backoff > 2 * BACKOFF else "")
+            + ("; then moved back towards the intent as far as the checker allows)" if out.polished
+               else ")" if out.backoff > 2 * BACKOFF else "")
             + (f"; {stage1}" if stage1 else ""))
     if certified:
         d_opt = parseval_distance(intent, out.primitive)
