@@ -123,22 +123,37 @@ def _random_primitive(omega, n, seed, amp):
                               amp * rng.normal(size=(n, 3)) / n)
 
 
+def _assert_margins_match(p, yaw):
+    """The checker never reports a margin above the truth (a missed violation), and every margin
+    it reports is the true value of that bound at the reported time."""
+    report = check(p, FMA, yaw)
+    got = np.array([b.margin for b in report.bounds])
+    ref = brute_force_margins(p, FMA, yaw)
+    scale = max(1.0, np.max(np.abs(ref)))
+    assert np.all(got <= ref + MARGIN_ATOL * scale), (got - ref)
+    # a checker value below the polished brute force is a deeper minimum brute force missed: it
+    # must still be a true value of the function, and near the reference
+    at = np.array([_signals(p, FMA, [b.time], yaw)[i, 0] for i, b in enumerate(report.bounds)])
+    np.testing.assert_allclose(got, at, rtol=0, atol=MARGIN_ATOL * scale)
+    np.testing.assert_allclose(got, ref, rtol=BRUTE_RTOL, atol=MARGIN_ATOL * scale)
+
+
+#: How far below the polished brute force a (deeper, true) checker minimum may lie: brute force
+#: polishes only the best grid point of each bound, which near a sharp spike is not always the
+#: deepest minimum.
+BRUTE_RTOL = 1e-6
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(prim_strategy)
 def test_margins_equal_brute_force(p):
-    got = np.array([b.margin for b in check(p, FMA).bounds])
-    ref = brute_force_margins(p, FMA)
-    # never above the truth (a missed violation), never meaningfully below it either
-    np.testing.assert_allclose(got, ref, rtol=0, atol=MARGIN_ATOL * max(1.0, np.max(np.abs(ref))))
+    _assert_margins_match(p, 0.0)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(prim_strategy, st.floats(-0.8, 0.8), st.floats(-3, 3))
 def test_margins_equal_brute_force_with_fourier_yaw(p, a1, a0):
-    yaw = q.FourierYaw(p.omega, a0, [a1, 0.2 * a1], [0.3, 0.0])
-    got = np.array([b.margin for b in check(p, FMA, yaw).bounds])
-    ref = brute_force_margins(p, FMA, yaw)
-    np.testing.assert_allclose(got, ref, rtol=0, atol=MARGIN_ATOL * max(1.0, np.max(np.abs(ref))))
+    _assert_margins_match(p, q.FourierYaw(p.omega, a0, [a1, 0.2 * a1], [0.3, 0.0]))
 
 
 def test_compiled_and_numpy_backends_agree(monkeypatch):

@@ -1,0 +1,9 @@
+"""Shared test settings: CI runs hypothesis derandomized, so a red run is reproducible."""
+
+import os
+
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, print_blob=True)
+settings.register_profile("dev", print_blob=True)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
