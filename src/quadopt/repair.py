@@ -464,7 +464,10 @@ class _Nlp:
 #: limited-memory one reaches the same optima in about as many iterations (benchmarks/bench_repair.py).
 #: The tolerances are looser than IPOPT_DEFAULTS: the checker, not IPOPT, decides feasibility, and
 #: the sampled bounds are backed off by BACKOFF > constr_viol_tol.
-NLP_OPTIONS = {"ipopt.mu_strategy": "adaptive", "ipopt.hessian_approximation": "limited-memory",
+#: "expand" turns the MX graph into SX, whose virtual machine evaluates the rigid body about a third
+#: faster here (Fig. 1 at T = 4 s: 0.56 -> 0.39 s).
+NLP_OPTIONS = {"expand": True, "ipopt.mu_strategy": "adaptive",
+               "ipopt.hessian_approximation": "limited-memory",
                "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9}
 WARM_START = True
 #: Re-solves after a refinement start from the last primal-dual point.
