@@ -46,13 +46,14 @@ class _Kernel:
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
 
-    def __call__(self, d: np.ndarray, y: np.ndarray, params: np.ndarray) -> np.ndarray:
+    def __call__(self, d: np.ndarray, y: np.ndarray, params: np.ndarray,
+                 parallel: bool = True) -> np.ndarray:
         n = d.shape[0]
         d = np.ascontiguousarray(d, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
         params = np.ascontiguousarray(params, dtype=float)
         out = np.empty((n, self.n_out))
-        if n >= PARALLEL_MIN_SAMPLES and (os.cpu_count() or 1) > 1:
+        if parallel and n >= PARALLEL_MIN_SAMPLES and (os.cpu_count() or 1) > 1:
             half = n // 2
             with ThreadPoolExecutor(2) as pool:
                 list(pool.map(lambda s: self._run(d[s], y[s], params, out[s]),

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable
 
 import numpy as np
@@ -256,6 +258,11 @@ def casadi_rigid_body(vehicle: Vehicle, yaw: float | None = 0.0):
                        names, ["thrust", "motors", "cos_roll"])
 
 
+#: Samples per chunk of :func:`rotor_forces` (small enough to stay in cache, large enough that the
+#: per-call overhead vanishes).
+ROTOR_CHUNK = 16384
+
+
 def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0) -> np.ndarray:
     """Mass-normalised rotor forces f1..f4 at times ``t``: (T, 4) array, m/s^2, paper numbering.
 
@@ -269,6 +276,22 @@ def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.
     kern = _compiled.kernel(2)
     if kern is None:
         return nominal_inputs(trajectory, vehicle, t, yaw).motor_forces
-    out = kern(_compiled.acceleration_derivatives(trajectory, t, 2), as_yaw(yaw).derivatives(t, 2).T,
-               _compiled.vehicle_params(vehicle))
-    return out[:, 1:5]
+    yaw = as_yaw(yaw)
+    params = _compiled.vehicle_params(vehicle)
+    out = np.empty((t.size, 4))
+
+    def run(chunk: slice) -> None:
+        tc = t[chunk]
+        raw = kern(_compiled.acceleration_derivatives(trajectory, tc, 2), yaw.derivatives(tc, 2).T,
+                   params, parallel=False)
+        out[chunk] = raw[:, 1:5]
+
+    # the whole pipeline (derivatives, then the kernel) chunk by chunk on every core: numpy and
+    # ctypes release the GIL, and a chunk stays in cache between the two stages
+    chunks = [slice(i, i + ROTOR_CHUNK) for i in range(0, t.size, ROTOR_CHUNK)]
+    if len(chunks) > 1 and (os.cpu_count() or 1) > 1:
+        with ThreadPoolExecutor(min(os.cpu_count() or 1, 4)) as pool:
+            list(pool.map(run, chunks))
+    else:
+        run(slice(0, t.size))
+    return out
