@@ -13,8 +13,15 @@ acceleration, jerk and snap of both neighbours (10 conditions per axis). Rotor f
 the snap of the path (PHYSICS.md: eqs. 7-11 need the 4th derivative), so anything less smooth
 would make them jump at the joins.
 
+Yaw, the fourth flat output, is chosen per segment: a constant Euler yaw or a
+:class:`~quadopt.FourierYaw` on the segment's tempo. The transitions turn the vehicle with a
+degree-9 polynomial that matches yaw through its 4th derivative at both ends (the rotor forces
+depend on yaw, yaw rate and yaw acceleration; matching through the 4th, like the position, keeps
+their first derivatives continuous too). :meth:`Choreography.yaw_trajectory` is the show's yaw as
+a :class:`PiecewiseYaw` with the same pieces as the path.
+
 The whole show is a :class:`PiecewiseTrajectory` whose ``pieces()`` are the segments and the
-transitions; :func:`quadopt.check` certifies it unchanged, refining inside each smooth piece.
+transitions; :func:`quadopt.check` certifies it with its yaw, refining inside each smooth piece.
 :func:`run_show` checks every segment and transition on its own and the show as a whole, and can
 repair infeasible segments in place (tempo fixed) with :func:`quadopt.repair.repair`.
 """
@@ -30,13 +37,14 @@ import numpy as np
 from ._validate import finite_array, finite_float
 from .check import FeasibilityReport, check
 from .errors import InvalidInput, ProblemFileError
-from .primitive import FourierPrimitive
+from .primitive import ConstantYaw, FourierPrimitive, FourierYaw
 from .vehicle import Vehicle
 
 __all__ = [
     "PolynomialPiece", "PiecewiseTrajectory", "Segment", "Choreography", "ShowItem", "ItemReport",
-    "ShowReport", "SegmentRepair", "transition", "hermite_piece", "lengthen_transitions", "repair_segments", "run_show", "load_show",
-    "SHOW_TABLE_DOC",
+    "ShowReport", "SegmentRepair", "transition", "hermite_piece", "lengthen_transitions",
+    "repair_segments", "run_show", "load_show", "PolynomialYaw", "SegmentYaw", "PiecewiseYaw",
+    "yaw_transition", "yaw_jumps", "SHOW_TABLE_DOC",
 ]
 
 #: Derivative orders matched at each end of a transition: position .. snap. Rotor forces need the
@@ -44,6 +52,12 @@ __all__ = [
 TRANSITION_ORDER = 4
 #: Degree of a transition polynomial: 2 (TRANSITION_ORDER + 1) conditions per axis.
 TRANSITION_DEGREE = 2 * TRANSITION_ORDER + 1
+#: Yaw derivatives matched at each end of a transition (and at a direct join): yaw .. its 4th.
+#: The rotor forces need yaw, yaw rate and yaw acceleration (eqs. 9-11: the body rates and their
+#: rate of change), so order 2 keeps them continuous; order 4, as for the position, also keeps
+#: their first derivatives continuous, and the checker, which reads the yaw's derivatives up to
+#: the 4th at a piece's ends from the global piecewise yaw, then sees that piece's own values.
+YAW_TRANSITION_ORDER = 4
 #: Relative tolerance on "a whole number of beats" (lengths come from floats such as 60 / bpm).
 BEAT_RTOL = 1e-9
 #: Joins of consecutive pieces must agree in time to this, s.
@@ -273,9 +287,15 @@ def hermite_piece(start: np.ndarray, end: np.ndarray, t0: float, duration: float
     the Hermite system stays well conditioned for any duration, then rescaled:
     ``c_j = c~_j / duration^j``.
     """
+    duration = finite_float("duration", duration, positive=True)
+    return PolynomialPiece(_hermite_coefficients(start, end, duration), t0, duration)
+
+
+def _hermite_coefficients(start: Any, end: Any, duration: float) -> np.ndarray:
+    """Ascending-power coefficients (2K + 2, C) of the Hermite polynomials matching derivatives
+    0..K of every column of ``start`` and ``end`` (each (K + 1, C)) at tau = 0 and tau = duration."""
     start = np.asarray(start, dtype=float)
     end = np.asarray(end, dtype=float)
-    duration = finite_float("duration", duration, positive=True)
     order = start.shape[0] - 1
     n = 2 * (order + 1)
     m = np.zeros((n, n))
@@ -286,8 +306,194 @@ def hermite_piece(start: np.ndarray, end: np.ndarray, t0: float, duration: float
         rhs[k] = start[k] * duration**k
         rhs[order + 1 + k] = end[k] * duration**k
     unit = np.linalg.solve(m, rhs)
-    coefficients = unit / (duration ** np.arange(n))[:, None]
-    return PolynomialPiece(coefficients, t0, duration)
+    return unit / (duration ** np.arange(n))[:, None]
+
+
+# -- yaw: the fourth flat output, piece by piece ---------------------------------------------------------
+@dataclasses.dataclass(frozen=True, eq=False)
+class PolynomialYaw:
+    """An Euler yaw polynomial in local time ``tau = t - t0``, ``tau in [0, duration]``.
+
+    Parameters
+    ----------
+    coefficients : (D + 1,) array
+        Ascending powers of tau, rad / s^j.
+    t0 : float
+        Global start time, s.
+    duration : float
+        s, > 0.
+    """
+
+    coefficients: np.ndarray
+    t0: float
+    duration: float
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "coefficients", finite_array("PolynomialYaw.coefficients", self.coefficients,
+                                                (None,)))
+        if self.coefficients.size == 0:
+            raise InvalidInput("PolynomialYaw.coefficients", self.coefficients,
+                               "at least one number (the constant term)")
+        set_(self, "t0", finite_float("PolynomialYaw.t0", self.t0))
+        set_(self, "duration", finite_float("PolynomialYaw.duration", self.duration, positive=True))
+
+    @property
+    def degree(self) -> int:
+        return int(self.coefficients.size) - 1
+
+    @property
+    def time_scale(self) -> float:
+        """duration / degree, s (as :attr:`PolynomialPiece.time_scale`; inf for a constant)."""
+        return self.duration / self.degree if self.degree else math.inf
+
+    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
+        """Yaw derivatives 0..max_order at global times ``t``: (max_order + 1, T), rad, rad/s, ..."""
+        tau = np.atleast_1d(np.asarray(t, dtype=float)) - self.t0
+        return _poly_derivatives(self.coefficients[:, None], tau, max_order)[:, :, 0]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SegmentYaw:
+    """A segment's yaw (constant or :class:`~quadopt.FourierYaw`) placed at global time ``t0``.
+
+    ``derivatives(t)`` is the segment's yaw at local time ``t - t0``, so a Fourier yaw starts at
+    phase 0 with its segment, as the segment's primitive does.
+    """
+
+    local: Any
+    t0: float
+    duration: float
+
+    @property
+    def time_scale(self) -> float:
+        return float(self.local.time_scale)
+
+    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return self.local.derivatives(t - self.t0, max_order)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PiecewiseYaw:
+    """Yaw pieces back to back, in global time: the yaw :func:`quadopt.check` takes for a show.
+
+    Parameters
+    ----------
+    pieces : sequence
+        Each with ``t0``, ``duration``, ``time_scale`` and ``derivatives(t, K) -> (K + 1, T)``
+        (:class:`PolynomialYaw`, :class:`SegmentYaw`); piece i + 1 starts where piece i ends.
+
+    Notes
+    -----
+    At a join, :meth:`derivatives` uses the later piece, as :class:`PiecewiseTrajectory` does.
+    The checker evaluates this object in global time on each piece of the path; a show's yaw
+    pieces share the path's breakpoints and match yaw through ``YAW_TRANSITION_ORDER`` at each
+    join, so the values the checker reads at a piece's end are that piece's own to round-off.
+    """
+
+    pieces_: tuple[Any, ...]
+
+    def __post_init__(self) -> None:
+        pieces = tuple(self.pieces_)
+        if not pieces:
+            raise InvalidInput("PiecewiseYaw.pieces", pieces, "at least one piece")
+        for i, p in enumerate(pieces):
+            for attr in ("t0", "duration", "time_scale", "derivatives"):
+                if not hasattr(p, attr):
+                    raise InvalidInput(f"PiecewiseYaw.pieces[{i}]", p, f"a yaw piece with {attr!r}")
+        for i, (p, q) in enumerate(zip(pieces[:-1], pieces[1:])):
+            if abs(p.t0 + p.duration - q.t0) > JOIN_ATOL * max(1.0, abs(q.t0)):
+                raise InvalidInput(f"PiecewiseYaw.pieces[{i + 1}].t0", q.t0,
+                                   f"the end of piece {i}, t = {p.t0 + p.duration:.12g} s")
+        object.__setattr__(self, "pieces_", pieces)
+        object.__setattr__(self, "_starts", np.array([p.t0 for p in pieces]))
+
+    def pieces(self) -> tuple[Any, ...]:
+        return self.pieces_
+
+    def __len__(self) -> int:
+        return len(self.pieces_)
+
+    @property
+    def t0(self) -> float:
+        return float(self.pieces_[0].t0)
+
+    @property
+    def duration(self) -> float:
+        last = self.pieces_[-1]
+        return float(last.t0 + last.duration - self.t0)
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return tuple(float(p.t0) for p in self.pieces_[1:])
+
+    @property
+    def time_scale(self) -> float:
+        """The shortest time scale of any piece, s (the checker applies it to every piece)."""
+        return min(float(p.time_scale) for p in self.pieces_)
+
+    def time_scale_between(self, a: float, b: float) -> float:
+        """The shortest time scale of the pieces that overlap [a, b], s."""
+        inside = [p.time_scale for p in self.pieces_
+                  if p.t0 < b - JOIN_ATOL and p.t0 + p.duration > a + JOIN_ATOL]
+        return min(inside) if inside else self.time_scale
+
+    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
+        """Yaw derivatives 0..max_order at global times ``t``: (max_order + 1, T), rad, rad/s, ..."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((max_order + 1, t.size))
+        idx = np.clip(np.searchsorted(self._starts, t, side="right") - 1,  # type: ignore[attr-defined]
+                      0, len(self.pieces_) - 1)
+        for i in np.unique(idx):
+            sel = idx == i
+            out[:, sel] = self.pieces_[i].derivatives(t[sel], max_order)
+        return out
+
+    def __repr__(self) -> str:
+        return f"PiecewiseYaw({len(self.pieces_)} pieces, t = [{self.t0:g}, {self.t0 + self.duration:g}] s)"
+
+
+def yaw_transition(start: Any, end: Any, t0: float, duration: float) -> PolynomialYaw:
+    """The yaw polynomial of degree 2K + 1 from yaw state ``start`` to ``end`` in ``duration`` s.
+
+    Parameters
+    ----------
+    start, end : (K + 1,) arrays
+        Yaw and its derivatives 0..K (rad, rad/s, ...) at the two ends; a show's transitions use
+        K = ``YAW_TRANSITION_ORDER`` (degree 9), the Crazyflie fit K = 3 (degree 7).
+    t0, duration : float
+        s; duration > 0.
+
+    Notes
+    -----
+    The Hermite solve of :func:`hermite_piece`. Holding a yaw (equal angles, zero derivatives)
+    gives exactly the constant polynomial.
+    """
+    start = finite_array("yaw_transition.start", start, (None,))
+    end = finite_array("yaw_transition.end", end, (start.size,))
+    if start.size == 0:
+        raise InvalidInput("yaw_transition.start", start, "at least the yaw angle")
+    duration = finite_float("yaw_transition.duration", duration, positive=True)
+    if np.all(start[1:] == 0) and np.all(end == start):  # holding a yaw: exactly the constant
+        return PolynomialYaw(start[:1], t0, duration)
+    return PolynomialYaw(_hermite_coefficients(start[:, None], end[:, None], duration)[:, 0], t0,
+                         duration)
+
+
+def yaw_jumps(yaw: PiecewiseYaw, order: int = YAW_TRANSITION_ORDER) -> np.ndarray:
+    """Relative jumps of yaw derivatives 0..order at each join: (joins, order + 1) array.
+
+    Entry (j, k) is ``|left - right| / max(1, |left|)`` for derivative k at join j, with each side
+    evaluated on its own piece (the check that a show's yaw is continuous where its pieces meet).
+    """
+    pieces = yaw.pieces()
+    out = np.zeros((len(pieces) - 1, order + 1))
+    for j, (p, q) in enumerate(zip(pieces[:-1], pieces[1:])):
+        left = p.derivatives(q.t0, order)[:, 0]
+        right = q.derivatives(q.t0, order)[:, 0]
+        out[j] = np.abs(left - right) / np.maximum(1.0, np.abs(left))
+    return out
 
 
 # -- the show ---------------------------------------------------------------------------------------
@@ -316,6 +522,12 @@ class Segment:
         The length, given exactly one way; it must come to a whole number of beats.
     name : str
         Shown in reports.
+    yaw : float, FourierYaw or None
+        The Euler yaw alpha during the segment: a constant (rad), or a
+        :class:`~quadopt.FourierYaw` that rides on the segment's tempo: its harmonics are
+        multiples of the segment's omega (its own ``omega`` is ignored, as the primitive's is) and
+        it starts at phase 0 with the segment. None: the show's constant yaw.
+        Yaw is not wrapped: a transition from 0 to 3 rad turns through 3 rad.
     """
 
     primitive: FourierPrimitive
@@ -324,10 +536,19 @@ class Segment:
     beats: float | None = None
     seconds: float | None = None
     name: str = ""
+    yaw: Any = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.primitive, FourierPrimitive):
             raise InvalidInput("Segment.primitive", self.primitive, "a FourierPrimitive")
+        if isinstance(self.yaw, ConstantYaw):
+            object.__setattr__(self, "yaw", self.yaw.value)
+        if self.yaw is not None and not isinstance(self.yaw, FourierYaw):
+            if isinstance(self.yaw, bool) or not isinstance(self.yaw, (int, float, np.floating,
+                                                                       np.integer)):
+                raise InvalidInput("Segment.yaw", self.yaw,
+                                   "a constant Euler yaw in rad, a FourierYaw, or None")
+            object.__setattr__(self, "yaw", finite_float("Segment.yaw", self.yaw))
         if self.beats_per_period is not None:
             object.__setattr__(self, "beats_per_period", finite_float(
                 "Segment.beats_per_period", self.beats_per_period, positive=True))
@@ -362,6 +583,15 @@ class Segment:
         return FourierPrimitive(self.omega(bpm), p.a0, p.a, p.b, t0=0.0,
                                 duration=self.n_beats(bpm) * 60.0 / bpm)
 
+    def local_yaw(self, bpm: float, default: float = 0.0) -> "ConstantYaw | FourierYaw":
+        """The yaw at the tempo, in local time (phase 0 at t = 0); ``default`` if none is set."""
+        if self.yaw is None:
+            return ConstantYaw(default)
+        if isinstance(self.yaw, FourierYaw):
+            y = self.yaw
+            return FourierYaw(self.omega(bpm), y.a0, y.a, y.b)
+        return ConstantYaw(self.yaw)
+
     def with_primitive(self, primitive: FourierPrimitive) -> "Segment":
         return dataclasses.replace(self, primitive=primitive)
 
@@ -381,6 +611,13 @@ def _shift(primitive: FourierPrimitive, t_start: float) -> FourierPrimitive:
                             duration=primitive.duration)
 
 
+def _rest_yaw(state: np.ndarray) -> np.ndarray:
+    """The yaw state at rest: the same angle, every derivative zero."""
+    rest = np.zeros_like(state)
+    rest[0] = state[0]
+    return rest
+
+
 @dataclasses.dataclass(frozen=True)
 class ShowItem:
     """One smooth part of a show.
@@ -397,6 +634,9 @@ class ShowItem:
         The beat on which it starts (0 = show start).
     beats : int
         Its length in beats.
+    yaw : SegmentYaw or PolynomialYaw
+        The Euler yaw over the same interval, in global time (what the checker takes with
+        ``trajectory``).
     """
 
     kind: str
@@ -405,6 +645,7 @@ class ShowItem:
     trajectory: Any
     beat: int
     beats: int
+    yaw: Any = None
 
     @property
     def t0(self) -> float:
@@ -429,7 +670,10 @@ class Choreography:
         join). 0 joins two segments directly, which is allowed only when their states already
         agree through snap.
     yaw : float
-        Constant Euler yaw alpha for the whole show, rad (the paper's alpha = 0).
+        Constant Euler yaw alpha, rad, of every segment that sets no yaw of its own (the
+        paper's alpha = 0). Segments may turn (:attr:`Segment.yaw`); the transitions then match
+        yaw through its ``YAW_TRANSITION_ORDER``-th derivative, and :meth:`yaw_trajectory` is the
+        show's yaw for the checker.
     lead_in_beats, lead_out_beats : int
         Optional transitions from rest (hover at the first segment's start point) and back to
         rest at the end, so that the exported show starts and ends hovering. 0: none.
@@ -495,25 +739,34 @@ class Choreography:
         out: list[ShowItem] = []
         beat = 0
         locals_ = [s.local_primitive(self.bpm) for s in self.segments]
+        yaws = [s.local_yaw(self.bpm, self.yaw) for s in self.segments]
+        ky = YAW_TRANSITION_ORDER
         if self.lead_in_beats:
             first = locals_[0].derivatives(0.0, TRANSITION_ORDER)[:, 0]
             rest = np.zeros_like(first)
             rest[0] = first[0]
+            first_yaw = yaws[0].derivatives(0.0, ky)[:, 0]
             d = self.lead_in_beats * self.beat
             out.append(ShowItem("lead-in", -1, "lead-in", transition(rest, first, self.t0, d),
-                                beat, self.lead_in_beats))
+                                beat, self.lead_in_beats,
+                                yaw_transition(_rest_yaw(first_yaw), first_yaw, self.t0, d)))
             beat += self.lead_in_beats
         for i, (seg, loc) in enumerate(zip(self.segments, locals_)):
             n = seg.n_beats(self.bpm)
             start = float(self.beat_time(beat))
             placed = _shift(loc, start)
-            out.append(ShowItem("segment", i, seg.name or f"segment {i}", placed, beat, n))
+            placed_yaw = SegmentYaw(yaws[i], start, placed.duration)
+            out.append(ShowItem("segment", i, seg.name or f"segment {i}", placed, beat, n,
+                                placed_yaw))
             beat += n
             if i == len(self.segments) - 1:
                 break
             tb = self.transition_beats[i]
-            end_state = placed.derivatives(placed.t0 + placed.duration, TRANSITION_ORDER)[:, 0]
+            t_end = placed.t0 + placed.duration
+            end_state = placed.derivatives(t_end, TRANSITION_ORDER)[:, 0]
             next_state = locals_[i + 1].derivatives(0.0, TRANSITION_ORDER)[:, 0]
+            end_yaw = placed_yaw.derivatives(t_end, ky)[:, 0]
+            next_yaw = yaws[i + 1].derivatives(0.0, ky)[:, 0]
             if tb == 0:
                 scale = np.maximum(1.0, np.abs(end_state))
                 jump = np.abs(end_state - next_state) / scale
@@ -523,20 +776,33 @@ class Choreography:
                         f"Choreography.transition_beats[{i}]", 0,
                         f">= 1: segments {i} and {i + 1} do not meet through snap (derivative "
                         f"{k} jumps by {np.max(np.abs(end_state - next_state)[k]):.3g})")
+                yaw_jump = np.abs(end_yaw - next_yaw) / np.maximum(1.0, np.abs(end_yaw))
+                if np.any(yaw_jump > DIRECT_JOIN_RTOL):
+                    k = int(np.argmax(yaw_jump))
+                    raise InvalidInput(
+                        f"Choreography.transition_beats[{i}]", 0,
+                        f">= 1: the yaws of segments {i} and {i + 1} do not meet through "
+                        f"derivative {ky} (yaw derivative {k} jumps by "
+                        f"{abs(end_yaw[k] - next_yaw[k]):.3g} rad/s^{k})")
                 continue
             d = tb * self.beat
-            piece = transition(end_state, next_state, float(self.beat_time(beat)), d)
-            out.append(ShowItem("transition", i, f"transition {i}->{i + 1}", piece, beat, tb))
+            t_join = float(self.beat_time(beat))
+            piece = transition(end_state, next_state, t_join, d)
+            out.append(ShowItem("transition", i, f"transition {i}->{i + 1}", piece, beat, tb,
+                                yaw_transition(end_yaw, next_yaw, t_join, d)))
             beat += tb
         if self.lead_out_beats:
-            last = out[-1].trajectory
-            end_state = last.derivatives(last.t0 + last.duration, TRANSITION_ORDER)[:, 0]
+            last, last_yaw = out[-1].trajectory, out[-1].yaw
+            t_end = last.t0 + last.duration
+            end_state = last.derivatives(t_end, TRANSITION_ORDER)[:, 0]
             rest = np.zeros_like(end_state)
             rest[0] = end_state[0]
+            end_yaw = last_yaw.derivatives(t_end, ky)[:, 0]
             d = self.lead_out_beats * self.beat
+            t_out = float(self.beat_time(beat))
             out.append(ShowItem("lead-out", len(self.segments), "lead-out",
-                                transition(end_state, rest, float(self.beat_time(beat)), d),
-                                beat, self.lead_out_beats))
+                                transition(end_state, rest, t_out, d), beat, self.lead_out_beats,
+                                yaw_transition(end_yaw, _rest_yaw(end_yaw), t_out, d)))
         items = tuple(out)
         object.__setattr__(self, "_items", items)
         return items
@@ -544,6 +810,11 @@ class Choreography:
     def trajectory(self) -> PiecewiseTrajectory:
         """The whole show as one path (what :func:`quadopt.check` and the exporters take)."""
         return PiecewiseTrajectory(tuple(it.trajectory for it in self.items()))
+
+    def yaw_trajectory(self) -> PiecewiseYaw:
+        """The show's Euler yaw in global time, with the same pieces as :meth:`trajectory`: pass
+        both to :func:`quadopt.check` (``check(show.trajectory(), vehicle, show.yaw_trajectory())``)."""
+        return PiecewiseYaw(tuple(it.yaw for it in self.items()))
 
     @property
     def n_beats(self) -> int:
@@ -624,7 +895,8 @@ class ShowReport:
     items : tuple of ItemReport
         In time order.
     show : FeasibilityReport
-        ``check(choreography.trajectory(), vehicle, yaw)``: the whole show, every join included.
+        ``check(choreography.trajectory(), vehicle, choreography.yaw_trajectory())``: the whole
+        show, every join included, with its yaw.
     repairs : tuple of SegmentRepair
         Segments repaired in place before this check (empty if none).
     original : ShowReport or None
@@ -697,7 +969,7 @@ class ShowReport:
 
 
 def _check_items(choreography: Choreography, vehicle: Vehicle) -> tuple[ItemReport, ...]:
-    return tuple(ItemReport(it, check(it.trajectory, vehicle, choreography.yaw))
+    return tuple(ItemReport(it, check(it.trajectory, vehicle, it.yaw))
                  for it in choreography.items())
 
 
@@ -735,7 +1007,8 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
             continue
         seg = segments[it.index]
         intent = seg.local_primitive(choreography.bpm)
-        result = repair(intent, vehicle, fixed=("omega",), margin=margin, yaw=choreography.yaw)
+        result = repair(intent, vehicle, fixed=("omega",), margin=margin,
+                        yaw=seg.local_yaw(choreography.bpm, choreography.yaw))
         done.append(SegmentRepair(it.index, result))
         if result.feasible:
             p = result.primitive
@@ -767,14 +1040,17 @@ def lengthen_transitions(choreography: Choreography, vehicle: Vehicle, *, max_be
     found: list[int | None] = list(beats)
     by_join = {it.index: it for it in choreography.items() if it.kind == "transition"}
     for i, it in sorted(by_join.items()):
-        if check(it.trajectory, vehicle, choreography.yaw).feasible:
+        if check(it.trajectory, vehicle, it.yaw).feasible:
             continue
         start = it.trajectory.derivatives(it.t0, TRANSITION_ORDER)[:, 0]
         end = it.trajectory.derivatives(it.t_end, TRANSITION_ORDER)[:, 0]
+        start_yaw = it.yaw.derivatives(it.t0, YAW_TRANSITION_ORDER)[:, 0]
+        end_yaw = it.yaw.derivatives(it.t_end, YAW_TRANSITION_ORDER)[:, 0]
         found[i] = None
         for n in range(beats[i] + 1, int(max_beats) + 1):
-            trial = transition(start, end, it.t0, n * choreography.beat)
-            if check(trial, vehicle, choreography.yaw).feasible:
+            d = n * choreography.beat
+            trial = transition(start, end, it.t0, d)
+            if check(trial, vehicle, yaw_transition(start_yaw, end_yaw, it.t0, d)).feasible:
                 found[i] = beats[i] = n
                 break
     return dataclasses.replace(choreography, transition_beats=tuple(beats)), tuple(found)
@@ -817,12 +1093,13 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     if not isinstance(vehicle, Vehicle):
         raise InvalidInput("run_show.vehicle", vehicle, "a Vehicle (e.g. Vehicle.preset('fma2011'))")
     items = _check_items(chor, vehicle)
-    report = ShowReport(chor, vehicle, items, check(chor.trajectory(), vehicle, chor.yaw))
+    report = ShowReport(chor, vehicle, items, check(chor.trajectory(), vehicle, chor.yaw_trajectory()))
     if not repair or all(r.feasible for r in items if r.item.kind == "segment"):
         return report
     fixed, repairs = repair_segments(chor, vehicle, margin=margin, item_reports=items)
     items2 = _check_items(fixed, vehicle)
-    return ShowReport(fixed, vehicle, items2, check(fixed.trajectory(), vehicle, fixed.yaw),
+    return ShowReport(fixed, vehicle, items2, check(fixed.trajectory(), vehicle,
+                                                    fixed.yaw_trajectory()),
                       repairs=repairs, original=report)
 
 
@@ -860,11 +1137,26 @@ A show is a list of segments at one tempo; quadopt inserts transitions smooth th
     [[show.segments]]
     beats = 8
     beats_per_period = 4
+    yaw = 0.5                      # optional: this segment's constant Euler yaw, rad ...
     [show.segments.primitive]      # ... or Fourier coefficients (eq. 2), as in a check problem
     a0 = [0, 0, 2]                 # (or builder = "circle", radius = 0.5: quadopt.problem's builders)
     a = [[0.5, 0, 0]]
     b = [[0, 0.5, 0]]
 
+    [[show.segments]]
+    beats = 8
+    beats_per_period = 4
+    [show.segments.primitive]
+    library = "circle"
+    radius = 0.5
+    centre = [0, 0, 2]
+    [show.segments.yaw]            # ... or a Fourier yaw on the segment's tempo (quadopt.problem's
+    a0 = 0.5                       # yaw table; omega, if given, must be the segment's), rad
+    a = [0.0]
+    b = [0.4]
+
+A segment without ``yaw`` flies the show's ``yaw``. Between segments the yaw is matched through
+its 4th derivative, as the position is through snap; yaw is not wrapped (0 -> 3 turns by 3 rad).
 Every length must come to a whole number of beats, so segments start on beats. The tempo sets
 each primitive's frequency, omega = 2 pi (bpm/60) / beats_per_period; a primitive table may
 give ``omega`` (or ``period``) only if it agrees, or leave out ``beats_per_period`` to keep the
@@ -874,7 +1166,7 @@ places it). Unknown keys are errors. Repair is a run option: ``quadopt show FILE
 
 _SHOW_KEYS = {"name", "bpm", "transition_beats", "yaw", "lead_in_beats", "lead_out_beats", "segments",
               "t0"}
-_SEGMENT_KEYS = {"name", "beats_per_period", "periods", "beats", "seconds", "primitive"}
+_SEGMENT_KEYS = {"name", "beats_per_period", "periods", "beats", "seconds", "primitive", "yaw"}
 #: Relative tolerance for a primitive table's omega against the tempo's.
 OMEGA_RTOL = 1e-9
 
@@ -937,8 +1229,12 @@ def load_show(table: dict, source: str, key: str = "show") -> Choreography:
             raise fail(path, "give exactly one of periods, beats or seconds"
                        + (f" (got {', '.join(lengths)})" if lengths else ""))
         (lkey, lval), = lengths.items()
+        yaw = None
+        if "yaw" in raw:
+            yaw = _parse_segment_yaw(raw["yaw"], source, f"{path}.yaw",
+                                     prim.omega if tempo_omega is None else tempo_omega)
         try:
-            seg = Segment(prim, bpp, name=str(raw.get("name", "")), **{lkey: lval})
+            seg = Segment(prim, bpp, name=str(raw.get("name", "")), yaw=yaw, **{lkey: lval})
             seg.n_beats(bpm)
         except InvalidInput as e:
             raise fail(f"{path}.{lkey}", str(e)) from e
@@ -999,6 +1295,26 @@ def _parse_segment_primitive(raw: Any, source: str, path: str, tempo_omega: floa
         raise ProblemFileError(source, f"{path}.omega",
                                "missing: give the segment's beats_per_period or the omega")
     return _parse_fourier(raw, source, path)
+
+
+def _parse_segment_yaw(raw: Any, source: str, path: str, segment_omega: float) -> Any:
+    """A segment's yaw: a number (rad) or a Fourier yaw table (``quadopt.problem.parse_yaw``) whose
+    omega, when given, must be the segment's (it rides on the tempo); left out, it is filled in."""
+    from .problem import parse_yaw
+
+    if isinstance(raw, dict):
+        raw = dict(raw)
+        if "omega" in raw:
+            _check_omega(raw["omega"], segment_omega, source, f"{path}.omega")
+        elif "period" in raw:
+            try:
+                period = finite_float("period", raw["period"], positive=True)
+            except InvalidInput as e:
+                raise ProblemFileError(source, f"{path}.period", str(e)) from e
+            _check_omega(2.0 * math.pi / period, segment_omega, source, f"{path}.period")
+        else:
+            raw["omega"] = segment_omega
+    return parse_yaw(raw, source, path)
 
 
 def _check_omega(omega: Any, tempo_omega: float | None, source: str, path: str) -> None:

@@ -7,10 +7,11 @@ polynomial pieces, one row per piece::
 
 local time from 0 to Duration (s), ascending powers, SI units (m, rad). quadopt fits each smooth
 piece of a show with degree-7 Hermite pieces that match position, velocity, acceleration and
-jerk of the show at every knot (8 conditions, degree 7), adding knots until the position error is
-within a stated tolerance. Degree 7 cannot also match snap, so the flown rotor forces step at the
-knots; :func:`export_crazyflie` therefore reads the written file back, evaluates its polynomials
-and certifies what the vehicle would actually fly with :func:`quadopt.check`.
+jerk of the show at every knot (8 conditions, degree 7), and the Euler yaw likewise (yaw through
+its 3rd derivative), adding knots until the position error and the yaw error are within stated
+tolerances. Degree 7 cannot also match snap, so the flown rotor forces step at the knots;
+:func:`export_crazyflie` therefore reads the written file back, evaluates its polynomials (path
+and yaw) and certifies what the vehicle would actually fly with :func:`quadopt.check`.
 """
 
 from __future__ import annotations
@@ -25,15 +26,17 @@ import numpy as np
 
 from ._validate import finite_float
 from .check import FeasibilityReport, check
-from .choreography import Choreography, PiecewiseTrajectory, PolynomialPiece, hermite_piece
+from .choreography import (Choreography, PiecewiseTrajectory, PiecewiseYaw, PolynomialPiece,
+                           PolynomialYaw, hermite_piece, yaw_transition)
 from .dynamics import nominal_inputs
 from .errors import InvalidInput
+from .primitive import as_yaw
 from .vehicle import Vehicle
 
 __all__ = [
     "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",
-    "fit_crazyflie", "write_crazyflie_csv", "read_crazyflie_csv", "export_crazyflie", "sample_show",
-    "write_samples_csv",
+    "fit_crazyflie", "write_crazyflie_csv", "read_crazyflie_csv", "flown_yaw", "export_crazyflie",
+    "sample_show", "write_samples_csv",
 ]
 
 #: Degree of a Crazyflie trajectory piece (firmware ``struct poly4d``: 8 coefficients per axis).
@@ -45,6 +48,10 @@ CRAZYFLIE_MAX_PIECES = 31
 #: Default position tolerance of the fit, m: 1 mm, well below a motion-capture arena's tracking
 #: error and the Crazyflie's hover wobble.
 DEFAULT_TOLERANCE = 1e-3
+#: Default yaw tolerance of the fit, rad: 1 mrad (0.06 degrees). A judgement, not a measured
+#: figure: it is meant to sit well below the yaw a motion-capture system resolves on a Crazyflie
+#: and the yaw wobble of the attitude controller (both of the order of a few mrad; a guess).
+DEFAULT_YAW_TOLERANCE = 1e-3
 #: Samples per fitted piece on which the position error is measured. The error of a Hermite
 #: interpolant of degree 7 is x^(8)(xi) tau^4 (h - tau)^4 / 8!: one smooth bump per piece, whose
 #: peak this grid locates to a relative error below 1e-3.
@@ -59,17 +66,30 @@ CRAZYFLIE_HEADER = ["Duration"] + [f"{a}^{j}" for a in _AXES for j in range(CRAZ
 
 
 def _as_path(obj: Any, yaw: Any) -> tuple[Any, Any]:
+    """The path and its yaw object (a show's own yaw unless ``yaw`` is given; else 0)."""
     if isinstance(obj, Choreography):
-        return obj.trajectory(), obj.yaw if yaw is None else yaw
+        return obj.trajectory(), as_yaw(obj.yaw_trajectory() if yaw is None else yaw)
     if not hasattr(obj, "derivatives"):
         raise InvalidInput("trajectory", obj, "a Choreography or a trajectory (t0, duration, derivatives)")
-    return obj, 0.0 if yaw is None else yaw
+    return obj, as_yaw(0.0 if yaw is None else yaw)
 
 
 def _smooth_pieces(trajectory: Any) -> tuple[Any, ...]:
     if hasattr(trajectory, "pieces"):
         return tuple(trajectory.pieces())
     return (trajectory,)
+
+
+def _yaw_pieces(yaw: Any, pieces: tuple[Any, ...]) -> list[Any]:
+    """The yaw to fit on each smooth piece: a piecewise yaw's own piece where its pieces are the
+    path's (so each side of a join is fitted from its own piece), else the yaw itself."""
+    if hasattr(yaw, "pieces"):
+        ys = tuple(yaw.pieces())
+        if len(ys) == len(pieces) and all(
+                abs(float(y.t0) - float(p.t0)) <= 1e-9 * max(1.0, abs(float(p.t0)))
+                for y, p in zip(ys, pieces)):
+            return list(ys)
+    return [yaw] * len(pieces)
 
 
 # -- the fit ---------------------------------------------------------------------------------------------
@@ -80,19 +100,26 @@ class CrazyflieFit:
     Attributes
     ----------
     trajectory : PiecewiseTrajectory
-        The pieces (each a degree-7 :class:`PolynomialPiece` with a yaw polynomial).
-    yaw : float
-        Constant Euler yaw written in every row, rad.
+        The pieces (each a degree-7 :class:`PolynomialPiece` with its degree-7 yaw polynomial).
+    yaw : yaw object
+        The Euler yaw that was fitted (a constant, a :class:`~quadopt.FourierYaw`, a show's
+        :class:`~quadopt.choreography.PiecewiseYaw`), rad.
     tolerance : float
         Requested largest position error, m.
     max_error : float
         Largest position error measured (``ERROR_SAMPLES`` per piece), m.
+    yaw_tolerance : float
+        Requested largest yaw error, rad.
+    max_yaw_error : float
+        Largest yaw error measured (``ERROR_SAMPLES`` per piece), rad.
     """
 
     trajectory: PiecewiseTrajectory
-    yaw: float
+    yaw: Any
     tolerance: float
     max_error: float
+    yaw_tolerance: float = DEFAULT_YAW_TOLERANCE
+    max_yaw_error: float = 0.0
 
     @property
     def n_pieces(self) -> int:
@@ -110,57 +137,76 @@ def _max_position_error(source: Any, fitted: PolynomialPiece) -> float:
     return float(np.max(np.linalg.norm(diff, axis=1)))
 
 
-def _fit_piece(source: Any, tolerance: float) -> tuple[list[PolynomialPiece], float]:
+def _max_yaw_error(yaw: Any, fitted: PolynomialPiece) -> float:
+    t = np.linspace(fitted.t0, fitted.t_end, ERROR_SAMPLES + 1)
+    return float(np.max(np.abs(yaw.derivatives(t, 0)[0] - fitted.yaw_derivatives(t, 0)[0])))
+
+
+def _fit_piece(source: Any, yaw: Any, tolerance: float, yaw_tolerance: float,
+               ) -> tuple[list[PolynomialPiece], float, float]:
     t0, duration = float(source.t0), float(source.duration)
     n = 1  # then jump by the h^8 law of the error: a few rounds reach the tolerance
     while True:
         knots = np.linspace(t0, t0 + duration, n + 1)
         states = source.derivatives(knots, _FIT_ORDER)  # (4, n + 1, 3)
-        pieces = [hermite_piece(states[:, i], states[:, i + 1], knots[i], knots[i + 1] - knots[i])
-                  for i in range(n)]
+        yaws = yaw.derivatives(knots, _FIT_ORDER)  # (4, n + 1)
+        pieces = []
+        for i in range(n):
+            h = knots[i + 1] - knots[i]
+            p = hermite_piece(states[:, i], states[:, i + 1], knots[i], h)
+            y = yaw_transition(yaws[:, i], yaws[:, i + 1], knots[i], h).coefficients
+            y = np.concatenate([y, np.zeros(CRAZYFLIE_DEGREE + 1 - y.size)])  # a held yaw: degree 0
+            pieces.append(PolynomialPiece(p.coefficients, p.t0, p.duration, y))
         err = max(_max_position_error(source, p) for p in pieces)
-        if err <= tolerance:
-            return pieces, err
+        yaw_err = max(_max_yaw_error(yaw, p) for p in pieces)
+        if err <= tolerance and yaw_err <= yaw_tolerance:
+            return pieces, err, yaw_err
         if n >= MAX_SUBPIECES:
-            raise InvalidInput("tolerance", tolerance,
-                               f"a tolerance the fit can reach with {MAX_SUBPIECES} pieces per "
-                               f"smooth piece (got {err:.3g} m)")
-        # the interpolation error scales as h^8: aim just below the tolerance
-        n = min(MAX_SUBPIECES, max(n + 1, math.ceil(n * 1.05 * (err / tolerance) ** (1 / 8))))
+            raise InvalidInput("tolerance", (tolerance, yaw_tolerance),
+                               f"tolerances the fit can reach with {MAX_SUBPIECES} pieces per "
+                               f"smooth piece (got {err:.3g} m, {yaw_err:.3g} rad)")
+        # the interpolation error scales as h^8: aim just below the tighter tolerance
+        ratio = max(err / tolerance, yaw_err / yaw_tolerance)
+        n = min(MAX_SUBPIECES, max(n + 1, math.ceil(n * 1.05 * ratio ** (1 / 8))))
 
 
-def fit_crazyflie(trajectory: Any, yaw: Any = None,
-                  tolerance: float = DEFAULT_TOLERANCE) -> CrazyflieFit:
-    """Degree-7 Crazyflie pieces within ``tolerance`` (m) of a show's position.
+def fit_crazyflie(trajectory: Any, yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE,
+                  yaw_tolerance: float = DEFAULT_YAW_TOLERANCE) -> CrazyflieFit:
+    """Degree-7 Crazyflie pieces within ``tolerance`` (m) of a show's position and within
+    ``yaw_tolerance`` (rad) of its yaw.
 
     Parameters
     ----------
     trajectory : Choreography or trajectory
         A show, a primitive, or any path with ``derivatives``.
-    yaw : float, optional
-        Constant Euler yaw, rad (default: the show's, else 0).
+    yaw : float or yaw object, optional
+        Euler yaw, rad: a constant, a :class:`~quadopt.FourierYaw`, a
+        :class:`~quadopt.choreography.PiecewiseYaw` (default: the show's own yaw, else 0).
     tolerance : float
         Largest position error allowed, m, > 0.
+    yaw_tolerance : float
+        Largest yaw error allowed, rad, > 0.
 
     Notes
     -----
     Each smooth piece of the source is split at equal knots; on each sub-interval the Hermite
-    polynomial of degree 7 matches derivatives 0..3 (through jerk) of the source at both knots, so
-    the fit is continuous through jerk everywhere and exact at the knots.
+    polynomials of degree 7 match derivatives 0..3 (through jerk; for the yaw, through its 3rd
+    derivative) of the source at both knots, so the fit is continuous through jerk everywhere
+    and exact at the knots. The flown yaw acceleration is therefore continuous, and with it the
+    yaw's share of the rotor forces.
     """
     path, yaw = _as_path(trajectory, yaw)
     tolerance = finite_float("tolerance", tolerance, positive=True)
-    yaw_value = finite_float("yaw", yaw)  # the Crazyflie rows carry one yaw polynomial: constant here
+    yaw_tolerance = finite_float("yaw_tolerance", yaw_tolerance, positive=True)
     pieces: list[PolynomialPiece] = []
-    worst = 0.0
-    for src in _smooth_pieces(path):
-        fitted, err = _fit_piece(src, tolerance)
+    worst = worst_yaw = 0.0
+    smooth = _smooth_pieces(path)
+    for src, ysrc in zip(smooth, _yaw_pieces(yaw, smooth)):
+        fitted, err, yaw_err = _fit_piece(src, ysrc, tolerance, yaw_tolerance)
         pieces += fitted
-        worst = max(worst, err)
-    yaw_poly = np.zeros(CRAZYFLIE_DEGREE + 1)
-    yaw_poly[0] = yaw_value
-    pieces = [PolynomialPiece(p.coefficients, p.t0, p.duration, yaw_poly) for p in pieces]
-    return CrazyflieFit(PiecewiseTrajectory(tuple(pieces)), yaw_value, tolerance, worst)
+        worst, worst_yaw = max(worst, err), max(worst_yaw, yaw_err)
+    return CrazyflieFit(PiecewiseTrajectory(tuple(pieces)), yaw, tolerance, worst, yaw_tolerance,
+                        worst_yaw)
 
 
 # -- the file ----------------------------------------------------------------------------------------------
@@ -212,13 +258,17 @@ def read_crazyflie_csv(path: str | Path, t0: float = 0.0) -> PiecewiseTrajectory
     return PiecewiseTrajectory(tuple(pieces))
 
 
-def _constant_yaw(trajectory: PiecewiseTrajectory) -> float:
-    """The file's yaw, which quadopt's checker takes as a constant (what quadopt writes)."""
-    polys = np.array([p.yaw for p in trajectory.pieces()])
-    if np.any(polys[:, 1:] != 0) or np.any(polys[:, 0] != polys[0, 0]):
-        raise InvalidInput("yaw polynomials", polys[:, :3].tolist(),
-                           "a constant yaw (quadopt checks flown yaw only when it is constant)")
-    return float(polys[0, 0])
+def flown_yaw(trajectory: PiecewiseTrajectory) -> PiecewiseYaw:
+    """The yaw polynomials of a file read back (:func:`read_crazyflie_csv`), as the checker's yaw.
+
+    One :class:`~quadopt.choreography.PolynomialYaw` per row, on the same pieces as the path, so
+    ``check(flown, vehicle, flown_yaw(flown))`` certifies what the vehicle would fly, yaw included.
+    """
+    pieces = []
+    for p in trajectory.pieces():
+        coef = p.yaw if getattr(p, "yaw", None) is not None else np.zeros(1)
+        pieces.append(PolynomialYaw(coef, p.t0, p.duration))
+    return PiecewiseYaw(tuple(pieces))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -241,7 +291,12 @@ class CrazyflieExport:
     flown : PiecewiseTrajectory
         What the vehicle would fly: the polynomials read back from the file.
     report : FeasibilityReport or None
-        ``check(flown, vehicle, yaw)``, if a vehicle was given.
+        ``check(flown, vehicle, flown_yaw)``, if a vehicle was given.
+    yaw_tolerance : float, rad
+    max_yaw_error : float, rad
+        Largest yaw error of the file read back against the show's yaw (same points).
+    flown_yaw : PiecewiseYaw or None
+        The yaw the vehicle would fly: the file's yaw polynomials.
     """
 
     path: Path
@@ -252,6 +307,9 @@ class CrazyflieExport:
     max_error: float
     flown: PiecewiseTrajectory
     report: FeasibilityReport | None
+    yaw_tolerance: float = DEFAULT_YAW_TOLERANCE
+    max_yaw_error: float = 0.0
+    flown_yaw: PiecewiseYaw | None = None
 
     @property
     def feasible(self) -> bool | None:
@@ -259,18 +317,21 @@ class CrazyflieExport:
 
     @property
     def within_tolerance(self) -> bool:
-        return self.max_error <= self.tolerance
+        """Position and yaw both within their tolerances."""
+        return self.max_error <= self.tolerance and self.max_yaw_error <= self.yaw_tolerance
 
     def as_dict(self) -> dict[str, Any]:
         return {"path": str(self.path), "n_pieces": self.n_pieces, "uploads": self.uploads,
                 "tolerance": self.tolerance, "fit_error": self.fit_error, "max_error": self.max_error,
+                "yaw_tolerance": self.yaw_tolerance, "max_yaw_error": self.max_yaw_error,
                 "within_tolerance": self.within_tolerance,
                 "report": None if self.report is None else self.report.as_dict()}
 
     def __str__(self) -> str:
         lines = [f"Crazyflie trajectory {self.path}: {self.n_pieces} pieces of degree "
                  f"{CRAZYFLIE_DEGREE}, largest position error {self.max_error * 1e3:.3g} mm "
-                 f"(tolerance {self.tolerance * 1e3:.3g} mm)"]
+                 f"(tolerance {self.tolerance * 1e3:.3g} mm), largest yaw error "
+                 f"{self.max_yaw_error * 1e3:.3g} mrad (tolerance {self.yaw_tolerance * 1e3:.3g} mrad)"]
         if self.uploads > 1:
             lines.append(f"  needs {self.uploads} uploads: the firmware holds {CRAZYFLIE_MAX_PIECES} "
                          f"pieces at once (split the show or loosen the tolerance)")
@@ -282,7 +343,8 @@ class CrazyflieExport:
 
 
 def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None = None,
-                     yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE) -> CrazyflieExport:
+                     yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE,
+                     yaw_tolerance: float = DEFAULT_YAW_TOLERANCE) -> CrazyflieExport:
     """Fit, write, read back and check a show in the Crazyflie piecewise-polynomial format.
 
     Parameters
@@ -292,27 +354,32 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
         The CSV to write.
     vehicle : Vehicle, optional
         Certify the flown polynomials for this vehicle.
-    yaw : float, optional
-        Constant Euler yaw, rad (default: the show's, else 0).
+    yaw : float or yaw object, optional
+        Euler yaw, rad (default: the show's own yaw, else 0).
     tolerance : float
         Largest position error of the fit, m.
+    yaw_tolerance : float
+        Largest yaw error of the fit, rad.
 
     Returns
     -------
     CrazyflieExport
     """
     source, yaw = _as_path(trajectory, yaw)
-    fit = fit_crazyflie(source, yaw, tolerance)
+    fit = fit_crazyflie(source, yaw, tolerance, yaw_tolerance)
     written = write_crazyflie_csv(fit, path)
     flown = read_crazyflie_csv(written, t0=float(source.t0))
-    err = 0.0
-    for p in flown.pieces():
+    fyaw = flown_yaw(flown)
+    err = yaw_err = 0.0
+    for p, fy in zip(flown.pieces(), fyaw.pieces()):
         t = np.linspace(p.t0, p.t0 + p.duration, ERROR_SAMPLES + 1)
         ref = source.derivatives(t, 0)[0]
         err = max(err, float(np.max(np.linalg.norm(p.derivatives(t, 0)[0] - ref, axis=1))))
-    report = None if vehicle is None else check(flown, vehicle, _constant_yaw(flown))
+        yaw_err = max(yaw_err, float(np.max(np.abs(fy.derivatives(t, 0)[0]
+                                                   - yaw.derivatives(t, 0)[0]))))
+    report = None if vehicle is None else check(flown, vehicle, fyaw)
     return CrazyflieExport(written, fit.n_pieces, fit.uploads, tolerance, fit.max_error, err, flown,
-                           report)
+                           report, yaw_tolerance, yaw_err, fyaw)
 
 
 # -- the sampled CSV ---------------------------------------------------------------------------------------
@@ -335,11 +402,8 @@ def sample_show(trajectory: Any, vehicle: Vehicle, rate: float = 100.0, yaw: Any
     if path.t0 + path.duration - t[-1] > 1e-9:
         t = np.append(t, path.t0 + path.duration)
     d = path.derivatives(t, 2)
-    yaw_obj = yaw
-    from .primitive import as_yaw
-
-    yv = as_yaw(yaw_obj).derivatives(t, 0)[0]
-    ni = nominal_inputs(path, vehicle, t, yaw_obj)
+    yv = yaw.derivatives(t, 0)[0]
+    ni = nominal_inputs(path, vehicle, t, yaw)
     return np.column_stack([t, d[0], d[1], d[2], yv, ni.thrust, ni.body_rates, ni.motor_forces])
 
 
