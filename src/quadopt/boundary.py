@@ -25,6 +25,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from . import _compiled
 from ._validate import finite_float
 from .check import FeasibilityReport, check
 from .dynamics import SINGULAR_EPS, rigid_body
@@ -204,7 +205,34 @@ class _Problem:
         if t is None:
             t = _sample_times(prim, SCREEN_SAMPLES_PER_FEATURE, 2 * SCREEN_SAMPLES_PER_FEATURE, True)
         amps = np.asarray(amplitudes, dtype=float)
+        vals = self._values(prim, amps, t)  # (n, S, 6): thrust, f1..f4, cos(roll)
+        v = self.vehicle
+        low = vals.min(axis=1)  # (n, 6)
+        high = vals[:, :, :5].max(axis=1)
+        unsure = (low[:, 0] < SCREEN_SINGULAR) | (low[:, 5] < SCREEN_SINGULAR)
+        # the slack of "max" and of "min" of one quantity have the same second differences
+        if t.size > 2:
+            curvature = np.abs(np.diff(vals[:, :, :5], 2, axis=1)).max(axis=1)  # (n, 5)
+        else:
+            curvature = np.full((amps.size, 5), np.inf)
+        upper = np.array([v.thrust_max] + [v.f_max] * 4)
+        lower = np.array([v.thrust_min] + [v.f_min] * 4)
+        lowest = np.minimum(upper - high, low[:, :5] - lower)  # (n, 5): smallest slack of each
+        classes = tuple(self._classify(lowest[:, cols], curvature[:, cols], unsure)
+                        for cols in (slice(0, 1), slice(1, 5)))
+        return classes
+
+    def _values(self, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Thrust, rotor forces f1..f4 (m/s^2) and cos(roll) of "A times ``prim``" for each of the
+        n amplitudes at the S times, as an (n, S, 6) array: the compiled rigid body when it is
+        available (the checker's fast path, ~5x the numpy jets on a map column), else the jets."""
         n, s = amps.size, t.size
+        kern = _compiled.kernel(2)
+        if kern is not None:
+            unit = _compiled.acceleration_derivatives(prim, t, 2)  # (S, 9), at A = 1
+            d = (amps[:, None, None] * unit[None]).reshape(n * s, 9)
+            y = np.tile(self.yaw.derivatives(t, 2).T, (n, 1))
+            return kern(d, y, _compiled.vehicle_params(self.vehicle)).reshape(n, s, 6)
         d = prim.derivatives(t, 4)
         acc = tuple(Jet.from_derivatives([(amps[:, None] * d[2 + r][None, :, i]).ravel()
                                           for r in range(3)]) for i in range(3))
@@ -214,21 +242,15 @@ class _Problem:
             yd = self.yaw.derivatives(t, 2)
             yaw_jet = Jet.from_derivatives([np.broadcast_to(yd[r], (n, s)).ravel() for r in range(3)])
         rb = rigid_body(acc, yaw_jet, self.vehicle, guard=lambda x: np.maximum(x, SINGULAR_EPS))
-        v = self.vehicle
-        f = np.broadcast_to(rb.thrust.c[0], (n * s,)).reshape(n, s)
-        cos_roll = np.broadcast_to(rb.cos_roll.c[0], (n * s,)).reshape(n, s)
-        unsure = (f.min(axis=1) < SCREEN_SINGULAR) | (cos_roll.min(axis=1) < SCREEN_SINGULAR)
-        thrust_rows = np.stack([v.thrust_max - f, f - v.thrust_min], axis=1)
-        m = np.stack([np.broadcast_to(mi.c[0], (n * s,)).reshape(n, s) for mi in rb.motors], axis=1)
-        motor_rows = np.concatenate([v.f_max - m, m - v.f_min], axis=1)
-        return self._classify(thrust_rows, unsure), self._classify(motor_rows, unsure)
+        return np.stack([np.broadcast_to(x.c[0], (n * s,)).reshape(n, s)
+                         for x in (rb.thrust, *rb.motors, rb.cos_roll)], axis=2)
 
     @staticmethod
-    def _classify(rows: np.ndarray, unsure: np.ndarray) -> np.ndarray:
-        lowest = rows.min(axis=2)  # (n, R)
-        curvature = np.abs(np.diff(rows, 2, axis=2)).max(axis=2) if rows.shape[2] > 2 else np.inf
+    def _classify(lowest: np.ndarray, curvature: np.ndarray, unsure: np.ndarray) -> np.ndarray:
+        """``lowest``: (n, Q) smallest sampled slack of each quantity; ``curvature``: (n, Q) largest
+        second difference of it; +1 surely inside, -1 surely violated, 0 unsure."""
         lower = lowest - SCREEN_SAFETY * curvature / 8.0
-        out = np.zeros(rows.shape[0], dtype=int)
+        out = np.zeros(lowest.shape[0], dtype=int)
         out[np.all(lower > 0, axis=1)] = 1
         out[np.any(lowest < 0, axis=1)] = -1  # a sample value is a true value: certain
         out[unsure & (out == 1)] = 0
