@@ -12,9 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import quadopt
-from quadopt import Vehicle, check, nominal_inputs, side_to_side
-from quadopt.choreography import (Choreography, PiecewiseTrajectory, PolynomialPiece, Segment,
-                                  hermite_piece, load_show, run_show, transition)
+from quadopt import FourierYaw, Vehicle, check, hover, nominal_inputs, side_to_side
+from quadopt.choreography import (YAW_TRANSITION_ORDER, Choreography, PiecewiseTrajectory,
+                                  PiecewiseYaw, PolynomialPiece, Segment, hermite_piece, load_show,
+                                  run_show, transition, yaw_jumps, yaw_transition)
 from quadopt.errors import InvalidInput, ProblemFileError
 from quadopt.library import build
 from quadopt.vehicle import G
@@ -39,6 +40,13 @@ SHIFT_ATOL = 1e-12
 REPAIR_MARGIN = 0.5
 #: The thrust closed form for side-to-side, eqs. (22) and (17); checker accuracy << this.
 CLOSED_FORM_ATOL = 1e-9
+#: Yaw derivatives 0..4 agree across a join to this, relative to max(1, |alpha^(k)|): the same
+#: 10 x 10 Hermite solve as the position's (JOIN_RTOL).
+YAW_JOIN_RTOL = JOIN_RTOL
+#: A planted jump in the yaw must stand out from round-off by far more than this factor.
+PLANTED_JUMP_FACTOR = 1e3
+#: Hover with a yaw swing: the threshold amplitude is found to this relative step each side.
+YAW_THRESHOLD_STEP = 1e-3
 
 
 def _show(bpm=120.0, transition_beats=4, amplitudes=(0.8, 0.8, 1.2), **kw) -> Choreography:
@@ -323,3 +331,182 @@ def test_short_transitions_are_lengthened_until_certified():
                              (beats[i] - 1) * longer.beat)
         assert not check(shorter, FMA).feasible
     assert all(r.item.beat == round(r.item.t0 / longer.beat) for r in after.items)
+
+
+# -- yaw: per segment, transitions, the checker ------------------------------------------------------------
+def _turning_show(**kw) -> Choreography:
+    """The three primitives, turning: sway facing +x, circle a quarter turn round, eight swinging
+    its heading +-0.6 rad (the shipped problems/show_turning.toml)."""
+    c = (0.0, 0.0, 2.0)
+    segs = [Segment(build("side_to_side", amplitude=0.8, omega=1.0, centre=c), 4, periods=2, name="sway"),
+            Segment(build("circle", radius=0.8, omega=1.0, centre=c), 4, beats=8, name="circle",
+                    yaw=math.pi / 2),
+            Segment(build("figure_eight", size=1.2, omega=1.0, direction=(0, 1, 0), centre=c), 8,
+                    periods=1, name="eight", yaw=FourierYaw(1.0, math.pi / 2, [0.0], [0.6]))]
+    kw.setdefault("transition_beats", 4)
+    return Choreography(segs, 120, **kw)
+
+
+@pytest.mark.parametrize("kw", [{}, {"lead_in_beats": 2, "lead_out_beats": 3}, {"transition_beats": 1}])
+def test_yaw_is_continuous_through_the_4th_derivative_at_joins(kw):
+    show = _turning_show(**kw)
+    traj, yaw = show.trajectory(), show.yaw_trajectory()
+    assert yaw.breakpoints == traj.breakpoints  # the same pieces as the path
+    jumps = yaw_jumps(yaw)
+    assert jumps.shape == (len(traj) - 1, YAW_TRANSITION_ORDER + 1)
+    assert np.all(jumps <= YAW_JOIN_RTOL), jumps.max()
+    # and so are the rotor forces, each side computed from its own piece of path and yaw
+    for (t, _, _, lp, rp), ly, ry in zip(_jumps(traj), yaw.pieces()[:-1], yaw.pieces()[1:]):
+        f_left = nominal_inputs(lp, FMA, t, ly).motor_forces
+        f_right = nominal_inputs(rp, FMA, t, ry).motor_forces
+        assert np.max(np.abs(f_left - f_right)) <= FORCE_JUMP_ATOL
+    # the show does turn: a quarter turn by the circle, a swing in the eight
+    items = {it.name: it for it in show.items()}
+    assert items["circle"].yaw.derivatives(items["circle"].t0, 0)[0, 0] == pytest.approx(math.pi / 2)
+    eight = items["eight"]
+    assert np.ptp(eight.yaw.derivatives(np.linspace(eight.t0, eight.t_end, 9), 0)[0]) == \
+        pytest.approx(1.2)
+
+
+def test_a_yaw_jump_at_a_join_would_be_caught():
+    show = _turning_show()
+    yaw = show.yaw_trajectory()
+    pieces = list(yaw.pieces())
+    k = [i for i, it in enumerate(show.items()) if it.kind == "transition"][0]
+    it = show.items()[k]
+    a, b = (it.yaw.derivatives(t, YAW_TRANSITION_ORDER)[:, 0] for t in (it.t0, it.t_end))
+    # a transition that matches the yaw only through its 2nd derivative (degree 5): the 3rd and
+    # 4th derivatives jump where it meets its neighbours, and the numeric test says so
+    pieces[k] = yaw_transition(a[:3], b[:3], it.t0, it.t_end - it.t0)
+    jumps = yaw_jumps(PiecewiseYaw(tuple(pieces)))
+    assert np.all(jumps[:, :3] <= YAW_JOIN_RTOL)
+    assert np.max(jumps[k - 1:k + 1, 3:]) > PLANTED_JUMP_FACTOR * YAW_JOIN_RTOL
+    # a direct join (0 beats) between segments whose yaws differ is refused
+    prim = side_to_side(0.5, 1.0)
+    with pytest.raises(InvalidInput, match="yaws of segments 0 and 1 do not meet"):
+        Choreography([Segment(prim, 4, periods=1), Segment(prim, 4, periods=1, yaw=0.3)], 120,
+                     transition_beats=0).items()
+    same = Choreography([Segment(prim, 4, periods=1, yaw=0.3), Segment(prim, 4, periods=1, yaw=0.3)],
+                        120, transition_beats=0)
+    assert np.all(yaw_jumps(same.yaw_trajectory()) == 0.0)
+
+
+def test_segment_yaw_rides_on_the_tempo_from_phase_zero():
+    show = _turning_show()
+    eight = [it for it in show.items() if it.name == "eight"][0]
+    w = eight.trajectory.omega  # the tempo's: 8 beats per period at 120 bpm = pi/2 rad/s
+    assert w == pytest.approx(math.pi / 2, rel=1e-12)
+    tau = np.linspace(0.0, eight.t_end - eight.t0, 7)
+    got = eight.yaw.derivatives(eight.t0 + tau, 2)
+    ref = [math.pi / 2 + 0.6 * np.sin(w * tau), 0.6 * w * np.cos(w * tau), -0.6 * w**2 * np.sin(w * tau)]
+    assert np.allclose(got, ref, atol=SHIFT_ATOL)
+    with pytest.raises(InvalidInput, match="Segment.yaw"):
+        Segment(side_to_side(0.5, 1.0), 4, periods=1, yaw="north")
+
+
+def test_checker_takes_the_show_yaw_piece_by_piece():
+    show = _turning_show(lead_in_beats=4, lead_out_beats=4)
+    rep = run_show(show, FMA)
+    assert rep.feasible, str(rep)
+    for r in rep.items:
+        again = check(r.item.trajectory, FMA, r.item.yaw)
+        assert r.report.margin == pytest.approx(again.margin, abs=CLOSED_FORM_ATOL)
+    # check() on the whole show with the piecewise yaw in global time: the worst part's margin
+    whole = check(show.trajectory(), FMA, show.yaw_trajectory())
+    assert whole.margin == pytest.approx(min(r.report.margin for r in rep.items), abs=CLOSED_FORM_ATOL)
+    assert rep.show.margin == pytest.approx(whole.margin, abs=CLOSED_FORM_ATOL)
+    # the yaw matters: the same path with the show's constant yaw has another margin
+    assert abs(check(show.trajectory(), FMA, 0.0).margin - whole.margin) > FORCE_JUMP_ATOL
+
+
+def _hover_yaw_show(amplitude: float) -> Choreography:
+    seg = Segment(hover((0.0, 0.0, 2.0)), 4, periods=2, name="turn on the spot",
+                  yaw=FourierYaw(1.0, 0.0, [0.0], [amplitude]))
+    return Choreography([seg], 120)
+
+
+def test_yaw_demand_matches_the_hover_closed_form_and_an_infeasible_one_is_caught():
+    # Hover with alpha = A sin(W t): w = (0, 0, alpha'), thrust g, tau_z / m = (Iz / m) alpha''
+    # = k (f1 - f2 + f3 - f4) (eq. 11), f1 = f3, f2 = f4: f_{1,2} = g/4 +- (Iz/m) alpha'' / (4 k).
+    # Rotor 1 or 2 reaches f_min at A* W^2 (Iz/m) / (4k) = g/4 - f_min.
+    w = math.pi  # 4 beats per period at 120 bpm
+    jz = FMA.inertia[2] / FMA.mass
+    a_star = (G / 4 - FMA.f_min) * 4 * FMA.k / (jz * w**2)
+    amp = 0.5 * a_star
+    rep = run_show(_hover_yaw_show(amp), FMA)
+    expected = G / 4 - jz * amp * w**2 / (4 * FMA.k) - FMA.f_min
+    assert rep.show.motor_margin == pytest.approx(expected, abs=CLOSED_FORM_ATOL)
+    assert rep.show.thrust_margin == pytest.approx(G - FMA.thrust_min, abs=CLOSED_FORM_ATOL)
+    assert run_show(_hover_yaw_show(a_star * (1 - YAW_THRESHOLD_STEP)), FMA).feasible
+    bad = run_show(_hover_yaw_show(a_star * (1 + YAW_THRESHOLD_STEP)), FMA)
+    assert not bad.feasible and bad.show.thrust_feasible and not bad.show.motors_feasible
+    assert bad.show.binding.bound == "min"
+    # in a show: the same eight, swinging its heading fast (4th harmonic, 1 rad), is caught on
+    # the segment while the path with the show's constant yaw passes
+    c = (0.0, 0.0, 2.0)
+    eight = build("figure_eight", size=1.2, omega=1.0, direction=(0, 1, 0), centre=c)
+    calm = Choreography([Segment(eight, 8, periods=1, name="eight")], 120)
+    wild = Choreography([Segment(eight, 8, periods=1, name="eight",
+                                 yaw=FourierYaw(1.0, 0.0, [0.0] * 4, [0.0, 0.0, 0.0, 1.0]))], 120)
+    assert run_show(calm, FMA).feasible
+    rep = run_show(wild, FMA)
+    assert not rep.feasible and [r.item.name for r in rep.infeasible] == ["eight"]
+    assert rep.show.thrust_feasible and not rep.show.motors_feasible
+
+
+def test_infeasible_turning_segment_is_repaired_with_its_yaw():
+    # sway at 2.5 m, pi rad/s is infeasible by thrust (eq. 22) whatever the yaw; the repair in
+    # place must certify its answer with the segment's own (swinging) yaw
+    c = (0.0, 0.0, 2.0)
+    yaw = FourierYaw(1.0, 0.3, [0.0], [0.2])
+    show = Choreography([Segment(build("side_to_side", amplitude=2.5, omega=1.0, centre=c), 4,
+                                 periods=2, name="sway", yaw=yaw),
+                         Segment(build("circle", radius=0.8, omega=1.0, centre=c), 4, beats=8,
+                                 name="circle")], 120, transition_beats=6)
+    rep = run_show(show, FMA, repair=True, margin=REPAIR_MARGIN)
+    assert rep.original is not None and not rep.original.feasible
+    assert rep.feasible, str(rep)
+    assert rep.choreography.segments[0].yaw is yaw  # the yaw is the choreographer's: kept
+    seg = rep.segments()[0]
+    assert check(seg.item.trajectory, FMA, seg.item.yaw).feasible
+
+
+def test_load_show_reads_segment_yaw():
+    t = _table()
+    t["segments"][0]["yaw"] = 0.3
+    t["segments"][1]["yaw"] = {"a0": 0.3, "a": [0.0], "b": [0.2]}
+    show = load_show(t, "x.toml")
+    assert show.segments[0].yaw == 0.3
+    y = show.segments[1].yaw
+    assert isinstance(y, FourierYaw) and y.omega == pytest.approx(math.pi) and y.b.tolist() == [0.2]
+    assert np.all(yaw_jumps(show.yaw_trajectory()) <= YAW_JOIN_RTOL)
+    t["segments"][1]["yaw"] = {"omega": math.pi, "a0": 0.3, "a": [0.0], "b": [0.2]}
+    assert load_show(t, "x.toml").segments[1].yaw.omega == pytest.approx(math.pi)
+
+
+@pytest.mark.parametrize("yaw, match", [
+    ({"omega": 2.0, "a": [0.1], "b": [0.0]}, r"show\.segments\[1\]\.yaw\.omega.*disagrees with the tempo"),
+    ({"period": 1.0, "a": [0.1], "b": [0.0]}, r"show\.segments\[1\]\.yaw\.period.*disagrees"),
+    ({"a0": 0.3, "c": [0.1]}, r"show\.segments\[1\]\.yaw\.c"),
+    ({"a": [0.1, 0.2], "b": [0.0]}, r"show\.segments\[1\]\.yaw\.b"),
+    ("north", r"show\.segments\[1\]\.yaw.*number"),
+    (True, r"show\.segments\[1\]\.yaw.*number"),
+])
+def test_load_show_segment_yaw_errors_name_the_key_path(yaw, match):
+    t = _table()
+    t["segments"][1]["yaw"] = yaw
+    with pytest.raises(ProblemFileError, match=match):
+        load_show(t, "x.toml")
+
+
+def test_shipped_turning_show_is_feasible_and_turns():
+    problem = quadopt.load_problem(ROOT / "problems" / "show_turning.toml")
+    show = problem.show
+    rep = run_show(problem)
+    assert rep.feasible, str(rep)
+    assert show.segments[1].yaw == pytest.approx(math.pi / 2)
+    assert isinstance(show.segments[2].yaw, FourierYaw)
+    yaw = show.yaw_trajectory()
+    t = np.linspace(show.t0, show.t0 + show.duration, 401)
+    assert np.max(np.abs(yaw.derivatives(t, 1)[1])) > 0.5  # rad/s: it does turn
+    assert np.all(yaw_jumps(yaw) <= YAW_JOIN_RTOL)
