@@ -9,11 +9,15 @@ import math
 import numpy as np
 import pytest
 
-from quadopt import Vehicle, check, side_to_side
+from pathlib import Path
+
+import quadopt
+from quadopt import FourierYaw, Vehicle, check, hover, side_to_side
 from quadopt.choreography import Choreography, PiecewiseTrajectory, PolynomialPiece, Segment
 from quadopt.errors import InvalidInput
 from quadopt.export import (CRAZYFLIE_HEADER, CRAZYFLIE_MAX_PIECES, SAMPLE_COLUMNS, export_crazyflie,
-                            fit_crazyflie, read_crazyflie_csv, sample_show, write_samples_csv)
+                            fit_crazyflie, flown_yaw, read_crazyflie_csv, sample_show,
+                            write_samples_csv)
 from quadopt.library import build
 from quadopt.vehicle import G
 
@@ -34,6 +38,9 @@ KNOT_RTOL = 1e-7
 FLOWN_MARGIN_ATOL = 0.1
 #: Closed forms of side-to-side (eqs. 25-29) against the sampled CSV (written with repr: exact).
 CLOSED_FORM_ATOL = 1e-9
+#: The fit's yaw tolerance asked for in these tests, rad (1 mrad, the default).
+YAW_TOLERANCE = 1e-3
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _show(segments=3, lead=4) -> Choreography:
@@ -155,3 +162,101 @@ def test_sample_show_covers_the_whole_show():
     assert data.shape == (int(show.duration * 20) + 1, len(SAMPLE_COLUMNS))
     assert data[-1, 0] == pytest.approx(show.duration)
     assert np.all((data[:, 15:] >= FMA.f_min) & (data[:, 15:] <= FMA.f_max))  # the show is feasible
+
+
+# -- yaw in the exports -------------------------------------------------------------------------------------
+def _turning_show() -> Choreography:
+    return quadopt.load_problem(ROOT / "problems" / "show_turning.toml").show
+
+
+def _independent_yaw_error(source_yaw, flown_yaw_, t0, duration) -> float:
+    t = np.linspace(t0, t0 + duration, int(duration * VERIFY_RATE) + 1)
+    return float(np.max(np.abs(source_yaw.derivatives(t, 0)[0] - flown_yaw_.derivatives(t, 0)[0])))
+
+
+def test_turning_show_yaw_round_trips_and_the_flown_show_passes_with_its_yaw(tmp_path):
+    show = _turning_show()
+    out = export_crazyflie(show, tmp_path / "turn.csv", FMA, tolerance=TOLERANCE,
+                           yaw_tolerance=YAW_TOLERANCE)
+    with (tmp_path / "turn.csv").open() as fh:
+        rows = np.array(list(csv.reader(fh))[1:], dtype=float)
+    yaw_cols = rows[:, 1 + 24:]
+    assert np.ptp(yaw_cols[:, 0]) > 1.0 and np.any(yaw_cols[:, 1:] != 0)  # the file turns
+    # the yaw read back is within its tolerance, by the export's measure and a dense one
+    assert out.within_tolerance and out.max_yaw_error <= YAW_TOLERANCE
+    back = read_crazyflie_csv(tmp_path / "turn.csv")
+    fy = flown_yaw(back)
+    assert fy.breakpoints == back.breakpoints
+    indep = _independent_yaw_error(show.yaw_trajectory(), fy, show.t0, show.duration)
+    assert indep <= out.max_yaw_error * GRID_SLACK and indep <= YAW_TOLERANCE * GRID_SLACK
+    assert _independent_error(show.trajectory(), back) <= TOLERANCE * GRID_SLACK
+    # what the vehicle flies, yaw included, passes the checker, near the show's own margin
+    assert out.report is not None and out.report.feasible
+    again = check(back, FMA, fy)
+    assert again.margin == pytest.approx(out.report.margin, abs=CLOSED_FORM_ATOL)
+    ref = check(show.trajectory(), FMA, show.yaw_trajectory())
+    assert out.report.margin == pytest.approx(ref.margin, abs=FLOWN_MARGIN_ATOL)
+    # and the yaw is what decides it: flown without its yaw, the margin moves by more than that
+    assert abs(check(back, FMA, 0.0).margin - out.report.margin) > FLOWN_MARGIN_ATOL
+    d = out.as_dict()
+    assert d["max_yaw_error"] == out.max_yaw_error and d["yaw_tolerance"] == YAW_TOLERANCE
+    assert "mrad" in str(out)
+
+
+def test_yaw_fit_is_continuous_through_its_3rd_derivative_at_every_knot():
+    fit = fit_crazyflie(_turning_show(), tolerance=TOLERANCE, yaw_tolerance=YAW_TOLERANCE)
+    assert fit.max_yaw_error <= YAW_TOLERANCE
+    pieces = fit.trajectory.pieces()
+    assert all(p.yaw.size == 8 for p in pieces)
+    for left, right in zip(pieces[:-1], pieces[1:]):
+        a = left.yaw_derivatives(right.t0, 3)[:, 0]
+        b = right.yaw_derivatives(right.t0, 3)[:, 0]
+        assert np.all(np.abs(a - b) <= KNOT_RTOL * np.maximum(1.0, np.abs(a)))
+
+
+def test_tighter_yaw_tolerance_means_more_pieces():
+    show = _turning_show()
+    loose = fit_crazyflie(show, tolerance=1e-2, yaw_tolerance=1e-2)
+    tight = fit_crazyflie(show, tolerance=1e-2, yaw_tolerance=1e-6)
+    assert tight.n_pieces > loose.n_pieces
+    assert tight.max_yaw_error <= 1e-6 and tight.max_error <= 1e-2
+    with pytest.raises(InvalidInput, match="yaw_tolerance"):
+        fit_crazyflie(show, yaw_tolerance=0.0)
+
+
+def _hover_yaw(amplitude: float) -> Choreography:
+    # hover at 2 m while alpha = A sin(W t), W = pi rad/s (4 beats per period at 120 bpm)
+    return Choreography([Segment(hover((0.0, 0.0, 2.0)), 4, periods=2, name="turn on the spot",
+                                 yaw=FourierYaw(1.0, 0.0, [0.0], [amplitude]))], 120)
+
+
+def test_sampled_csv_carries_the_yaw_and_matches_the_hover_closed_form(tmp_path):
+    # Hover with alpha = A sin(W t): w = (0, 0, alpha'), thrust g, and from eq. (11)
+    # tau_z / m = (Iz / m) alpha'' = k (f1 - f2 + f3 - f4) with f1 = f3, f2 = f4:
+    # f_{1,3} = g/4 + (Iz/m) alpha'' / (4 k), f_{2,4} = g/4 - (Iz/m) alpha'' / (4 k).
+    a, w = 0.5, math.pi
+    show = _hover_yaw(a)
+    path = write_samples_csv(show, FMA, tmp_path / "s.csv", rate=50.0)
+    with path.open() as fh:
+        rows = list(csv.reader(fh))
+    data = np.array(rows[1:], dtype=float)
+    col = {n: data[:, i] for i, n in enumerate(SAMPLE_COLUMNS)}
+    t = col["t"]
+    jz = FMA.inertia[2] / FMA.mass
+    alpha_ddot = -a * w**2 * np.sin(w * t)
+    assert np.allclose(col["yaw"], a * np.sin(w * t), atol=CLOSED_FORM_ATOL)
+    assert np.allclose(col["wz"], a * w * np.cos(w * t), atol=CLOSED_FORM_ATOL)
+    assert np.allclose(col["thrust"], G, atol=CLOSED_FORM_ATOL)
+    for f, sign in (("f1", 1), ("f2", -1), ("f3", 1), ("f4", -1)):
+        assert np.allclose(col[f], G / 4 + sign * jz * alpha_ddot / (4 * FMA.k), atol=CLOSED_FORM_ATOL)
+
+
+def test_infeasible_yaw_demand_is_caught_in_the_flown_file(tmp_path):
+    # the rotor floor f_min is reached at A* W^2 (Iz/m) / (4k) = g/4 - f_min (closed form above)
+    w = math.pi
+    a_star = (G / 4 - FMA.f_min) * 4 * FMA.k / (FMA.inertia[2] / FMA.mass * w**2)
+    ok = export_crazyflie(_hover_yaw(0.9 * a_star), tmp_path / "ok.csv", FMA)
+    bad = export_crazyflie(_hover_yaw(1.1 * a_star), tmp_path / "bad.csv", FMA)
+    assert ok.feasible and ok.within_tolerance
+    assert bad.feasible is False and bad.within_tolerance
+    assert bad.report.thrust_feasible and bad.report.binding.bound == "min"
