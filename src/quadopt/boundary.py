@@ -28,6 +28,7 @@ import numpy as np
 from . import _compiled
 from ._validate import finite_float
 from .check import FeasibilityReport, check
+from .check import _signals as _margin_signals
 from .dynamics import SINGULAR_EPS, rigid_body
 from .errors import InvalidInput, SolverFailed
 from .jet import Jet
@@ -73,6 +74,25 @@ CLARABEL_OPTIONS: dict[str, Any] = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "t
 SEED_OFFSETS = (-2e-3, 2e-3)
 #: Relative step of the upward search when a solver stopped short of the boundary.
 GROW = 2.0
+
+#: Corrector of the continuation in omega: Newton steps at most, on the amplitude and on the
+#: tracked times of the bounds' minima together (2-4 from the predictor on Figs. 4-6).
+TRACK_ITERATIONS = 12
+#: The corrector has converged when its amplitude step is below this fraction of A: far below
+#: RTOL_CERTIFY, so that A (1 -/+ 0.45 RTOL_CERTIFY) brackets the root of the tracked margins.
+TRACK_RTOL = 1e-11
+#: Relative step in A of the finite-difference slope of the tracked margins: the margins' second
+#: derivative in A is of order |m| / A^2, so the slope is off by ~1e-7 relative (roundoff ~1e-9),
+#: which only slows Newton's last step, never its answer.
+SLOPE_STEP = 1e-7
+#: Rounds of "correct, certify, add the checker's worst times" before the NLP takes over.
+TRACK_ROUNDS = 3
+#: Times tracked at most: the ten bounds' minima and the newest of those the checker added.
+TRACK_MAX_TIMES = 32
+#: Two tracked times of one bound closer than this (fraction of the interval) are one minimum.
+TRACK_SAME = 1e-6
+#: Omegas whose certified answers the predictor extrapolates (quadratically in omega, on A W^2).
+PREDICTOR_POINTS = 3
 
 _LIMITS = ("motors", "thrust")
 
@@ -583,6 +603,127 @@ def _continuation_seeds(br: _Bracket, prim: FourierPrimitive, frac_prev: np.ndar
     return seeds[:NLP_EXTRA_SAMPLES], frac
 
 
+# -- continuation in omega: predictor, Newton corrector on the checker's margins, certification -------
+_ROWS = {"motors": np.arange(10), "thrust": np.arange(2)}  # rows of the checker's bounds per limit
+
+
+@dataclasses.dataclass
+class _Tracked:
+    """What the continuation carries from one omega to the next."""
+
+    rows: np.ndarray  # (J,) int: which of the checker's ten bounds each tracked time belongs to
+    frac: np.ndarray  # (J,) float: the tracked times, as fractions of the interval
+    history: list[tuple[float, float]]  # (omega, certified A) of the last omegas
+
+    def predict(self, w: float) -> float:
+        """A at ``w`` from A W^2 extrapolated over the last PREDICTOR_POINTS omegas."""
+        pts = self.history[-PREDICTOR_POINTS:]
+        ws = np.array([p[0] for p in pts])
+        us = np.array([p[1] * p[0] ** 2 for p in pts])
+        u = float(np.polyval(np.polyfit(ws, us, len(pts) - 1), w)) if len(pts) > 1 else us[0]
+        return u / w**2 if u > 0 else pts[-1][1] * (pts[-1][0] / w) ** 2
+
+    def add(self, base: int, rows: Sequence[int], frac: Sequence[float]) -> None:
+        """Track more times; the ``base`` first (one per bound) stay, the oldest others go."""
+        keep = TRACK_MAX_TIMES - base
+        self.rows = np.concatenate([self.rows[:base], np.concatenate(
+            [self.rows[base:], np.asarray(rows, dtype=int)])[-keep:]])
+        self.frac = np.concatenate([self.frac[:base], np.concatenate(
+            [self.frac[base:], np.asarray(frac, dtype=float)])[-keep:]])
+
+
+def _tracked_from(rep: FeasibilityReport, prim: FourierPrimitive, limit: str,
+                  extra: _Tracked | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The checker's minima of the limit's bounds first, then the extra tracked times (deduplicated
+    against them), as (rows, fractions)."""
+    rows = _ROWS[limit]
+    frac = np.array([(rep.bounds[r].time - prim.t0) / prim.duration for r in rows])
+    if extra is not None:  # the times the checker added, less those that joined a bound's minimum
+        seen = list(zip(rows.tolist(), frac.tolist()))
+        for r, f in zip(extra.rows[rows.size:].tolist(), extra.frac[rows.size:].tolist()):
+            if all(r != r2 or abs(f - f2) > TRACK_SAME for r2, f2 in seen):
+                seen.append((r, f))
+        seen = seen[:TRACK_MAX_TIMES]
+        rows = np.array([r for r, _ in seen], dtype=int)
+        frac = np.array([f for _, f in seen])
+    return rows, frac
+
+
+def _whole_periods(prim: FourierPrimitive) -> bool:
+    periods = prim.duration / prim.period
+    return periods >= 1 and abs(periods - round(periods)) < 1e-12
+
+
+def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
+             frac: np.ndarray) -> tuple[float, np.ndarray] | None:
+    """Newton's method on the tracked margins m_j(A, t_j) of the checker's own signals.
+
+    Each tracked time moves to the minimum of the quadratic model of its margin in t (exact first
+    and second time derivatives); A moves to the first root over j of the linear models in A of
+    those minima. Returns the converged (A, fractions), or None when it does not converge.
+
+    Notes
+    -----
+    The values are true values of the margins at real times, so the root is never below the
+    first boundary of the tracked bounds; the checker then decides (see :func:`_track`).
+    """
+    t0, dur = prim.t0, prim.duration
+    wrap = _whole_periods(prim)
+    t = t0 + dur * frac
+    cols = np.arange(rows.size)
+    for _ in range(TRACK_ITERATIONS):
+        m, m1, m2 = (s[rows, cols] for s in _margin_signals(prim.scaled(amp), pb.vehicle, t, pb.yaw, 4))
+        m_up = _margin_signals(prim.scaled(amp * (1 + SLOPE_STEP)), pb.vehicle, t, pb.yaw, 2)[0][rows, cols]
+        slope = (m_up - m) / (amp * SLOPE_STEP)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt = np.where(m2 > 0, -m1 / m2, 0.0)
+        if not wrap:
+            dt = np.clip(t + dt, t0, t0 + dur) - t
+        m_min = m + m1 * dt + 0.5 * m2 * dt * dt
+        down = slope < 0
+        if not np.any(down) or not np.all(np.isfinite(m_min[down])):
+            return None
+        a_new = float(np.min(amp - m_min[down] / slope[down]))
+        if not math.isfinite(a_new) or a_new <= 0:
+            return None
+        a_new = min(max(a_new, 0.5 * amp), 2.0 * amp)
+        t = t + dt
+        if wrap:
+            t = t0 + np.mod(t - t0, dur)
+        if abs(a_new - amp) <= TRACK_RTOL * amp:
+            return a_new, (t - t0) / dur
+        amp = a_new
+    return None
+
+
+def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bracket | None:
+    """The certified first boundary at ``w`` by predictor and corrector, or None (the NLP decides).
+
+    The corrector's root A is certified by the checker: it must accept A (1 - 0.45 RTOL_CERTIFY)
+    and reject A (1 + 0.45 RTOL_CERTIFY). When it accepts neither, its worst times join the tracked
+    ones and the corrector runs again.
+    """
+    amp = tr.predict(w)
+    for _ in range(TRACK_ROUNDS):
+        res = _correct(pb, prim, amp, tr.rows, tr.frac)
+        if res is None:
+            return None
+        amp, tr.frac = res
+        lo, hi = amp * (1 - 0.45 * RTOL_CERTIFY), amp * (1 + 0.45 * RTOL_CERTIFY)
+        rep = pb.check(prim, lo)
+        if not _ok(rep, pb.limit):
+            bad = [r for r in _ROWS[pb.limit] if rep.bounds[r].margin < 0]
+            tr.add(_ROWS[pb.limit].size, bad, [(rep.bounds[r].time - prim.t0) / prim.duration for r in bad])
+            amp = lo
+            continue
+        rep_hi = pb.check(prim, hi)
+        if _ok(rep_hi, pb.limit):
+            return None  # the tracked margins missed the root
+        return _Bracket(lo, hi, _margin(rep, pb.limit), _margin(rep_hi, pb.limit),
+                        _worst_times(rep_hi, prim, pb.limit), rep)
+    return None
+
+
 def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any, yaw: Any = 0.0,
                    progress: Callable[[int, int], None] | None = None) -> Boundary:
     """Thrust and single-rotor boundaries of "A times ``shape``" at each omega, by continuation.
@@ -622,16 +763,27 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     seeds: list[float] = []
     w_prev = None
     frac_prev: np.ndarray | None = None
+    tracked: _Tracked | None = None
     for done, i in enumerate(order, start=1):
         w = float(omegas[i])
         prim = shape.with_omega(w)
         try:
-            cap = thrust[i] * (1 + 1e-3) if math.isfinite(thrust[i]) and _scales_with_omega(shape) else None
-            g0 = None if guess is None else guess * (w_prev / w) ** 2
-            br = _first_boundary(motors, prim, g0, seeds, cap)
+            br = None
+            if tracked is not None:
+                br = _track(motors, prim, tracked, w)
+                if br is not None:
+                    br = _first_below(motors, prim, br)
+            if br is None:  # the first omega, or the corrector gave up: the NLP and the checker
+                cap = thrust[i] * (1 + 1e-3) if math.isfinite(thrust[i]) and _scales_with_omega(shape) else None
+                g0 = None if guess is None else guess * (w_prev / w) ** 2
+                br = _first_boundary(motors, prim, g0, seeds, cap)
             motor[i] = min(br.lo, thrust[i])
             seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done)
             guess, w_prev = br.lo, w
+            rep = br.report if br.report is not None else motors.check(prim, br.lo)
+            rows, frac = _tracked_from(rep, prim, motors.limit, tracked)
+            history = ([] if tracked is None else tracked.history)[-PREDICTOR_POINTS + 1:] + [(w, br.lo)]
+            tracked = _Tracked(rows, frac, history)
         except _Unbounded:
             motor[i] = np.inf
         if progress is not None:
