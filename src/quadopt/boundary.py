@@ -654,6 +654,31 @@ def _whole_periods(prim: FourierPrimitive) -> bool:
     return periods >= 1 and abs(periods - round(periods)) < 1e-12
 
 
+class _Scaled:
+    """"A times ``shape``" as the checker's signals read it, without building a new primitive per
+    Newton step (a primitive validates its coefficients): every derivative is linear in A, only
+    the position keeps a0 (eq. 2)."""
+
+    def __init__(self, shape: FourierPrimitive, amplitude: float):
+        self.shape, self.amplitude = shape, amplitude
+
+    def derivatives_flat(self, t: np.ndarray, lo: int, hi: int) -> np.ndarray:
+        out = self.shape.derivatives_flat(t, lo, hi) * self.amplitude
+        if lo == 0:
+            out[:, :3] += (1.0 - self.amplitude) * self.shape.a0
+        return out
+
+    def derivatives(self, t: np.ndarray, max_order: int) -> np.ndarray:
+        flat = self.derivatives_flat(t, 0, max_order)
+        return flat.reshape(flat.shape[0], max_order + 1, 3).transpose(1, 0, 2)
+
+
+def _tracked_margins(pb: _Problem, prim: FourierPrimitive, amp: float, t: np.ndarray,
+                     rows: np.ndarray) -> np.ndarray:
+    """Margin j of "amp times ``prim``" at time t_j, m/s^2: true values at real times."""
+    return _margin_signals(_Scaled(prim, amp), pb.vehicle, t, pb.yaw, 2)[0][rows, np.arange(rows.size)]
+
+
 def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
              frac: np.ndarray) -> tuple[float, np.ndarray] | None:
     """Newton's method on the tracked margins m_j(A, t_j) of the checker's own signals.
@@ -672,8 +697,8 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
     t = t0 + dur * frac
     cols = np.arange(rows.size)
     for _ in range(TRACK_ITERATIONS):
-        m, m1, m2 = (s[rows, cols] for s in _margin_signals(prim.scaled(amp), pb.vehicle, t, pb.yaw, 4))
-        m_up = _margin_signals(prim.scaled(amp * (1 + SLOPE_STEP)), pb.vehicle, t, pb.yaw, 2)[0][rows, cols]
+        m, m1, m2 = (s[rows, cols] for s in _margin_signals(_Scaled(prim, amp), pb.vehicle, t, pb.yaw, 4))
+        m_up = _tracked_margins(pb, prim, amp * (1 + SLOPE_STEP), t, rows)
         slope = (m_up - m) / (amp * SLOPE_STEP)
         with np.errstate(divide="ignore", invalid="ignore"):
             dt = np.where(m2 > 0, -m1 / m2, 0.0)
@@ -716,11 +741,14 @@ def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bra
             tr.add(_ROWS[pb.limit].size, bad, [(rep.bounds[r].time - prim.t0) / prim.duration for r in bad])
             amp = lo
             continue
-        rep_hi = pb.check(prim, hi)
-        if _ok(rep_hi, pb.limit):
-            return None  # the tracked margins missed the root
-        return _Bracket(lo, hi, _margin(rep, pb.limit), _margin(rep_hi, pb.limit),
-                        _worst_times(rep_hi, prim, pb.limit), rep)
+        # a negative margin at a real time is a certain violation: hi needs no search
+        m_hi = float(np.min(_tracked_margins(pb, prim, hi, prim.t0 + prim.duration * tr.frac, tr.rows)))
+        if not m_hi < 0:
+            rep_hi = pb.check(prim, hi)
+            if _ok(rep_hi, pb.limit):
+                return None  # the tracked margins missed the root
+            m_hi = _margin(rep_hi, pb.limit)
+        return _Bracket(lo, hi, _margin(rep, pb.limit), m_hi, [], rep)
     return None
 
 
