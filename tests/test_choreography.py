@@ -510,3 +510,4 @@ def test_shipped_turning_show_is_feasible_and_turns():
     t = np.linspace(show.t0, show.t0 + show.duration, 401)
     assert np.max(np.abs(yaw.derivatives(t, 1)[1])) > 0.5  # rad/s: it does turn
     assert np.all(yaw_jumps(yaw) <= YAW_JOIN_RTOL)
+    assert "circle, quarter turn: 1.571 rad" in str(rep)

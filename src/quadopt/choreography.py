@@ -964,8 +964,18 @@ class ShowReport:
             lines.append(f"  {it.kind:<10} {it.name[:22]:<22} {it.beat:>4}..{it.beat + it.beats:<5}"
                          f" {it.t0:>7.3f}..{it.t_end:<8.3f} {verdict:<10} {rep.thrust_margin:>+9.3f} "
                          f"{rep.motor_margin:>+9.3f}  {b.quantity} {b.bound} at t = {b.time:.3f} s")
+        if any(seg.yaw is not None for seg in c.segments):
+            lines.append("  yaw: " + "; ".join(
+                f"{seg.name or i}: {_describe_yaw(seg.local_yaw(c.bpm, c.yaw))}"
+                for i, seg in enumerate(c.segments)))
         lines.append("  whole show: " + str(self.show).splitlines()[0])
         return "\n".join(lines)
+
+
+def _describe_yaw(yaw: Any) -> str:
+    if isinstance(yaw, ConstantYaw):
+        return f"{yaw.value:.4g} rad"
+    return f"{yaw.a0:.4g} rad + Fourier, {yaw.a.size} harmonic(s) of {yaw.omega:.4g} rad/s"
 
 
 def _check_items(choreography: Choreography, vehicle: Vehicle) -> tuple[ItemReport, ...]:
