@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-
-from pathlib import Path
 
 import quadopt
 from quadopt import FourierYaw, Vehicle, check, hover, side_to_side
