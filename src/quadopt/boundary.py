@@ -230,17 +230,20 @@ class _Problem:
         low = vals.min(axis=1)  # (n, 6)
         high = vals[:, :, :5].max(axis=1)
         unsure = (low[:, 0] < SCREEN_SINGULAR) | (low[:, 5] < SCREEN_SINGULAR)
-        # the slack of "max" and of "min" of one quantity have the same second differences
-        if t.size > 2:
-            curvature = np.abs(np.diff(vals[:, :, :5], 2, axis=1)).max(axis=1)  # (n, 5)
-        else:
-            curvature = np.full((amps.size, 5), np.inf)
         upper = np.array([v.thrust_max] + [v.f_max] * 4)
         lower = np.array([v.thrust_min] + [v.f_min] * 4)
         lowest = np.minimum(upper - high, low[:, :5] - lower)  # (n, 5): smallest slack of each
-        classes = tuple(self._classify(lowest[:, cols], curvature[:, cols], unsure)
-                        for cols in (slice(0, 1), slice(1, 5)))
-        return classes
+        classes = []
+        for cols in (slice(0, 1), slice(1, 5)):
+            # a surely violated amplitude needs no error bound: second differences (the slack of
+            # "max" and "min" of one quantity have the same) only for the others
+            need = np.flatnonzero(np.all(lowest[:, cols] >= 0, axis=1))
+            curvature = np.full((amps.size, cols.stop - cols.start), np.inf)
+            if t.size > 2 and need.size:
+                q = vals[need, :, cols]
+                curvature[need] = np.abs(q[:, 2:] - 2.0 * q[:, 1:-1] + q[:, :-2]).max(axis=1)
+            classes.append(self._classify(lowest[:, cols], curvature, unsure))
+        return classes[0], classes[1]
 
     def _values(self, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Thrust, rotor forces f1..f4 (m/s^2) and cos(roll) of "A times ``prim``" for each of the
