@@ -367,7 +367,10 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     best_v = np.full(12, np.inf)
     best_t = np.full(12, float(trajectory.t0))
     for piece, a, b in _pieces(trajectory):
-        scale = min(piece.time_scale, yaw.time_scale)
+        # a piecewise yaw (a show) may say how fast it changes on this piece alone
+        yaw_scale = (yaw.time_scale_between(a, b) if hasattr(yaw, "time_scale_between")
+                     else yaw.time_scale)
+        scale = min(piece.time_scale, yaw_scale)
         cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
         v, t = _piece_extrema(piece, vehicle, a, b, yaw, cells)
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin

@@ -61,7 +61,7 @@ def plot_show(show: Any, vehicle: Vehicle | None = None, ax: Any = None, *, titl
     if ax is None:
         ax = new_figure((9.0, 3.4)).add_subplot()
     samples = int(np.clip(chor.duration * SHOW_SAMPLES_PER_SECOND, 400, 20000))
-    plot_rotor_forces(traj, veh, chor.yaw, rep.show, ax, samples=samples, mark=False)
+    plot_rotor_forces(traj, veh, chor.yaw_trajectory(), rep.show, ax, samples=samples, mark=False)
     with style_context():
         top = ax.get_ylim()[1]
         for r in rep.items:
