@@ -148,6 +148,62 @@ def test_trace_boundary_any_order_of_omegas_and_brute_force(fma_k_inf):
         assert a == pytest.approx(bisect_with_checker(q.circle(1.0, w), fma_k_inf), rel=RTOL_BOUNDARY)
 
 
+#: Omegas of the continuation tests: steps like the benchmark's (0.09 rad/s) and a few jumps.
+CONTINUATION_OMEGAS = np.concatenate([np.linspace(2.0, 5.0, 34), [8.0, 11.5, 16.0, 20.0]])
+
+
+@pytest.mark.parametrize("name", ["side_to_side", "circle", "circle_k_inf"])
+def test_trace_boundary_every_point_certified_and_the_nlp_only_starts_it(name, monkeypatch):
+    # The continuation's corrector (Newton on the checker's margins) must give every point, not
+    # the NLP fallback, and each point is accepted by the checker and rejected 1e-6 above it.
+    shape, preset = CASES[name]
+    v = q.Vehicle.preset(preset)
+    motor_solves = []
+    solve = B._Problem.solve
+
+    def counted(self, *args):
+        if self.limit == "motors":
+            motor_solves.append(args[0].omega)
+        return solve(self, *args)
+
+    monkeypatch.setattr(B._Problem, "solve", counted)
+    b = q.trace_boundary(shape, v, CONTINUATION_OMEGAS)
+    assert set(motor_solves) == {CONTINUATION_OMEGAS[0]}
+    for w, a in zip(CONTINUATION_OMEGAS, b.motor_limit):
+        s = shape.with_omega(float(w))
+        assert q.check(s.scaled(a), v).feasible
+        assert not q.check(s.scaled(a * (1 + B.RTOL_CERTIFY)), v).feasible
+
+
+def test_trace_boundary_numpy_backend_agrees(monkeypatch, fma):
+    # without the compiled evaluator the corrector reads the numpy jets: the same certified points
+    omegas = np.array([6.0, 6.1, 6.2, 9.0])
+    compiled = q.trace_boundary(q.circle(1.0, 1.0), fma, omegas).motor_limit
+    monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
+    numpy = q.trace_boundary(q.circle(1.0, 1.0), fma, omegas).motor_limit
+    np.testing.assert_allclose(numpy, compiled, rtol=2 * B.RTOL_CERTIFY)
+
+
+def test_scaled_view_has_the_derivatives_of_the_scaled_primitive():
+    shape = q.figure1()
+    t = np.linspace(0.0, shape.period, 7)
+    np.testing.assert_allclose(B._Scaled(shape, 0.7).derivatives(t, 6), shape.scaled(0.7).derivatives(t, 6),
+                               rtol=1e-14, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["circle", "figure1"])
+def test_screen_compiled_and_numpy_backends_classify_alike(name, monkeypatch):
+    shape, preset = CASES[name]
+    pb = B._Problem(q.Vehicle.preset(preset), 0.0, "motors")
+    amps = np.linspace(0.0, 1.5 * q.max_amplitude(shape, preset), 40)
+    compiled = pb.screen(shape, amps)
+    monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
+    numpy = pb.screen(shape, amps)
+    for c, n in zip(compiled, numpy):
+        np.testing.assert_array_equal(c, n)
+    assert {-1, 1} <= set(compiled[1].tolist())  # both certain outcomes occur
+
+
 def test_paper_ordering_of_figs_4_to_6(fma, fma_k_inf):
     # Sec. V-B: the circle's single-rotor boundary lies below side-to-side; k = inf raises it.
     omegas = np.array([5.0, 10.0, 15.0])

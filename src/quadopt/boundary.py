@@ -89,6 +89,9 @@ SLOPE_STEP = 1e-7
 TRACK_ROUNDS = 3
 #: Times tracked at most: the ten bounds' minima and the newest of those the checker added.
 TRACK_MAX_TIMES = 32
+#: Largest step of a tracked time per Newton step, in shortest time scales of the primitive: the
+#: spacing of the NLP's samples, within which the quadratic model of a margin in t is trusted.
+TRACK_MAX_STEP = 1.0 / NLP_SAMPLES_PER_FEATURE
 #: Two tracked times of one bound closer than this (fraction of the interval) are one minimum.
 TRACK_SAME = 1e-6
 #: Omegas whose certified answers the predictor extrapolates (quadratically in omega, on A W^2).
@@ -697,6 +700,7 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
     """
     t0, dur = prim.t0, prim.duration
     wrap = _whole_periods(prim)
+    max_dt = TRACK_MAX_STEP * prim.time_scale
     t = t0 + dur * frac
     cols = np.arange(rows.size)
     for _ in range(TRACK_ITERATIONS):
@@ -705,6 +709,8 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
         slope = (m_up - m) / (amp * SLOPE_STEP)
         with np.errstate(divide="ignore", invalid="ignore"):
             dt = np.where(m2 > 0, -m1 / m2, 0.0)
+        # a flat margin (the circle's constant thrust) has no minimum to step to
+        dt = np.clip(dt, -max_dt, max_dt)
         if not wrap:
             dt = np.clip(t + dt, t0, t0 + dur) - t
         m_min = m + m1 * dt + 0.5 * m2 * dt * dt
