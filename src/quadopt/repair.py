@@ -60,6 +60,13 @@ MIN_SAMPLES = 24
 MAX_REFINEMENTS = 10
 #: Sample times added per re-solve (the worst violated bounds first; at most the ten bounds).
 ADD_PER_REFINEMENT = 10
+#: Grid points per period and harmonic on which :func:`_refinement_times` looks for every local
+#: minimum of a rotor's slack (rotor forces carry harmonics well above N: they are nonlinear).
+GRID_PER_HARMONIC = 64
+#: Local minima of a rotor's slack below this (m/s^2) on that grid are proposed as samples: the
+#: violated ones. (0.01 m/s^2, which adds near-active peaks too, gave the same answers on
+#: benchmarks/bench_repair.py's intents.)
+NEAR_ACTIVE = 0.0
 #: Re-solves that only add samples before the bounds are also backed off (a pattern that does
 #: not slide is certified by added samples alone, at no cost in distance).
 POINTS_ONLY_REFINEMENTS = 3
@@ -528,7 +535,10 @@ def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool
         out = casadi_rigid_body(vehicle, yaw=None).map(slots)(acc, jerk, snap, yaw_d)
     else:
         out = casadi_rigid_body(vehicle, yaw=yaw_value).map(slots)(acc, jerk, snap)
-    g = ca.vertcat(ca.vec(out[0]), ca.vec(out[1]))  # thrust (slots), then rotors slot by slot
+    # Rotors only, slot by slot: the rotor forces sum to the thrust (the mixer inverts eq. 8,
+    # sum f_i = f), so 4 f_min <= f <= 4 f_max (eq. 13) follows from eq. (12) at every sample, and
+    # the thrust rows would only make every IPOPT iteration dearer (its cost grows with the rows).
+    g = ca.vec(out[1])
     solver = make_ipopt(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params),
                         options={**NLP_OPTIONS, **(WARM_OPTIONS if warm else {})})
     nlp = _Nlp(solver, slots, n, mode, omega_free, yaw_value is None)
@@ -552,14 +562,11 @@ class _NlpFamily:
 
 
 def _bounds(vehicle: Vehicle, active: np.ndarray, backoff: float):
-    """lbg, ubg for the rows of :func:`_rotor_nlp`: inactive slots are unbounded."""
+    """lbg, ubg for the rotor rows of :func:`_rotor_nlp`: inactive slots are unbounded."""
     slots = active.size
-    big = np.inf
-    lb_t = np.where(active, vehicle.thrust_min + 4 * backoff, -big)
-    ub_t = np.where(active, vehicle.thrust_max - 4 * backoff, big)
-    lb_m = np.repeat(np.where(active, vehicle.f_min + backoff, -big), 4)
-    ub_m = np.repeat(np.where(active, vehicle.f_max - backoff, big), 4)
-    return np.concatenate([lb_t, lb_m]), np.concatenate([ub_t, ub_m]), slots
+    lb_m = np.repeat(np.where(active, vehicle.f_min + backoff, -np.inf), 4)
+    ub_m = np.repeat(np.where(active, vehicle.f_max - backoff, np.inf), 4)
+    return lb_m, ub_m, slots
 
 
 @dataclasses.dataclass
@@ -618,10 +625,8 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
         lbg, ubg, _ = _bounds(veh, active[:slots], backoff)
         lam0 = None
         if lam is not None and WARM_START:  # pad the multipliers to this solver's slots
-            prev = lam.size // 5
-            lam0 = np.zeros(5 * slots)
-            lam0[:prev] = lam[:prev]
-            lam0[slots: slots + 4 * prev] = lam[prev:]
+            lam0 = np.zeros(4 * slots)
+            lam0[: lam.size] = lam
         res: NlpResult = solve_ipopt(nlp.solver, x, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                                      p=np.concatenate([np.ravel(v) for v in p]), lam_g0=lam0)
         lam = res.lam_g
@@ -643,8 +648,8 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
             return out
         last_bad = x
         added = False
-        for b in sorted(rep.violations, key=lambda b: b.margin)[:ADD_PER_REFINEMENT]:
-            ph = cand.omega * b.time
+        for t_add in _refinement_times(cand, veh, yaw, rep)[:ADD_PER_REFINEMENT]:
+            ph = cand.omega * t_add
             if nlp_for.omega_free or hasattr(yaw, "value"):
                 ph = math.fmod(ph, 2 * math.pi)
             if used >= tiers[-1] or np.min(np.abs(phases[:used] - ph)) < PHASE_TOL:
@@ -658,6 +663,31 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
             backoff = min(backoff + BACKOFF_GROWTH * -rep.margin,
                           MAX_BACKOFF * min(G / 4 - veh.f_min, veh.f_max - G / 4))
     return out
+
+
+def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any,
+                      rep: FeasibilityReport) -> list[float]:
+    """Times to add as samples after the checker rejected ``cand``, most violated first.
+
+    The checker's worst time of each violated bound first (exact minima); then every local minimum
+    of a rotor's slack below :data:`NEAR_ACTIVE` on a grid of :data:`GRID_PER_HARMONIC` N points
+    per period (the rotor forces through the one copy of the physics): the checker reports one
+    minimum per bound, and a second peak of the same bound would otherwise cost a re-solve of
+    its own. The grid only proposes samples; the checker still decides.
+    """
+    from .dynamics import rotor_forces
+
+    times = [b.time for b in sorted(rep.violations, key=lambda b: b.margin)]
+    periods = max(1.0, cand.duration / cand.period)
+    m = int(math.ceil(periods * GRID_PER_HARMONIC * cand.n_harmonics))
+    t = cand.t0 + np.linspace(0.0, cand.duration, m, endpoint=False)
+    f = rotor_forces(cand, veh, t, yaw)  # (m, 4)
+    slack = np.concatenate([veh.f_max - f, f - veh.f_min], axis=1).T  # (8, m)
+    left, right = np.roll(slack, 1, axis=1), np.roll(slack, -1, axis=1)  # periodic grid
+    r, c = np.nonzero((slack <= left) & (slack < right) & (slack < NEAR_ACTIVE))
+    order = np.argsort(slack[r, c], kind="stable")
+    times += [float(t[k]) for k in c[order]]
+    return times
 
 
 def _candidate(intent: FourierPrimitive, nlp: Any, x: np.ndarray):
