@@ -207,3 +207,12 @@ def test_free_fall_is_reported_not_nan():
     r = check(p, q.Vehicle.preset("crazyflie2"))  # f_min = 0: the thrust bound alone would pass
     assert not r.feasible and r.singular and "free fall" in r.singular
     assert all(math.isfinite(b.margin) for b in r.bounds)
+
+
+@pytest.mark.parametrize("amplitude", [1e4, 1e12])
+def test_a_path_too_fast_to_resolve_is_not_certified_and_never_exhausts_memory(amplitude):
+    """A yaw winding at 2e4 rad/s and more: the checker caps its samples and says so."""
+    r = check(q.side_to_side(0.1, 2.0), FMA, q.FourierYaw(2.0, 0.0, [amplitude], [0.0]))
+    assert not r.feasible and not r.motors_feasible
+    assert r.singular is not None and "not certified" in r.singular
+    assert not any(math.isnan(b.margin) for b in r.bounds)

@@ -32,6 +32,9 @@ BASE_SAMPLES_PER_FEATURE = 32
 HERMITE_ATOL = 1e-4
 HERMITE_RTOL = 1e-4
 MAX_SPLITS = 48
+#: At most this many samples per smooth piece: a path whose rotor forces change faster than that
+#: resolves is reported as not certified (and so not feasible), never a crash or an exhausted memory.
+MAX_SAMPLES = 200_000
 #: Cells per margin refined by Newton's method (the worst by their Hermite estimate).
 CANDIDATES_PER_MARGIN = 4
 #: Newton iterations at most on each candidate (it stops early when the steps vanish): the
@@ -108,7 +111,8 @@ class FeasibilityReport:
     bounds : tuple of BoundMargin
         Ten entries: thrust max, thrust min, then rotor 1..4 max and min.
     singular : str or None
-        Why the nominal inputs are undefined somewhere (free fall, roll of 90 degrees), if they are.
+        Why the verdict cannot be "feasible" whatever the margins: the nominal inputs are undefined
+        somewhere (free fall, roll of 90 degrees), or change faster than the checker resolves.
     t0, t_end : float
         The interval checked, s.
     vehicle : str
@@ -257,12 +261,19 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     before the minima are located: a cell is split until its midpoint agrees with the
     interpolant to ``HERMITE_ATOL + HERMITE_RTOL |value|`` in every signal.
     """
+    cells = min(cells, MAX_SAMPLES // 2)
+    resolved = True
     t = np.linspace(t0, t1, cells + 1)
     p, d = _signals(trajectory, vehicle, t, yaw, order=3)
     ts, ps, ds = [t], [p], [d]
+    total = t.size
     lo, hi = t[:-1], t[1:]
     p0, p1, d0, d1 = p[:, :-1], p[:, 1:], d[:, :-1], d[:, 1:]
-    for _ in range(MAX_SPLITS):
+    for split in range(MAX_SPLITS + 1):
+        if split == MAX_SPLITS or total + lo.size > MAX_SAMPLES:
+            resolved = False
+            break
+        total += lo.size
         mid = 0.5 * (lo + hi)
         pm, dm = _signals(trajectory, vehicle, mid, yaw, order=3)
         ts.append(mid)
@@ -281,13 +292,15 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         d1 = np.concatenate([dm[:, bad], d1[:, bad]], axis=1)
     t = np.concatenate(ts)
     order = np.argsort(t, kind="stable")
-    return t[order], np.concatenate(ps, axis=1)[:, order], np.concatenate(ds, axis=1)[:, order]
+    return (t[order], np.concatenate(ps, axis=1)[:, order], np.concatenate(ds, axis=1)[:, order],
+            resolved)
 
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
                    cells: int):
-    """Minimum value and its time for each of the 12 signal rows over [t0, t1]."""
-    t, p, d = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells)
+    """Minimum value and its time for each of the 12 signal rows over [t0, t1], and whether the
+    adaptive grid resolved the signals."""
+    t, p, d, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells)
     rows = p.shape[0]
     # grid values are true values: start from the best grid point of each row
     g = np.argmin(p, axis=1)
@@ -297,7 +310,7 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     # and refine the worst CANDIDATES_PER_MARGIN such cells of each row
     r_idx, c_idx = np.nonzero((d[:, :-1] < 0) & (d[:, 1:] > 0))
     if r_idx.size == 0:
-        return best_v, best_t
+        return best_v, best_t, resolved
     h = t[c_idx + 1] - t[c_idx]
     est, frac = _hermite_min(p[r_idx, c_idx], p[r_idx, c_idx + 1], d[r_idx, c_idx] * h,
                              d[r_idx, c_idx + 1] * h)
@@ -325,7 +338,7 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
             break
         tc = np.clip(tc - step, lo, hi)
-    return best_v, best_t
+    return best_v, best_t, resolved
 
 
 def _pieces(trajectory: Trajectory) -> Iterable[tuple[Trajectory, float, float]]:
@@ -366,13 +379,17 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     yaw = as_yaw(yaw)
     best_v = np.full(12, np.inf)
     best_t = np.full(12, float(trajectory.t0))
+    unresolved: str | None = None
     for piece, a, b in _pieces(trajectory):
         # a piecewise yaw (a show) may say how fast it changes on this piece alone
         yaw_scale = (yaw.time_scale_between(a, b) if hasattr(yaw, "time_scale_between")
                      else yaw.time_scale)
         scale = min(piece.time_scale, yaw_scale)
         cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
-        v, t = _piece_extrema(piece, vehicle, a, b, yaw, cells)
+        v, t, resolved = _piece_extrema(piece, vehicle, a, b, yaw, cells)
+        if not resolved and unresolved is None:
+            unresolved = (f"not certified on t = [{a:.3f}, {b:.3f}] s: the rotor forces change faster "
+                          f"than {MAX_SAMPLES} samples resolve there")
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
         better = v < best_v
         best_v[better], best_t[better] = v[better], t[better]
@@ -396,6 +413,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     elif best_v[11] < SINGULAR_LIMIT**2:
         singular = (f"roll reaches 90 degrees at t = {best_t[11]:.3f} s: the thrust points along "
                     f"the heading's lateral axis and the Euler attitude (eq. 3) is undefined there")
+    if singular is None and unresolved is not None:
+        singular = unresolved
     thrust_ok = bounds[0].ok and bounds[1].ok
     # where the attitude is undefined, so are the body rates and the rotor forces
     motors_ok = all(b.ok for b in bounds[2:]) and singular is None

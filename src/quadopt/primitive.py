@@ -262,8 +262,14 @@ class FourierYaw:
 
     @property
     def time_scale(self) -> float:
+        """Shortest time over which the attitude changes character, s: the period of the highest
+        harmonic, or 2 pi over the largest yaw rate ``omega sum_k k (|a_k| + |b_k|)`` when the
+        yaw winds faster than that (the attitude depends on sin and cos of the yaw)."""
         n = max(1, self.a.size)
-        return 2 * math.pi / self.omega / n
+        k = np.arange(1, self.a.size + 1)
+        rate = self.omega * float(np.sum(k * (np.abs(self.a) + np.abs(self.b))))
+        scale = 2 * math.pi / self.omega / n
+        return min(scale, 2 * math.pi / rate) if rate > 0 else scale
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw and its derivatives 0..max_order at ``t``: array (max_order + 1, T), rad, rad/s, ..."""
