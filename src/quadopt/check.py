@@ -18,9 +18,10 @@ from typing import Any, Iterable
 import numpy as np
 
 from . import _compiled
+from .errors import InvalidInput
 from .dynamics import evaluate
 from .primitive import Trajectory, as_yaw
-from .vehicle import Vehicle
+from .vehicle import Vehicle, as_vehicle
 
 #: Minimum number of grid cells per smooth piece of a path (before adaptive splitting).
 MIN_CELLS = 32
@@ -360,7 +361,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     ----------
     trajectory : Trajectory
         A :class:`~quadopt.FourierPrimitive` or any path with exact derivatives.
-    vehicle : Vehicle
+    vehicle : Vehicle or str
+        A vehicle or a preset name (``"fma2011"``).
     yaw : float or FourierYaw
         Euler yaw alpha, rad; constant (the paper's alpha = 0) or a Fourier series.
     samples_per_feature : int
@@ -376,7 +378,13 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     Bounds: collective thrust, eq. (18), ``4 f_min <= ||s_ddot + g e3|| <= 4 f_max``; rotors,
     eq. (12), ``f_min <= f_i <= f_max`` with the f_i from the nominal inputs (eqs. 7-11).
     """
+    vehicle = as_vehicle(vehicle)
     yaw = as_yaw(yaw)
+    if not isinstance(samples_per_feature, (int, np.integer)) or samples_per_feature < 2:
+        raise InvalidInput("samples_per_feature", samples_per_feature, "an integer >= 2")
+    if not isinstance(trajectory, Trajectory):
+        raise InvalidInput("trajectory", trajectory, "a path with t0, duration, time_scale, "
+                           "breakpoints and derivatives(t, max_order), e.g. a quadopt.FourierPrimitive")
     best_v = np.full(12, np.inf)
     best_t = np.full(12, float(trajectory.t0))
     unresolved: str | None = None

@@ -27,7 +27,8 @@ import numpy as np
 
 from .jet import Jet, Vec, cross, dot, scale, vdt
 from .primitive import Trajectory, as_yaw
-from .vehicle import G, Vehicle
+from ._validate import finite_array
+from .vehicle import G, Vehicle, as_vehicle
 
 #: Below this thrust (m/s^2) or this cos(roll), the attitude is taken as undefined: the numeric
 #: path guards its divisions with it and the checker reports such points as infeasible.
@@ -204,7 +205,8 @@ def nominal_inputs(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 
     yaw : float or FourierYaw
         Euler yaw alpha (rad): a constant (the paper's alpha = 0) or a scalar Fourier series.
     """
-    t = np.atleast_1d(np.asarray(t, dtype=float))
+    t = finite_array("t", np.atleast_1d(np.asarray(t, dtype=float)), (None,))
+    vehicle = as_vehicle(vehicle)
     j = evaluate(trajectory, vehicle, t, yaw, order=2)
     n = t.size
 
@@ -272,7 +274,8 @@ def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.
     """
     from . import _compiled
 
-    t = np.atleast_1d(np.asarray(t, dtype=float))
+    t = finite_array("t", np.atleast_1d(np.asarray(t, dtype=float)), (None,))
+    vehicle = as_vehicle(vehicle)
     kern = _compiled.kernel(2)
     if kern is None:
         return nominal_inputs(trajectory, vehicle, t, yaw).motor_forces

@@ -14,6 +14,7 @@ one JSON file per (primitive, shape parameters, vehicle values, tempo grid).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -26,7 +27,7 @@ import numpy as np
 from ._validate import finite_array, finite_float
 from .errors import InvalidInput
 from .primitive import FourierPrimitive
-from .vehicle import Vehicle
+from .vehicle import Vehicle, as_vehicle
 
 __all__ = [
     "LIBRARY", "LibraryEntry", "FeasibleRegion", "TempoAnswer", "build", "feasible_region",
@@ -228,6 +229,22 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "quadopt"
 
 
+#: The modules whose code decides a cached answer: a change to any of them invalidates the cache,
+#: so a cached "certified" number is never one the current checker would not give.
+_CODE_MODULES = ("primitive", "vehicle", "jet", "dynamics", "check", "constraints", "solvers",
+                 "boundary")
+
+
+@functools.lru_cache(maxsize=1)
+def _code_fingerprint() -> str:
+    here = os.path.dirname(os.path.abspath(__file__))
+    digest = hashlib.sha256()
+    for module in _CODE_MODULES:
+        with open(os.path.join(here, f"{module}.py"), "rb") as f:
+            digest.update(f.read())
+    return digest.hexdigest()[:16]
+
+
 def _vehicle_key(v: Vehicle) -> dict[str, Any]:
     return {"mass": v.mass, "arm_length": v.arm_length, "inertia": [float(i) for i in v.inertia],
             "k": "inf" if math.isinf(v.k) else v.k, "f_min": v.f_min, "f_max": v.f_max,
@@ -314,12 +331,15 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
     -----
     Computed with :func:`quadopt.boundary.trace_boundary`, whose every point is certified by
     the checker. The key hashes the name, the shape parameters, every vehicle value, the grid and
-    :data:`CACHE_VERSION`; the centre does not change feasibility and is left out.
+    :data:`CACHE_VERSION` and a fingerprint of the code that decides the answer (checker, physics,
+    boundary); the centre does not change feasibility and is left out.
     """
+    vehicle = as_vehicle(vehicle)
     entry = _get(name)
     shape = {k: v for k, v in shape.items() if k != "centre"}
     omegas_arr = np.array([finite_float("omegas", w, positive=True) for w in omegas])
-    key = {"version": CACHE_VERSION, "name": name, "shape": _shape_key(entry, shape),
+    key = {"version": CACHE_VERSION, "code": _code_fingerprint(), "name": name,
+           "shape": _shape_key(entry, shape),
            "vehicle": _vehicle_key(vehicle), "omegas": omegas_arr.tolist()}
     path = _cache_path("region", name, key)
     data = _cache_read(path, key) if use_cache else None
@@ -399,11 +419,13 @@ def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period:
     rejects it enlarged by that module's ``RTOL_CERTIFY``); cached under :func:`cache_dir` by
     name, shape parameters, vehicle values, omega and yaw.
     """
+    vehicle = as_vehicle(vehicle)
     entry = _get(name)
     omega = tempo_omega(bpm, beats_per_period)
     yaw = finite_float("yaw", yaw)
     shape_nc = {k: v for k, v in shape.items() if k != "centre"}
-    key = {"version": CACHE_VERSION, "name": name, "shape": _shape_key(entry, shape_nc),
+    key = {"version": CACHE_VERSION, "code": _code_fingerprint(), "name": name,
+           "shape": _shape_key(entry, shape_nc),
            "vehicle": _vehicle_key(vehicle), "omega": omega, "yaw": yaw}
     path = _cache_path("tempo", name, key)
     data = _cache_read(path, key) if use_cache else None

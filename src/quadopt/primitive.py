@@ -236,6 +236,7 @@ def figure1() -> FourierPrimitive:
 
 def hover(position=(0.0, 0.0, 0.0), duration: float = 1.0) -> FourierPrimitive:
     """Hover at ``position`` (N = 0) for ``duration`` seconds."""
+    duration = finite_float("hover.duration", duration, positive=True)
     return FourierPrimitive(2 * math.pi / duration, position, np.zeros((0, 3)), np.zeros((0, 3)),
                             duration=duration)
 

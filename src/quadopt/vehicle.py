@@ -76,7 +76,7 @@ class Vehicle:
         if self.f_min > self.f_max:
             raise InvalidInput("Vehicle.f_min", self.f_min,
                                f"a value <= f_max = {self.f_max} m/s^2")
-        if self.configuration not in ROTOR_AZIMUTHS:
+        if not isinstance(self.configuration, str) or self.configuration not in ROTOR_AZIMUTHS:
             raise InvalidInput("Vehicle.configuration", self.configuration,
                                "one of " + ", ".join(repr(c) for c in ROTOR_AZIMUTHS))
         if not 4 * self.f_max > G:
@@ -122,16 +122,26 @@ class Vehicle:
     @classmethod
     def preset(cls, name: str) -> "Vehicle":
         """A named vehicle: ``"fma2011"`` (Table I), ``"crazyflie2"`` (Crazyflie 2.x)."""
-        try:
-            return PRESETS[name]()
-        except KeyError:
-            raise InvalidInput("Vehicle.preset", name,
-                               "one of " + ", ".join(repr(p) for p in PRESETS)) from None
+        if not isinstance(name, str) or name not in PRESETS:
+            raise InvalidInput("Vehicle.preset", name, "one of " + ", ".join(repr(p) for p in PRESETS))
+        return PRESETS[name]()
 
     def __repr__(self) -> str:
         return (f"Vehicle({self.name!r}, m={self.mass:g} kg, L={self.arm_length:g} m, "
                 f"I={self.inertia.tolist()}, k={self.k:g} m, f_i in [{self.f_min:g}, {self.f_max:g}] "
                 f"m/s^2, {self.configuration})")
+
+
+def as_vehicle(vehicle: Any, field: str = "vehicle") -> Vehicle:
+    """A :class:`Vehicle`, or the preset of that name; anything else is an :class:`InvalidInput`."""
+    if isinstance(vehicle, Vehicle):
+        return vehicle
+    if isinstance(vehicle, str):
+        if vehicle not in PRESETS:
+            raise InvalidInput(field, vehicle, "a quadopt.Vehicle or a preset name, one of "
+                               + ", ".join(repr(p) for p in PRESETS))
+        return PRESETS[vehicle]()
+    raise InvalidInput(field, vehicle, "a quadopt.Vehicle or a preset name such as 'fma2011'")
 
 
 def _mixer(v: Vehicle) -> np.ndarray:
