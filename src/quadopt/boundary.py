@@ -55,6 +55,9 @@ SCREEN_SAMPLES_PER_FEATURE = 64
 #: own error (the fourth-order Taylor term) with room to spare. Cells closer than this to a limit
 #: are decided by the checker.
 SCREEN_SAFETY = 4.0
+#: The map screens the cells its first screen left unsure again on a grid this many times denser
+#: (the sampling-error bound shrinks with its square) before the checker decides the rest.
+SCREEN_REFINE = 8
 #: Below this thrust (m/s^2) or cos(roll) on a screening sample, the cell goes to the checker: the
 #: attitude is nearly undefined and second differences mean nothing there.
 SCREEN_SINGULAR = 1e-2
@@ -870,12 +873,19 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     if _scales_with_omega(shape):
         # above this A W^2 the thrust exceeds 4 f_max for sure (convex in A, checker-rejected)
         u_max = thrust_limit_convex(shape, v) * shape.omega**2 * (1 + 2 * RTOL_CERTIFY)
+    def dense(prim: FourierPrimitive) -> np.ndarray:
+        per_feature = SCREEN_SAMPLES_PER_FEATURE * SCREEN_REFINE
+        return _sample_times(prim, per_feature, 2 * per_feature, True)
+
     for j, w in enumerate(omegas):
         prim = shape.with_omega(float(w))
         col = np.full(amps.size, 2)
         live = np.flatnonzero(amps * w**2 <= u_max)
         if live.size:
             tc, mc = pb.screen(prim, amps[live])
+            unsure = np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0)))
+            if unsure.size:  # a denser screen of the few cells near a limit, before the checker
+                tc[unsure], mc[unsure] = pb.screen(prim, amps[live[unsure]], t=dense(prim))
             cls = np.where(tc == -1, 2, np.where(mc == -1, 1, 0))
             for k in np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0))):
                 rep = pb.check(prim, float(amps[live[k]]))
