@@ -23,6 +23,9 @@ BISECTION_RTOL = 1e-6
 OMEGAS = np.linspace(2.0, 20.0, 200)
 MAP_AMPLITUDES = np.linspace(0.0, 1.0, 400)
 MAP_OMEGAS = np.linspace(2.0, 20.0, 400)
+#: Runs of each quadopt measurement (the median is reported: the machine may be shared); the
+#: brute-force baseline runs once (10-20 s each).
+REPEATS = 5
 FIGS = {
     "Fig. 4 side-to-side": (q.side_to_side(1.0, 1.0), "fma2011"),
     "Fig. 5 circle": (q.circle(1.0, 1.0), "fma2011"),
@@ -59,6 +62,16 @@ def baseline_boundary(shape, vehicle, omegas):
     return thrust, motor
 
 
+def timed(fn):
+    """(median wall time over REPEATS runs, s; all times; the last result)."""
+    times = []
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times)), times, out
+
+
 def machine() -> str:
     cpu = "unknown"
     try:
@@ -79,39 +92,41 @@ def main() -> None:
     q.thrust_limit_convex(q.side_to_side(1.0, 8.0), "fma2011")
     for name, (shape, preset) in FIGS.items():
         v = q.Vehicle.preset(preset)
-        t = time.perf_counter()
-        b = q.trace_boundary(shape, v, OMEGAS)
-        ours = time.perf_counter() - t
+        ours, runs, b = timed(lambda shape=shape, v=v: q.trace_boundary(shape, v, OMEGAS))
         t = time.perf_counter()
         bt, bm = baseline_boundary(shape, v, OMEGAS)
         base = time.perf_counter() - t
         dev = max(np.max(np.abs(b.motor_limit / bm - 1)), np.max(np.abs(b.thrust_limit / bt - 1)))
-        certified = all(q.check(shape.with_omega(float(w)).scaled(a), v).feasible for w, a in zip(OMEGAS[::20], b.motor_limit[::20]))
-        rows.append((f"{name}: 200-point boundary", ours, base,
-                     f"max rel. diff. to baseline {dev:.1e}; checker accepts sampled points: {certified}"))
+        # every point: the checker accepts A and rejects A (1 + 1e-6)
+        certified = all(q.check(shape.with_omega(float(w)).scaled(a), v).feasible
+                        and not q.check(shape.with_omega(float(w)).scaled(a * (1 + 1e-6)), v).feasible
+                        for w, a in zip(OMEGAS, b.motor_limit, strict=True))
+        rows.append((f"{name}: 200-point boundary", ours, base, runs,
+                     f"max rel. diff. to baseline {dev:.1e}; checker accepts every A, rejects A (1 + 1e-6): "
+                     f"{certified}"))
         print(rows[-1], flush=True)
     shape, preset = FIGS["Fig. 4 side-to-side"]
     v = q.Vehicle.preset(preset)
-    t = time.perf_counter()
-    fmap = q.feasibility_map(shape, v, MAP_AMPLITUDES, MAP_OMEGAS)
-    ours = time.perf_counter() - t
+    ours, runs, fmap = timed(lambda: q.feasibility_map(shape, v, MAP_AMPLITUDES, MAP_OMEGAS))
     t = time.perf_counter()
     bt, bm = baseline_boundary(shape, v, MAP_OMEGAS)
     base_map = np.where(MAP_AMPLITUDES[:, None] > bt[None, :], 2,
                         np.where(MAP_AMPLITUDES[:, None] > bm[None, :], 1, 0))
     base = time.perf_counter() - t
     differ = int(np.sum(fmap != base_map))
-    rows.append(("Fig. 4: 400 x 400 map", ours, base,
+    rows.append(("Fig. 4: 400 x 400 map", ours, base, runs,
                  f"{differ} of {fmap.size} cells differ from the baseline's boundaries"))
     print(rows[-1], flush=True)
 
     lines = ["# Boundary benchmark (issue 3)", "", f"Machine: {machine()}.", "",
              f"Baseline: bisection to {BISECTION_RTOL:g} relative with dense sampling "
              f"({DENSE_SAMPLES} samples per period, `nominal_inputs`) at every omega. Ours: certified "
-             "by `quadopt.check` (accepts A, rejects A (1 + 1e-6)). Omega 2..20 rad/s, A 0..1 m.", "",
+             "by `quadopt.check` (accepts A, rejects A (1 + 1e-6)). Omega 2..20 rad/s, A 0..1 m. "
+             f"quadopt: median of {REPEATS} runs (all runs in brackets); baseline: one run.", "",
              "| task | quadopt [s] | baseline [s] | speed-up | accuracy |", "|---|---:|---:|---:|---|"]
-    for name, ours, base, acc in rows:
-        lines.append(f"| {name} | {ours:.2f} | {base:.2f} | {base / ours:.1f}x | {acc} |")
+    for name, ours, base, runs, acc in rows:
+        spread = ", ".join(f"{x:.2f}" for x in runs)
+        lines.append(f"| {name} | {ours:.2f} ({spread}) | {base:.2f} | {base / ours:.1f}x | {acc} |")
     out = Path(__file__).parent / "results" / "boundary.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")

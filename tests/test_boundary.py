@@ -135,7 +135,7 @@ def test_trace_boundary_thrust_curve_and_points(fma):
     np.testing.assert_allclose(b.thrust_limit, EQ22 / omegas**2, rtol=RTOL_EQ22)
     assert np.all(b.motor_limit <= b.thrust_limit)
     assert calls[-1] == (omegas.size, omegas.size)
-    for w, a in zip(omegas, b.motor_limit):
+    for w, a in zip(omegas, b.motor_limit, strict=True):
         assert a == pytest.approx(q.max_amplitude(q.side_to_side(1.0, w), fma), rel=RTOL_BOUNDARY)
         assert q.check(q.side_to_side(a, w), fma).feasible
         assert not q.check(q.side_to_side(a * (1 + RTOL_REJECT), w), fma).feasible
@@ -144,7 +144,7 @@ def test_trace_boundary_thrust_curve_and_points(fma):
 def test_trace_boundary_any_order_of_omegas_and_brute_force(fma_k_inf):
     omegas = np.array([10.0, 4.0, 7.0])
     b = q.trace_boundary(q.circle(1.0, 1.0), fma_k_inf, omegas)
-    for w, a in zip(omegas, b.motor_limit):
+    for w, a in zip(omegas, b.motor_limit, strict=True):
         assert a == pytest.approx(bisect_with_checker(q.circle(1.0, w), fma_k_inf), rel=RTOL_BOUNDARY)
 
 
@@ -169,7 +169,7 @@ def test_trace_boundary_every_point_certified_and_the_nlp_only_starts_it(name, m
     monkeypatch.setattr(B._Problem, "solve", counted)
     b = q.trace_boundary(shape, v, CONTINUATION_OMEGAS)
     assert set(motor_solves) == {CONTINUATION_OMEGAS[0]}
-    for w, a in zip(CONTINUATION_OMEGAS, b.motor_limit):
+    for w, a in zip(CONTINUATION_OMEGAS, b.motor_limit, strict=True):
         s = shape.with_omega(float(w))
         assert q.check(s.scaled(a), v).feasible
         assert not q.check(s.scaled(a * (1 + B.RTOL_CERTIFY)), v).feasible
@@ -199,7 +199,7 @@ def test_screen_compiled_and_numpy_backends_classify_alike(name, monkeypatch):
     compiled = pb.screen(shape, amps)
     monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
     numpy = pb.screen(shape, amps)
-    for c, n in zip(compiled, numpy):
+    for c, n in zip(compiled, numpy, strict=True):
         np.testing.assert_array_equal(c, n)
     assert {-1, 1} <= set(compiled[1].tolist())  # both certain outcomes occur
 

@@ -10,8 +10,10 @@ flown. Three tools answer:
   until the checker agrees to :data:`RTOL_CERTIFY`;
 - :func:`thrust_limit_convex`: the collective-thrust limit (eq. 18, upper bound) as a second-order
   cone program (cvxpy/Clarabel), exact for the paper's eq. (22)/(32);
-- :func:`trace_boundary` and :func:`feasibility_map`: the curves and the gray regions of Figs. 4-6,
-  by continuation in omega with one built solver.
+- :func:`trace_boundary`: the curves of Figs. 4-6, by continuation in omega (a predictor, and
+  Newton's method on the checker's margins as the corrector, the NLP where that fails);
+- :func:`feasibility_map`: the gray regions, each cell screened by sampled margins (certain where
+  a sample violates or every margin clears its sampling-error bound) and the rest checked.
 
 Every number these functions return is a verdict of the checker; the sampled constraints are only
 a means of finding it quickly.
@@ -648,8 +650,8 @@ def _tracked_from(rep: FeasibilityReport, prim: FourierPrimitive, limit: str,
     rows = _ROWS[limit]
     frac = np.array([(rep.bounds[r].time - prim.t0) / prim.duration for r in rows])
     if extra is not None:  # the times the checker added, less those that joined a bound's minimum
-        seen = list(zip(rows.tolist(), frac.tolist()))
-        for r, f in zip(extra.rows[rows.size:].tolist(), extra.frac[rows.size:].tolist()):
+        seen = list(zip(rows.tolist(), frac.tolist(), strict=True))
+        for r, f in zip(extra.rows[rows.size:].tolist(), extra.frac[rows.size:].tolist(), strict=True):
             if all(r != r2 or abs(f - f2) > TRACK_SAME for r2, f2 in seen):
                 seen.append((r, f))
         seen = seen[:TRACK_MAX_TIMES]
@@ -783,9 +785,14 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
 
     Notes
     -----
-    One NLP is built and solved at every omega from the neighbour's answer, with the neighbour's
-    worst times among its samples; each point is certified by the checker (see
-    :func:`max_amplitude`). The thrust curve is ``u / W^2`` with u certified once (eqs. 17-18
+    Predictor and corrector in omega: the predictor extrapolates A W^2 over the last omegas; the
+    corrector is Newton's method on the checker's own margin functions at the tracked times of
+    each bound's minimum (the times move to the minima with the exact time derivatives, A to the
+    first root). Each point is certified: the checker accepts A, and A (1 + RTOL_CERTIFY) has a
+    negative margin at a real time (a certain violation; the checker is asked when the tracked
+    times do not show one). When the checker finds a violation the tracked times missed, its
+    time joins them; the NLP of :func:`max_amplitude` starts the curve and takes over wherever
+    the corrector does not converge. The thrust curve is ``u / W^2`` with u certified once (eqs. 17-18
     depend on the path only through s_ddot = A W^2 x shape'' (W t)), when the interval starts at 0
     or spans whole periods.
     """
@@ -814,7 +821,8 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
                 if br is not None:
                     br = _first_below(motors, prim, br)
             if br is None:  # the first omega, or the corrector gave up: the NLP and the checker
-                cap = thrust[i] * (1 + 1e-3) if math.isfinite(thrust[i]) and _scales_with_omega(shape) else None
+                capped = math.isfinite(thrust[i]) and _scales_with_omega(shape)
+                cap = thrust[i] * (1 + 1e-3) if capped else None
                 g0 = None if guess is None else guess * (w_prev / w) ** 2
                 br = _first_boundary(motors, prim, g0, seeds, cap)
             motor[i] = min(br.lo, thrust[i])
