@@ -222,3 +222,29 @@ def test_console_script_and_module_entry_points(tmp_path):
     res = subprocess.run([sys.executable, "-m", "quadopt", "check", str(tmp_path / "none.toml")],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and "cannot read the file" in res.stderr
+
+
+def test_show_export_reports_what_the_vehicle_would_fly(capsys, tmp_path):
+    out = tmp_path / "cf.csv"
+    code, text, _ = run(capsys, "show", str(ROOT / "problems" / "show_three_primitives.toml"), "-o", str(out))
+    assert code == 0 and out.stat().st_size > 0
+    assert "as flown (read back from the file): FEASIBLE" in text
+    assert "largest position error" in text and "upload" in text
+    code, text, _ = run(capsys, "show", str(ROOT / "problems" / "show_three_primitives.toml"), "-o", str(out),
+                        "--json")
+    doc = json.loads(text)
+    assert doc["export"]["report"]["feasible"] is True
+    assert doc["export"]["max_error"] <= doc["export"]["tolerance"]
+
+
+def test_show_honours_the_files_top_level_yaw(capsys, tmp_path):
+    src = (ROOT / "problems" / "show_three_primitives.toml").read_text()
+    turned = tmp_path / "turned.toml"
+    turned.write_text("yaw = 1.4\n" + src)
+    _, plain, _ = run(capsys, "show", str(ROOT / "problems" / "show_three_primitives.toml"), "--json")
+    _, yawed, _ = run(capsys, "show", str(turned), "--json")
+    m_plain, m_yawed = (json.loads(doc)["report"]["margin"] for doc in (plain, yawed))
+    chor = q.run_show(load_problem(turned))
+    assert chor.choreography.yaw == pytest.approx(1.4)
+    assert m_yawed == pytest.approx(chor.margin, abs=1e-12)
+    assert abs(m_yawed - m_plain) > 1e-3  # the yaw changes the rotor forces (k = 0.016 m)

@@ -445,22 +445,30 @@ def make_figure(problem: Any, show_progress: bool = False):
 def cmd_show(args: argparse.Namespace) -> int:
     problem = _load(args.file, ("show",), "show")
     chor = _module("choreography")
-    report = chor.run_show(problem.show, problem.vehicle, repair=args.repair)
-    if args.json:
-        _print_json({"command": "show", "file": problem.path, "title": problem.name,
-                     "report": report.as_dict()})
-    else:
-        print(_header(problem))
-        print(str(report))
+    # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
+    report = chor.run_show(problem, problem.vehicle, repair=args.repair)
+    flown = None
     if args.csv or args.output:
         export = _module("export")
         if args.csv:
             p = export.write_samples_csv(report.choreography, problem.vehicle, args.csv)
             _note(args, f"wrote {p} (samples of the nominal inputs)")
         if args.output:
-            export.export_crazyflie(report.choreography, args.output, problem.vehicle)
-            _note(args, f"wrote {args.output} (Crazyflie piecewise polynomials)")
-    return EXIT_OK if report.feasible else EXIT_INFEASIBLE
+            flown = export.export_crazyflie(report.choreography, args.output, problem.vehicle)
+    if args.json:
+        doc = {"command": "show", "file": problem.path, "title": problem.name,
+               "report": report.as_dict()}
+        if flown is not None:
+            doc["export"] = flown.as_dict()
+        _print_json(doc)
+    else:
+        print(_header(problem))
+        print(str(report))
+        if flown is not None:
+            # what the vehicle would fly: pieces, uploads, fit error, and its own verdict
+            print(str(flown))
+    ok = report.feasible and (flown is None or flown.feasible is not False)
+    return EXIT_OK if ok else EXIT_INFEASIBLE
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
