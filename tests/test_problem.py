@@ -233,3 +233,38 @@ def test_not_toml_and_missing_file(tmp_path):
 def test_problem_file_error_is_a_value_error():
     with pytest.raises(ValueError):
         loads_problem('task = "check"\n')
+
+
+def test_repair_names_agree_with_the_repair_module():
+    import importlib
+
+    from quadopt import problem
+
+    assert problem.REPAIR_FIXABLE == importlib.import_module("quadopt.repair").FIXABLE
+
+
+@pytest.mark.parametrize("text,key,words", [
+    ('task = "map"\nvehicle = "fma2011"\n[primitive]\nbuilder = "side_to_side"\namplitude = 0.5\n'
+     '[map]\namplitudes = [0.0, 1.0]\nomegas = [4.0, 8.0]\n', "primitive.amplitude", "leave it out"),
+    ('task = "repair"\nvehicle = "fma2011"\n[primitive]\nbuilder = "circle"\nradius = 0.5\nomega = 8.0\n'
+     '[repair]\nfixed = ["omgea"]\n', "repair.fixed[0]", "expected one of"),
+    ('task = "repair"\nvehicle = "fma2011"\n[primitive]\nbuilder = "circle"\nradius = 0.5\nomega = 8.0\n'
+     '[repair.weights]\na = 0\n', "repair.weights.a", "> 0"),
+    ('task = "repair"\nvehicle = "fma2011"\n[primitive]\nbuilder = "circle"\nradius = 0.5\nomega = 8.0\n'
+     '[repair.weights]\nq = 1\n', "repair.weights.q", "unknown weight"),
+])
+def test_errors_found_by_review_name_file_and_key(tmp_path, text, key, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ProblemFileError) as err:
+        load_problem(path)
+    message = str(err.value)
+    assert str(path) in message and key in message and words in message, message
+
+
+def test_a_modified_preset_does_not_keep_the_presets_name(tmp_path):
+    path = tmp_path / "mod.toml"
+    path.write_text('task = "check"\n[vehicle]\npreset = "fma2011"\nf_max = 5.0\n'
+                    '[primitive]\nbuilder = "circle"\nradius = 0.5\nomega = 4.0\n')
+    v = load_problem(path).vehicle
+    assert v.f_max == 5.0 and v.name == "fma2011 (modified)"

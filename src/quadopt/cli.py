@@ -171,9 +171,10 @@ def _header(problem: Any) -> str:
 # -- the commands ----------------------------------------------------------------------------------
 def cmd_check(args: argparse.Namespace) -> int:
     from . import check, nominal_inputs
+    from .check import BASE_SAMPLES_PER_FEATURE
 
     problem = _load(args.file, ("check", "repair"), "check")
-    samples = getattr(problem.options, "samples_per_feature", 64)
+    samples = getattr(problem.options, "samples_per_feature", BASE_SAMPLES_PER_FEATURE)
     report = check(problem.primitive, problem.vehicle, problem.yaw, samples_per_feature=samples)
     if args.json:
         _print_json({"command": "check", "file": problem.path, "title": problem.name,

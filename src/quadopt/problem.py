@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .check import BASE_SAMPLES_PER_FEATURE
 from .errors import InvalidInput, ProblemFileError
 from .primitive import ConstantYaw, FourierPrimitive, FourierYaw, circle, figure1, hover, side_to_side
 from .vehicle import PRESETS, Vehicle
@@ -220,6 +221,8 @@ def parse_vehicle(value: Any, source: str, key: str = "vehicle") -> Vehicle:
         fields["configuration"] = t.string("configuration", choices=("plus", "x"))
     if t.has("name"):
         fields["name"] = t.string("name")
+    elif t.has("preset") and any(t.has(f) for f in _VEHICLE_FIELDS if f != "name"):
+        fields["name"] = f"{fields['name']} (modified)"  # reports must not claim the preset's values
     t.done(("preset",) + _VEHICLE_FIELDS)
     try:
         return Vehicle(**fields)
@@ -238,6 +241,11 @@ def _omega(t: _Table, required: bool = True) -> float | None:
             raise t.error("omega", "missing (required): give omega (rad/s) or period (s)")
         return t.number("omega", positive=True, unit="rad/s")
     return None
+
+
+#: What a repair may keep fixed, and the weights it takes (quadopt.repair's own names).
+REPAIR_FIXABLE = ("omega", "a0", "shape")
+REPAIR_WEIGHTS = ("a", "b", "a0", "x", "y", "z")
 
 
 def parse_primitive(table: Any, source: str, key: str = "primitive", *,
@@ -261,6 +269,13 @@ def parse_primitive(table: Any, source: str, key: str = "primitive", *,
     try:
         if t.has("builder"):
             name = t.string("builder", choices=tuple(BUILDERS))
+            if shape:
+                # the sweep sets the size and the tempo: a value here would silently become a
+                # scale factor on the printed amplitudes (a unit trap), or be ignored
+                for size in ("amplitude", "radius", "omega", "period"):
+                    if t.has(size):
+                        raise t.error(size, "leave it out: a boundary or map sweeps the amplitude "
+                                            "(of the 1 m shape) and omega itself")
             if name == "side_to_side":
                 amp = t.number("amplitude", 1.0 if shape else ..., nonnegative=True, unit="m")
                 omega = _omega(t, required=not shape) or 1.0
@@ -353,10 +368,11 @@ class CheckOptions:
     Attributes
     ----------
     samples_per_feature : int
-        Dense-grid samples per shortest time scale of the path (the checker's default is 64).
+        Base grid samples per shortest time scale of the path (default: the checker's own,
+        :data:`quadopt.check.BASE_SAMPLES_PER_FEATURE`).
     """
 
-    samples_per_feature: int = 64
+    samples_per_feature: int = BASE_SAMPLES_PER_FEATURE
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -485,7 +501,7 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
     options: Any = None
     opt = _Table(top.raw(task, {}), source, task) if task != "show" else None
     if task == "check" and opt is not None:
-        options = CheckOptions(opt.integer("samples_per_feature", 64, minimum=4))
+        options = CheckOptions(opt.integer("samples_per_feature", BASE_SAMPLES_PER_FEATURE, minimum=4))
     elif task == "boundary" and opt is not None:
         options = BoundaryOptions(parse_grid(opt.raw("omegas"), source, "boundary.omegas", positive=True))
     elif task == "map" and opt is not None:
@@ -503,11 +519,20 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
         if not isinstance(fixed_raw, list) or not all(isinstance(f, str) for f in fixed_raw):
             raise opt.error("fixed", f"expected a list of parameter names such as [\"omega\"], "
                                      f"got {_describe(fixed_raw)}")
+        for i, f in enumerate(fixed_raw):
+            if f not in REPAIR_FIXABLE:
+                raise opt.error(f"fixed[{i}]", f"{f!r}: expected one of "
+                                               + ", ".join(repr(x) for x in REPAIR_FIXABLE))
         margin = opt.number("margin", 0.0, nonnegative=True, unit="m/s^2")
         weights = None
         if opt.has("weights"):
             w = opt.sub("weights")
-            weights = {name: w.number(name, nonnegative=True) for name in list(w.table)}
+            weights = {}
+            for name in list(w.table):
+                if name not in REPAIR_WEIGHTS:
+                    raise w.error(name, "unknown weight; expected one of "
+                                        + ", ".join(REPAIR_WEIGHTS))
+                weights[name] = w.number(name, positive=True)
         options = RepairOptions(tuple(fixed_raw), margin, weights)
     if opt is not None:
         opt.done()
