@@ -63,7 +63,8 @@ class _Kernel:
         return out
 
     def _run(self, d, y, params, out) -> None:
-        self._fn(d.shape[0], d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data)
+        if self._fn(d.shape[0], d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data):
+            raise RuntimeError(f"quadopt: the compiled evaluator of order {self.order} failed")
 
 
 def _source(orders: tuple[int, ...]) -> str:

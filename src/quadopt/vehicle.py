@@ -19,7 +19,10 @@ G = 9.81
 
 #: Rotor azimuths (rad, from the body x axis towards y) for each frame configuration, in the
 #: paper's numbering: in "plus" rotor 1 is on +x, 2 on +y, 3 on -x, 4 on -y, so that eq. (11)
-#: reads tau_x = L (F2 - F4), tau_y = L (F3 - F1). "x" is the same frame turned by 45 degrees.
+#: reads tau_x = L (F2 - F4), tau_y = L (F3 - F1). "x" is the same frame turned by 45 degrees:
+#: rotor 1 front-left (+x, +y), 2 rear-left, 3 rear-right, 4 front-right, counter-clockwise seen
+#: from above, rotors 1 and 3 pushing +z reaction torque. A vehicle's own motor labels (e.g. a
+#: Crazyflie's M1..M4) may run in another order: map them by position and spin, not by number.
 ROTOR_AZIMUTHS = {
     "plus": (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi),
     "x": (0.25 * math.pi, 0.75 * math.pi, 1.25 * math.pi, 1.75 * math.pi),
