@@ -1,6 +1,6 @@
 """Benchmark: repair of N = 3 intents, beside scipy.optimize SLSQP on the same sampled problem.
 
-Ours: :func:`quadopt.repair.repair` (tempo fixed): Clarabel thrust projection, IPOPT on the rotor
+Ours: :func:`quadopt.repairing.repair` (tempo fixed): Clarabel thrust projection, IPOPT on the rotor
 limits refined with the checker's worst times, certified by the checker. Baseline: SLSQP on the
 same objective (Parseval) and the same sampled constraints (eqs. 12-13 at the repair's base sample
 phases through the one copy of the physics, with exact CasADi Jacobians), from the intent. Both
@@ -23,7 +23,7 @@ from scipy.optimize import minimize
 
 import quadopt as q
 from quadopt.constraints import sampled_limits
-from quadopt.repair import _base_phases, parseval_distance, repair
+from quadopt.repairing import _base_phases, parseval_distance, repair
 
 REPEATS = 5  # timed runs per intent (after one warm-up run that builds and caches the solvers)
 SLSQP_OPTIONS = {"maxiter": 500, "ftol": 1e-10}

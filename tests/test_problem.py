@@ -240,7 +240,7 @@ def test_repair_names_agree_with_the_repair_module():
 
     from quadopt import problem
 
-    assert problem.REPAIR_FIXABLE == importlib.import_module("quadopt.repair").FIXABLE
+    assert problem.REPAIR_FIXABLE == importlib.import_module("quadopt.repairing").FIXABLE
 
 
 @pytest.mark.parametrize("text,key,words", [

@@ -4,7 +4,7 @@ Implements and extends Schoellig, Hehn, Lupashin, D'Andrea, "Feasibility of Moti
 Choreographed Quadrocopter Flight", ACC 2011.
 """
 
-from .check import BoundMargin, FeasibilityReport, check
+from .feasibility import BoundMargin, FeasibilityReport, check
 from .dynamics import NominalInputs, nominal_inputs
 from .errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
 from .primitive import (ConstantYaw, FourierPrimitive, FourierYaw, Trajectory, circle, figure1, hover,
@@ -23,7 +23,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "max_amplitude": "boundary", "trace_boundary": "boundary", "feasibility_map": "boundary",
     "Boundary": "boundary", "thrust_limit_convex": "boundary",
-    "repair": "repair", "RepairResult": "repair",
+    "repair": "repairing", "RepairResult": "repairing", "thrust_projection": "repairing",
     "Choreography": "choreography", "Segment": "choreography", "PolynomialPiece": "choreography",
     "PiecewiseTrajectory": "choreography", "run_show": "choreography", "load_show": "choreography",
     "ShowReport": "choreography",

@@ -29,8 +29,8 @@ import numpy as np
 
 from . import _compiled
 from ._validate import finite_float
-from .check import FeasibilityReport, check
-from .check import _signals as _margin_signals
+from .feasibility import FeasibilityReport, check
+from .feasibility import margin_signals as _margin_signals
 from .dynamics import SINGULAR_EPS, rigid_body
 from .errors import InvalidInput, SolverFailed
 from .jet import Jet

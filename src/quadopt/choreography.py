@@ -23,7 +23,7 @@ a :class:`PiecewiseYaw` with the same pieces as the path.
 The whole show is a :class:`PiecewiseTrajectory` whose ``pieces()`` are the segments and the
 transitions; :func:`quadopt.check` certifies it with its yaw, refining inside each smooth piece.
 :func:`run_show` checks every segment and transition on its own and the show as a whole, and can
-repair infeasible segments in place (tempo fixed) with :func:`quadopt.repair.repair`.
+repair infeasible segments in place (tempo fixed) with :func:`quadopt.repairing.repair`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from ._validate import finite_array, finite_float
-from .check import FeasibilityReport, check
+from .feasibility import FeasibilityReport, check
 from .errors import InvalidInput, ProblemFileError
 from .primitive import ConstantYaw, FourierPrimitive, FourierYaw
 from .vehicle import Vehicle
@@ -872,7 +872,7 @@ class SegmentRepair:
     index : int
         Segment index.
     result : RepairResult
-        From :func:`quadopt.repair.repair` (tempo fixed); certified by the checker.
+        From :func:`quadopt.repairing.repair` (tempo fixed); certified by the checker.
     """
 
     index: int
@@ -990,7 +990,7 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
     """Repair infeasible segments in place, tempo fixed (``fixed=("omega",)``).
 
     Each infeasible segment's primitive (at the show's tempo) is handed to
-    :func:`quadopt.repair.repair`; the nearest feasible primitive it returns replaces it, and the
+    :func:`quadopt.repairing.repair`; the nearest feasible primitive it returns replaces it, and the
     transitions around it are rebuilt from the new end states. Re-check the result with
     :func:`run_show`: a rebuilt transition is not certified by the repair of its neighbours.
 
@@ -1005,7 +1005,7 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
     item_reports : sequence of ItemReport, optional
         Verdicts already computed for ``choreography`` (saves re-checking).
     """
-    from .repair import repair  # CasADi: import on first use
+    from .repairing import repair  # CasADi: import on first use
 
     reports = item_reports if item_reports is not None else _check_items(choreography, vehicle)
     wanted = None if only is None else set(only)

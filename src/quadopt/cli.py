@@ -171,7 +171,7 @@ def _header(problem: Any) -> str:
 # -- the commands ----------------------------------------------------------------------------------
 def cmd_check(args: argparse.Namespace) -> int:
     from . import check, nominal_inputs
-    from .check import BASE_SAMPLES_PER_FEATURE
+    from .feasibility import BASE_SAMPLES_PER_FEATURE
 
     problem = _load(args.file, ("check", "repair"), "check")
     samples = getattr(problem.options, "samples_per_feature", BASE_SAMPLES_PER_FEATURE)
@@ -313,7 +313,7 @@ def _map_figure(problem: Any, fmap: np.ndarray, boundary: Any):
 
 
 def _repair_of(problem: Any):
-    rep = _module("repair")
+    rep = _module("repairing")
     o = problem.options
     return rep.repair(problem.primitive, problem.vehicle, fixed=o.fixed, margin=o.margin,
                       yaw=problem.yaw, weights=o.weights)

@@ -21,7 +21,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .check import check
+from .feasibility import check
 from .errors import QuadoptError
 from .primitive import circle, figure1, side_to_side
 from .vehicle import G, Vehicle
@@ -162,7 +162,7 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
            f"Intent: **{'FEASIBLE' if intent_report.feasible else 'INFEASIBLE'}**, "
            f"{intent_report.binding.describe()}.", ""]
     try:
-        from .repair import repair
+        from .repairing import repair
     except ImportError as e:
         failures.append(f"the repair needs quadopt.repair ({e})")
         say("repair: skipped, " + failures[-1])

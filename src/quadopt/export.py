@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ._validate import finite_float
-from .check import FeasibilityReport, check
+from .feasibility import FeasibilityReport, check
 from .choreography import (Choreography, PiecewiseTrajectory, PiecewiseYaw, PolynomialPiece,
                            PolynomialYaw, hermite_piece, yaw_transition)
 from .dynamics import nominal_inputs

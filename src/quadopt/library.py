@@ -231,7 +231,7 @@ def cache_dir() -> Path:
 
 #: The modules whose code decides a cached answer: a change to any of them invalidates the cache,
 #: so a cached "certified" number is never one the current checker would not give.
-_CODE_MODULES = ("primitive", "vehicle", "jet", "dynamics", "check", "constraints", "solvers",
+_CODE_MODULES = ("primitive", "vehicle", "jet", "dynamics", "feasibility", "constraints", "solvers",
                  "boundary")
 
 

@@ -33,7 +33,7 @@ class Trajectory(Protocol):
     time_scale : float
         Shortest time over which the path changes character, s (for a Fourier series the period
         of its highest harmonic). The checker's dense grid takes
-        its base density per ``time_scale`` (see :mod:`quadopt.check`).
+        its base density per ``time_scale`` (see :mod:`quadopt.feasibility`).
     breakpoints : tuple of float
         Interior times where a piecewise path joins two pieces (derivatives above the path's
         continuity may jump there); the checker never refines across them.

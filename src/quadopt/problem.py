@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .check import BASE_SAMPLES_PER_FEATURE
+from .feasibility import BASE_SAMPLES_PER_FEATURE
 from .errors import InvalidInput, ProblemFileError
 from .primitive import ConstantYaw, FourierPrimitive, FourierYaw, circle, figure1, hover, side_to_side
 from .vehicle import PRESETS, Vehicle
@@ -369,7 +369,7 @@ class CheckOptions:
     ----------
     samples_per_feature : int
         Base grid samples per shortest time scale of the path (default: the checker's own,
-        :data:`quadopt.check.BASE_SAMPLES_PER_FEATURE`).
+        :data:`quadopt.feasibility.BASE_SAMPLES_PER_FEATURE`).
     """
 
     samples_per_feature: int = BASE_SAMPLES_PER_FEATURE
@@ -416,7 +416,7 @@ class RepairOptions:
     margin : float, m/s^2
         Slack kept from every rotor limit.
     weights : dict or None
-        Passed to :func:`quadopt.repair.repair` unchanged.
+        Passed to :func:`quadopt.repairing.repair` unchanged.
     """
 
     fixed: tuple[str, ...] = ("omega",)

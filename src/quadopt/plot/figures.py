@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..check import FeasibilityReport, check
+from ..feasibility import FeasibilityReport, check
 from ..dynamics import nominal_inputs
 from ..errors import InvalidInput
 from ..vehicle import Vehicle

@@ -34,7 +34,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from ._validate import finite_float
-from .check import FeasibilityReport, check
+from .feasibility import FeasibilityReport, check
 from .errors import InvalidInput
 from .primitive import FourierPrimitive, as_yaw, fourier_basis
 from .solvers import NlpResult, Status, cvxpy_status, make_ipopt, solve_ipopt

@@ -13,7 +13,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 import quadopt as q
 from quadopt import _compiled
-from quadopt.check import check
+from quadopt.feasibility import check
 
 #: The issue's promise: no violation larger than this is ever missed (m/s^2).
 MARGIN_ATOL = 1e-9
@@ -216,3 +216,22 @@ def test_a_path_too_fast_to_resolve_is_not_certified_and_never_exhausts_memory(a
     assert not r.feasible and not r.motors_feasible
     assert r.singular is not None and "not certified" in r.singular
     assert not any(math.isnan(b.margin) for b in r.bounds)
+
+
+def test_top_level_names_stay_functions_after_their_modules_are_imported():
+    """The review found quadopt.repair turning into a module on second use (a module of the same
+    name shadowed the lazy function); the modules are now named after what they hold."""
+    import importlib
+    import subprocess
+    import sys
+
+    code = ("import quadopt as q, importlib\n"
+            "first = q.repair\n"
+            "importlib.import_module('quadopt.repairing'); importlib.import_module('quadopt.feasibility')\n"
+            "import quadopt.choreography\n"
+            "assert callable(q.repair) and q.repair is first, q.repair\n"
+            "assert callable(q.check) and q.check.__module__ == 'quadopt.feasibility'\n"
+            "assert callable(q.max_amplitude) and callable(q.run_show)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert importlib.import_module("quadopt.feasibility").check is q.check

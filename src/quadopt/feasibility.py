@@ -184,12 +184,23 @@ class FeasibilityReport:
 
 
 # -- the search for the extrema ----------------------------------------------------------------------
-def _signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int):
-    """Margins (12, T) and their derivatives up to ``order - 2`` (list of (12, T) arrays).
+def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int):
+    """The checker's margins at times ``t`` and their time derivatives: what every verdict is made of.
 
-    Rows 0-9 are the slack of the ten bounds (thrust max, min, rotor 1 max, min, ...), row 10 the
-    squared thrust and row 11 the squared cos(roll) (the singularity monitors). The compiled evaluator of the
-    same physics is used when it is available, the numpy jets otherwise.
+    Parameters
+    ----------
+    trajectory, vehicle, yaw
+        As for :func:`check` (``yaw`` already through :func:`quadopt.primitive.as_yaw`).
+    t : (T,) array, s
+    order : int, 2..4
+        Jet order K: the result holds the margins and their derivatives up to order K - 2.
+
+    Returns
+    -------
+    list of (12, T) arrays, m/s^2 (and per s^k)
+        Rows 0-9 are the slack of the ten bounds (thrust max, min, rotor 1 max, min, ...), row 10
+        the squared thrust and row 11 the squared cos(roll) (the singularity monitors). The compiled
+        evaluator of the same physics is used when it is available, the numpy jets otherwise.
     """
     n = t.size
     kern = _compiled.kernel(order)
@@ -265,7 +276,7 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     cells = min(cells, MAX_SAMPLES // 2)
     resolved = True
     t = np.linspace(t0, t1, cells + 1)
-    p, d = _signals(trajectory, vehicle, t, yaw, order=3)
+    p, d = margin_signals(trajectory, vehicle, t, yaw, order=3)
     ts, ps, ds = [t], [p], [d]
     total = t.size
     lo, hi = t[:-1], t[1:]
@@ -276,7 +287,7 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
             break
         total += lo.size
         mid = 0.5 * (lo + hi)
-        pm, dm = _signals(trajectory, vehicle, mid, yaw, order=3)
+        pm, dm = margin_signals(trajectory, vehicle, mid, yaw, order=3)
         ts.append(mid)
         ps.append(pm)
         ds.append(dm)
@@ -325,7 +336,7 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     sel = np.arange(tc.size)
     for it in range(NEWTON_ITERATIONS + 1):
         last = it == NEWTON_ITERATIONS
-        sig = _signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
+        sig = margin_signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
         val = sig[0][row_idx, sel]
         for i in np.flatnonzero(val < best_v[row_idx]):  # keep each row's smallest
             r = row_idx[i]

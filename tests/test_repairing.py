@@ -1,4 +1,4 @@
-"""Tests of quadopt.repair: the nearest feasible primitive to an intent.
+"""Tests of quadopt.repair (module quadopt.repairing): the nearest feasible primitive to an intent.
 
 Every repaired primitive is re-checked here by :func:`quadopt.check` (never trusting the result's
 own report), compared with the best pure scaling of the intent from
@@ -16,7 +16,7 @@ import pytest
 from quadopt import FourierPrimitive, FourierYaw, InvalidInput, Vehicle, check, figure1, side_to_side
 from quadopt.boundary import max_amplitude
 from quadopt.primitive import fourier_basis
-from quadopt.repair import (OMEGA_BOUNDS, RepairResult, parseval_distance, repair,
+from quadopt.repairing import (OMEGA_BOUNDS, RepairResult, parseval_distance, repair,
                             thrust_projection)
 
 #: max_amplitude certifies its answer to a relative 1e-6 (RTOL_CERTIFY in boundary.py); the repair's
@@ -205,7 +205,7 @@ def test_thrust_projection_clarabel_and_ipopt_agree(period):
 def test_symbolic_basis_matches_fourier_basis():
     import casadi as ca
 
-    from quadopt.repair import _symbolic_derivatives
+    from quadopt.repairing import _symbolic_derivatives
 
     rng = np.random.default_rng(3)
     n, omega = 3, 1.7
