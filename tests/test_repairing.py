@@ -276,3 +276,13 @@ def test_fixed_shape_with_margin_is_max_amplitude_of_the_shrunk_vehicle():
     assert_certified(r, FMA.shrunk(0.1))
     assert r.scale == pytest.approx(max_amplitude(intent, FMA.shrunk(0.1)), rel=RTOL_SCALE)
     assert check(r.primitive, FMA).margin >= 0.1 - ATOL_MARGIN
+
+
+def test_fixed_shape_alone_keeps_the_tempo_and_equals_max_amplitude():
+    """Issue 4: fixed=("shape",) gives the same scale as max_amplitude for that shape and omega
+    (only one common scale of the oscillation may change)."""
+    intent = side_to_side(0.5, 8.0)
+    r = repair(intent, FMA, fixed=("shape",))
+    assert_certified(r, FMA)
+    assert r.primitive.omega == intent.omega
+    assert r.primitive.a[0, 0] == pytest.approx(max_amplitude(side_to_side(1.0, 8.0), FMA), rel=RTOL_SCALE)

@@ -782,7 +782,7 @@ def _best_scale(intent: FourierPrimitive, veh: Vehicle, yaw: Any, scan: bool) ->
 # -- the front door ------------------------------------------------------------------------------------
 def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("omega",),
            margin: float = 0.0, yaw: Any = 0.0, weights: dict | None = None, *,
-           omega_bounds: tuple[float, float] = OMEGA_BOUNDS) -> RepairResult:
+           omega_bounds: tuple[float, float] | None = None) -> RepairResult:
     """The nearest primitive to ``intent`` that ``vehicle`` can fly, keeping what is ``fixed``.
 
     Parameters
@@ -794,8 +794,10 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     fixed : iterable of {"omega", "a0", "shape"}
         ``"omega"``: keep the tempo (default). ``"a0"``: keep the centre (always kept: the centre
         never enters the limits, eqs. 12-18 use only the derivatives). ``"shape"``: only one common
-        scale ``c`` in [0, 1] of the oscillation may change (``intent.scaled(c)``). Without
-        ``"omega"`` the tempo moves within ``omega_bounds`` times the intent's.
+        scale ``c`` in [0, 1] of the oscillation may change (``intent.scaled(c)``), and the
+        tempo is kept (as with ``max_amplitude``) unless ``omega_bounds`` is given. Without
+        ``"omega"`` (and without ``"shape"``) the tempo moves within ``omega_bounds`` times the
+        intent's.
     margin : float, m/s^2
         Slack kept from every rotor limit: the result is certified against
         ``vehicle.shrunk(margin)`` (real vehicles saturate before the model does, Fig. 7).
@@ -804,8 +806,9 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     weights : dict, optional
         Multipliers of the Parseval terms: "a", "b" (a number or an array broadcastable to (N, 3)),
         "x", "y", "z" (per axis). ``distance`` stays the unweighted RMS.
-    omega_bounds : (float, float)
-        Factors of the intent's omega between which a free omega moves (default 0.5, 2).
+    omega_bounds : (float, float), optional
+        Factors of the intent's omega between which a free omega moves (default
+        :data:`OMEGA_BOUNDS`, 0.5 and 2). Given with ``fixed=("shape",)``, it frees the tempo.
 
     Returns
     -------
@@ -832,11 +835,16 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     veh = _certification_vehicle(vehicle, margin)
     yaw = as_yaw(yaw)
     w = _weights(weights, intent.n_harmonics)
+    bounds_given = omega_bounds is not None
+    if omega_bounds is None:
+        omega_bounds = OMEGA_BOUNDS
     lo_f = finite_float("omega_bounds[0]", omega_bounds[0], positive=True)
     hi_f = finite_float("omega_bounds[1]", omega_bounds[1], positive=True)
     if not lo_f <= 1.0 <= hi_f:
         raise InvalidInput("omega_bounds", omega_bounds, "(low, high) with low <= 1 <= high")
-    omega_free = "omega" not in fx
+    # "shape": only one common scale changes, so the tempo stays too, unless the caller says how
+    # far it may move (omega_bounds): then the scale and the tempo within those bounds
+    omega_free = "omega" not in fx and ("shape" not in fx or bounds_given)
     if omega_free and not hasattr(yaw, "value"):
         raise InvalidInput("yaw", yaw, 'a constant yaw when omega is free (fix "omega" for a varying yaw)')
     shape = "shape" in fx
