@@ -8,13 +8,11 @@ and :func:`quadopt.feasibility_map` (certified by the checker). Writes
 
 from __future__ import annotations
 
-import os
-import platform
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from _common import machine
 
 import quadopt as q
 
@@ -71,17 +69,6 @@ def timed(fn):
         times.append(time.perf_counter() - t)
     return float(np.median(times)), times, out
 
-
-def machine() -> str:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"nproc {os.cpu_count()}, {cpu}, Python {platform.python_version()} ({sys.platform})"
 
 
 def main() -> None:

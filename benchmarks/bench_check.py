@@ -8,14 +8,12 @@ Writes ``benchmarks/results/check.md``. Run: ``.venv/bin/python benchmarks/bench
 
 from __future__ import annotations
 
-import os
-import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from _common import machine
 
 import quadopt as q
 from quadopt import _compiled
@@ -43,17 +41,6 @@ def median_time(fn, repeats=REPEATS):
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
-
-def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"nproc {os.cpu_count()}, {cpu}, Python {platform.python_version()} ({sys.platform})"
 
 
 def main() -> None:

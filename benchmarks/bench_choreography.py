@@ -14,8 +14,6 @@ Writes ``benchmarks/results/choreography.md``. Run: ``.venv/bin/python benchmark
 from __future__ import annotations
 
 import os
-import platform
-import subprocess
 import sys
 import tempfile
 import time
@@ -26,8 +24,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from quadopt import Vehicle, check  # noqa: E402
-from quadopt import library  # noqa: E402
+from _common import machine  # noqa: E402
+
+from quadopt import (
+    check,  # noqa: E402
+    library,  # noqa: E402
+)
 from quadopt.choreography import PiecewiseTrajectory, hermite_piece, run_show  # noqa: E402
 from quadopt.export import export_crazyflie, fit_crazyflie  # noqa: E402
 from quadopt.problem import load_problem  # noqa: E402
@@ -44,18 +46,6 @@ def _best(fn, repeats=REPEATS):
         best = min(best, time.perf_counter() - t)
     return best, out
 
-
-def _machine() -> str:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    nproc = subprocess.run(["nproc"], capture_output=True, text=True).stdout.strip() or str(os.cpu_count())
-    return f"nproc {nproc}, {cpu}, Python {platform.python_version()}"
 
 
 def _fixed_schedule(trajectory, step: float):
@@ -118,7 +108,7 @@ def main() -> None:
                      "-", f"{exp.n_pieces} pieces, error {exp.max_error * 1e3:.3g} mm, flown "
                           f"{'FEASIBLE' if exp.feasible else 'INFEASIBLE'} (margin {exp.report.margin:+.4f})"))
 
-    lines = ["# Choreography benchmark", "", f"Machine: {_machine()}.",
+    lines = ["# Choreography benchmark", "", f"Machine: {machine()}.",
              f"Show: `problems/show_three_primitives.toml` (3 segments at 120 bpm, fma2011). Best of "
              f"{REPEATS} unless noted.", "",
              "| what | quadopt | baseline | result |", "|---|---|---|---|"]
