@@ -12,8 +12,9 @@ flown. Three tools answer:
   cone program (cvxpy/Clarabel), exact for the paper's eq. (22)/(32);
 - :func:`trace_boundary`: the curves of Figs. 4-6, by continuation in omega (a predictor, and
   Newton's method on the checker's margins as the corrector, the NLP where that fails);
-- :func:`feasibility_map`: the gray regions, each cell screened by sampled margins (certain where
-  a sample violates or every margin clears its sampling-error bound) and the rest checked.
+- :func:`feasibility_map`: the gray regions, each cell screened by sampled margins (a violated
+  sample is a true violation; a pass needs every margin to clear a sampling-error bound estimated
+  from second differences) and the rest checked.
 
 Every number these functions return is a verdict of the checker; the sampled constraints are only
 a means of finding it quickly.
@@ -468,6 +469,8 @@ def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float 
     -----
     The feasible amplitudes of a general shape need not form one interval; this returns the first
     boundary above zero (later feasible islands are ignored; :func:`feasibility_map` shows them).
+    That no violation lies below A is screened on ``SCAN_AMPLITUDES`` amplitudes in (0, A) (the
+    unsure ones checked): a feasible gap narrower than about A / SCAN_AMPLITUDES could be missed.
     IPOPT maximises A subject to (12)-(13) sampled at ``NLP_SAMPLES_PER_FEATURE`` times per feature;
     sampling alone overestimates (PHYSICS.md: ~1.6 % for side-to-side at 8 rad/s with 64 samples),
     so the checker's worst times are added and the NLP re-solved until the checker agrees.
@@ -866,8 +869,9 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     The feasible amplitudes need not form one interval, so no boundary is assumed: amplitudes
     beyond the certified thrust limit of the convex program are dark gray (the upper thrust bound
     is convex in A); every other cell is screened with sampled margins of all its amplitudes at once
-    (a negative sample is a certain violation; a margin larger than the sampling-error bound is a
-    certain pass) and the checker decides the cells in between.
+    (a negative sample is a true violation; a margin larger than the sampling-error bound, which
+    is estimated from second differences with a safety factor, counts as a pass) and the checker
+    decides the cells in between.
     """
     amps = _grid("amplitudes", amplitudes, positive=False)
     omegas = _grid("omegas", omegas, positive=True)
