@@ -70,8 +70,19 @@ NEAR_ACTIVE = 0.0
 #: Re-solves that only add samples before the bounds are also backed off (a pattern that does
 #: not slide is certified by added samples alone, at no cost in distance).
 POINTS_ONLY_REFINEMENTS = 3
-#: Solver sizes: the base samples plus ADD_PER_REFINEMENT * 2**j spare slots, j < SLOT_TIERS.
+#: Samples the checker may add: ADD_PER_REFINEMENT * 2**(SLOT_TIERS - 1).
 SLOT_TIERS = 4
+#: An active set of samples: IPOPT carries a sample's rotor rows only where some rotor's slack, at
+#: the warm start or at a later solution of the same repair, is below this fraction of
+#: f_max - f_min (once in, a sample stays in; the checker's added times are always in). Far samples
+#: cannot bind, and IPOPT's cost per iteration grows with its rows; a dropped sample that an
+#: optimum brings near a limit joins in the next refinement, and the checker certifies the result
+#: anyway. On benchmarks/bench_repair.py's intents: 0.1 gave the distances of the full sample set;
+#: 0.05 and 0.02 were no faster in the median and made IPOPT wander on some intents (random #4:
+#: 490-685 iterations, a distance up to 87 % larger); 0.25 was ~25 % slower.
+ACTIVE_FRACTION = 0.1
+#: Solver sizes (sample slots); the spare slots are unbounded.
+SLOT_SIZES = (8, 12, 16, 24, 32, 48, 64, 96, 128)
 #: A certified answer with more slack than this (m/s^2) after backing off is polished back towards
 #: the intent along a line, as far as the checker allows.
 POLISH_MIN = 1e-6
@@ -582,24 +593,40 @@ class _Outcome:
     polished: bool = False
 
 
-def _slot_tiers(base: int) -> tuple[int, ...]:
-    """Solver sizes (samples): the base grid plus room for added samples, doubling. A solver is
-    built once per size and kept; a small one keeps the exact Hessian (the cost of every IPOPT
-    iteration, per sample) cheap while few samples have been added."""
-    return tuple(base + ADD_PER_REFINEMENT * 2**j for j in range(SLOT_TIERS))
+def _slot_tier(samples: int) -> int:
+    """The solver size (sample slots) for ``samples`` active samples: the smallest of
+    :data:`SLOT_SIZES` that holds them, doubling beyond it. A solver is built once per size."""
+    for size in SLOT_SIZES:
+        if size >= samples:
+            return size
+    size = SLOT_SIZES[-1]
+    while size < samples:
+        size *= 2
+    return size
+
+
+def _grow_active(cand: FourierPrimitive, veh: Vehicle, yaw: Any, phases: np.ndarray,
+                 active: np.ndarray) -> bool:
+    """Mark active (in place) every sample at which some rotor's slack at ``cand`` is below
+    :data:`ACTIVE_FRACTION` of f_max - f_min (the rotor forces through the one copy of the
+    physics). True when the set grew."""
+    from .dynamics import rotor_forces
+
+    f = rotor_forces(cand, veh, phases / cand.omega, yaw)  # (S, 4); phase = omega t
+    slack = np.minimum(f - veh.f_min, veh.f_max - f).min(axis=1)
+    new = (slack < ACTIVE_FRACTION * (veh.f_max - veh.f_min)) & ~active
+    active |= new
+    return bool(new.any())
 
 
 def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0: np.ndarray,
                    w: np.ndarray, omega_bounds: tuple[float, float]) -> _Outcome:
-    """IPOPT, then the checker; add the checker's worst times as samples (and back the sampled
-    bounds off by its violation) until it certifies. ``nlp_for(slots)`` gives the solver."""
-    n = intent.n_harmonics
+    """IPOPT on the active samples, then the checker; add the checker's worst times as samples
+    (and back the sampled bounds off by its violation) until it certifies. ``nlp_for(slots)``
+    gives the solver."""
     base = _base_phases(intent, yaw, nlp_for.omega_free)
-    tiers = _slot_tiers(base.size)
-    tier = 0
-    phases = np.concatenate([base, np.full(tiers[-1] - base.size, base[0])])
-    active = np.zeros(tiers[-1], dtype=bool)
-    active[: base.size] = True
+    pool = np.concatenate([base, np.zeros(ADD_PER_REFINEMENT * 2 ** (SLOT_TIERS - 1))])
+    active = np.zeros(pool.size, dtype=bool)
     used = base.size
     c0 = np.vstack([intent.a, intent.b])
     rms2 = 0.5 * float(np.sum(w * c0**2))
@@ -612,24 +639,31 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
     if nlp_for.omega_free:
         lbx[-1], ubx[-1] = omega_bounds
     x = x0
-    lam = None
+    lam: dict[int, np.ndarray] | None = None
     last_bad = None
+    _grow_active(_candidate(intent, nlp_for, x)[0], veh, yaw, pool[:used], active[:used])
     for it in range(MAX_REFINEMENTS + 1):
-        while used > tiers[tier]:
-            tier += 1
-        slots = tiers[tier]
+        if not active[:used].any():  # nothing near a limit: keep one sample so IPOPT has rows
+            active[0] = True
+        kept = np.flatnonzero(active[:used])
+        slots = _slot_tier(kept.size)
         nlp = nlp_for(slots, warm=lam is not None and WARM_START)
-        p = [phases[:slots], c0.T.ravel(), w.T.ravel(), [intent.omega], [OMEGA_TIE * rms2]]
+        phases = np.full(slots, pool[kept[0]])
+        phases[: kept.size] = pool[kept]
+        on = np.arange(slots) < kept.size
+        p = [phases, c0.T.ravel(), w.T.ravel(), [intent.omega], [OMEGA_TIE * rms2]]
         if nlp.varying_yaw:
-            p.append(yaw.derivatives(phases[:slots] / intent.omega, 2).T.ravel())
-        lbg, ubg, _ = _bounds(veh, active[:slots], backoff)
+            p.append(yaw.derivatives(phases / intent.omega, 2).T.ravel())
+        lbg, ubg, _ = _bounds(veh, on, backoff)
         lam0 = None
-        if lam is not None and WARM_START:  # pad the multipliers to this solver's slots
-            lam0 = np.zeros(4 * slots)
-            lam0[: lam.size] = lam
+        if lam is not None and WARM_START:  # the multipliers of the samples carried over
+            lam0 = np.zeros((slots, 4))
+            for j, i in enumerate(kept):
+                lam0[j] = lam.get(int(i), 0.0)
+            lam0 = lam0.ravel()
         res: NlpResult = solve_ipopt(nlp.solver, x, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                                      p=np.concatenate([np.ravel(v) for v in p]), lam_g0=lam0)
-        lam = res.lam_g
+        lam = {int(i): res.lam_g[4 * j: 4 * j + 4] for j, i in enumerate(kept)}
         out.iterations += res.iterations
         out.status, out.native = res.status, res.native_status
         out.refinements = it
@@ -648,16 +682,19 @@ def _solve_refined(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, x0
             return out
         last_bad = x
         added = False
+        start = used
         for t_add in _refinement_times(cand, veh, yaw, rep)[:ADD_PER_REFINEMENT]:
             ph = cand.omega * t_add
             if nlp_for.omega_free or hasattr(yaw, "value"):
                 ph = math.fmod(ph, 2 * math.pi)
-            if used >= tiers[-1] or np.min(np.abs(phases[:used] - ph)) < PHASE_TOL:
+            if used >= pool.size or np.min(np.abs(pool[:used] - ph)) < PHASE_TOL:
                 continue
-            phases[used] = ph
-            active[used] = True
+            pool[used] = ph
+            active[used] = True  # the checker's times are violated: always in
             used += 1
             added = True
+        # samples that the new optimum brought near a limit join the active set
+        added |= _grow_active(cand, veh, yaw, pool[:start], active[:start])
         if not added or it + 1 >= POINTS_ONLY_REFINEMENTS:
             # capped: beyond it the sampled problem no longer resembles the true one
             backoff = min(backoff + BACKOFF_GROWTH * -rep.margin,
