@@ -481,12 +481,15 @@ class _Nlp:
 #: iteration in CasADi's virtual machine (about 5000 instructions of the rigid body), and the
 #: limited-memory one reaches the same optima in about as many iterations (benchmarks/bench_repair.py).
 #: The tolerances are looser than IPOPT_DEFAULTS: the checker, not IPOPT, decides feasibility, and
-#: the sampled bounds are backed off by BACKOFF > constr_viol_tol.
+#: the sampled bounds are backed off by BACKOFF > constr_viol_tol. tol 1e-6 (was 1e-8) saves ~7 %
+#: of the iterations on benchmarks/bench_repair.py's intents at the same distances (4 digits);
+#: IPOPT's "acceptable" levels saved a little more but report Solved_To_Acceptable_Level, which is
+#: "repaired_suboptimal", so they stay off.
 #: "expand" turns the MX graph into SX, whose virtual machine evaluates the rigid body about a third
 #: faster here (Fig. 1 at T = 4 s: 0.56 -> 0.39 s).
 NLP_OPTIONS = {"expand": True, "ipopt.mu_strategy": "adaptive",
                "ipopt.hessian_approximation": "limited-memory",
-               "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9}
+               "ipopt.tol": 1e-6, "ipopt.constr_viol_tol": 1e-9}
 WARM_START = True
 #: Re-solves after a refinement start from the last primal-dual point.
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
@@ -816,6 +819,23 @@ def _best_scale(intent: FourierPrimitive, veh: Vehicle, yaw: Any, scan: bool) ->
     return _largest_feasible(intent.scaled, 0.0, 1.0, veh, yaw, SCALE_SCAN if scan else 1)
 
 
+def _scaling_guard(intent: FourierPrimitive, veh: Vehicle, yaw: Any,
+                   distance: float) -> tuple[float | None, int]:
+    """A certified scale of the oscillation nearer to the intent than ``distance`` (m), if one is
+    found, and the number of checker calls.
+
+    A scale c is at distance (1 - c) rms from the intent (Parseval, the centre kept), so only
+    scales above c_eq = 1 - distance / rms can beat an answer at ``distance``. If c_eq passes the
+    checker, Brent's method on [c_eq, 1] finds a certified boundary scale there (the intent, scale
+    1, fails); if it fails, no scale in the first feasible interval [0, c1] of scales beats the
+    answer (c_eq > c1), and None is returned: one checker call in the common case instead of a
+    search over [0, 1].
+    """
+    rms = parseval_distance(intent, intent.scaled(0.0))
+    c_eq = 1.0 - distance / rms if rms > 0 else 0.0
+    return _largest_feasible(intent.scaled, max(0.0, c_eq), 1.0, veh, yaw, 1)
+
+
 # -- the front door ------------------------------------------------------------------------------------
 def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("omega",),
            margin: float = 0.0, yaw: Any = 0.0, weights: dict | None = None, *,
@@ -897,9 +917,10 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
         return result(intent, first, "already_feasible",
                       "the checker accepts the intent as it is: nothing to repair")
 
-    # The best pure scaling: the answer when the shape is fixed with the tempo, else a guard.
+    # The best pure scaling: the answer when the shape is fixed with the tempo, the start when
+    # only the scale and the tempo move, else a guard, searched after IPOPT (see _scaling_guard).
     scan = shape and not omega_free
-    c_best, calls = _best_scale(intent, veh, yaw, scan=scan)
+    c_best, calls = _best_scale(intent, veh, yaw, scan=scan) if shape else (None, 0)
     scaled = None if c_best is None else intent.scaled(c_best)
     scaled_rep = None if scaled is None else check(scaled, veh, yaw)
     if shape and not omega_free:
@@ -954,6 +975,11 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
             + (f"; {stage1}" if stage1 else ""))
     if certified:
         d_opt = parseval_distance(intent, out.primitive)
+        if not shape:
+            c_best, calls = _scaling_guard(intent, veh, yaw, d_opt)
+            iterations += calls
+            scaled = None if c_best is None else intent.scaled(c_best)
+            scaled_rep = None if scaled is None else check(scaled, veh, yaw)
         if scaled is not None and parseval_distance(intent, scaled) < d_opt:
             return result(scaled, scaled_rep, "repaired_suboptimal",
                           f"the best pure scaling (c = {c_best:.6g}) is nearer than IPOPT's certified "
@@ -962,6 +988,11 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
         return result(out.primitive, out.report, status,
                       f"certified by the checker over the whole interval; {what}",
                       iterations, out.refinements, out.scale)
+    if not shape:
+        c_best, calls = _best_scale(intent, veh, yaw, scan=False)
+        iterations += calls
+        scaled = None if c_best is None else intent.scaled(c_best)
+        scaled_rep = None if scaled is None else check(scaled, veh, yaw)
     if scaled is not None:
         return result(scaled, scaled_rep, "repaired_suboptimal",
                       f"IPOPT found no certified answer ({what}); returned the best pure scaling "
