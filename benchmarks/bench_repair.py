@@ -12,13 +12,12 @@ Writes ``benchmarks/results/repair.md``. Run: ``.venv/bin/python benchmarks/benc
 from __future__ import annotations
 
 import math
-import os
-import platform
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
+from _common import machine
 from scipy.optimize import minimize
 
 import quadopt as q
@@ -72,17 +71,6 @@ def slsqp(intent: q.FourierPrimitive):
     prim = q.FourierPrimitive(intent.omega, intent.a0, c[:n], c[n:])
     return elapsed, prim, res.success
 
-
-def machine() -> str:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores (nproc), {cpu}, Python {platform.python_version()}"
 
 
 def main() -> None:
