@@ -472,7 +472,7 @@ def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float 
     That no violation lies below A is screened on ``SCAN_AMPLITUDES`` amplitudes in (0, A) (the
     unsure ones checked): a feasible gap narrower than about A / SCAN_AMPLITUDES could be missed.
     IPOPT maximises A subject to (12)-(13) sampled at ``NLP_SAMPLES_PER_FEATURE`` times per feature;
-    sampling alone overestimates (PHYSICS.md: ~1.6 % for side-to-side at 8 rad/s with 64 samples),
+    sampling alone overestimates (~1.6 % for side-to-side at 8 rad/s with 64 samples, tested),
     so the checker's worst times are added and the NLP re-solved until the checker agrees.
     """
     prim = _shape_at(shape, omega)

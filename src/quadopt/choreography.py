@@ -10,7 +10,7 @@ played at one tempo. The tempo sets each primitive's fundamental frequency,
 so that every segment starts and ends on a beat. Between two segments quadopt inserts a transition
 of a whole number of beats: a degree-9 polynomial per axis that matches position, velocity,
 acceleration, jerk and snap of both neighbours (10 conditions per axis). Rotor forces depend on
-the snap of the path (PHYSICS.md: eqs. 7-11 need the 4th derivative), so anything less smooth
+the snap of the path (eqs. 7-11 need its 4th derivative), so anything less smooth
 would make them jump at the joins.
 
 Yaw, the fourth flat output, is chosen per segment: a constant Euler yaw or a

@@ -152,7 +152,7 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
             say(f"{case.title}: map {len(AMPLITUDES)} x {len(OMEGAS)}, "
                 f"{int(np.sum(np.asarray(fmap) == 0))} feasible cells; wrote {case.name}.png")
         md += ["", "Interpolated from the traced boundaries. Figs. 5 and 6 differ only in k: "
-               "holding the Euler yaw at 0 on a banked circle takes yaw torque (PHYSICS.md).", ""]
+               "holding the Euler yaw at 0 on a banked circle takes yaw torque (w_z = -sin(roll) pitch_rate != 0).", ""]
         md += [f"![{c.title}]({c.name}.png)" for c in FIGURE_CASES] + [""]
 
     # 3. repair of the sped-up Fig. 1 primitive

@@ -11,7 +11,7 @@ it with numpy arrays (vectorised over time); the optimisers call it with CasADi 
 Notes
 -----
 The paper's eq. (9) is not the body-rate map of its own attitude parametrisation, eq. (3), when the
-roll angle is non-zero (see PHYSICS.md). quadopt never uses eq. (9): the body rates are
+roll angle is non-zero (README: "A note on the paper's eq. (9)"). quadopt never uses eq. (9): the body rates are
 ``w = vee(R^T R_dot)`` with R built from the thrust direction and the Euler yaw.
 """
 
