@@ -286,3 +286,45 @@ def test_fixed_shape_alone_keeps_the_tempo_and_equals_max_amplitude():
     assert_certified(r, FMA)
     assert r.primitive.omega == intent.omega
     assert r.primitive.a[0, 0] == pytest.approx(max_amplitude(side_to_side(1.0, 8.0), FMA), rel=RTOL_SCALE)
+
+
+#: The active set (rows only at samples near a limit) against every sample carrying its rows: the
+#: active set's certified distance is no larger than this more (relative, 0.5 %). Not equality:
+#: the refinement is a local, path-dependent method (a constant-yaw optimum slides between
+#: samples), and on Fig. 1 at T = 3 s the full set ends 3 % farther (0.7047 m against 0.6816 m).
+RTOL_ACTIVE_SET = 5e-3
+
+
+@pytest.mark.parametrize("intent", [fig1_at(3.0), random_intent()], ids=["fig1-3s", "random"])
+def test_active_set_reaches_the_distance_of_all_samples(intent, monkeypatch):
+    """Dropping the rows of samples far from every limit changes the sampled problem only where it
+    cannot bind: the certified distance is no worse than with the full sample set."""
+    import quadopt.repairing as rp
+
+    r = repair(intent, FMA)
+    monkeypatch.setattr(rp, "ACTIVE_FRACTION", math.inf)  # every sample active (slack < inf)
+    full = repair(intent, FMA)
+    assert_certified(r, FMA)
+    assert_certified(full, FMA)
+    assert r.distance <= full.distance * (1 + RTOL_ACTIVE_SET)
+
+
+def test_active_set_marks_only_samples_near_a_limit():
+    """Hover is far from both rotor limits (f = g/4 each, eq. 12); the side-to-side peak of
+    eq. (22) at A omega^2 = sqrt((4 f_max)^2 - g^2) puts the collective thrust on 4 f_max at phases
+    0 and pi, so those two samples, and no sample a quarter period away, are near a limit."""
+    from quadopt.repairing import ACTIVE_FRACTION, _grow_active
+    from quadopt.vehicle import G
+
+    assert min(FMA.f_max - G / 4, G / 4 - FMA.f_min) > ACTIVE_FRACTION * (FMA.f_max - FMA.f_min)
+    omega = 6.0
+    phases = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+    hover = FourierPrimitive(omega, [0.0, 0.0, 1.0], [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
+    active = np.zeros(phases.size, dtype=bool)
+    assert not _grow_active(hover, FMA, 0.0, phases, active)
+    assert not active.any()
+    amp = math.sqrt((4 * FMA.f_max) ** 2 - G**2) / omega**2
+    peak = side_to_side(amp, omega)
+    assert _grow_active(peak, FMA, 0.0, phases, active)
+    assert active[0] and active[12]
+    assert not active[6] and not active[18]
