@@ -160,37 +160,28 @@ def _poly_derivatives(coefficients: np.ndarray, tau: np.ndarray, max_order: int)
     return out
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class PiecewiseTrajectory:
-    """Smooth pieces back to back: a path the checker, the plots and the exporters accept.
+class _Pieces:
+    """What a piecewise path and a piecewise yaw share: pieces back to back in global time.
 
-    Parameters
-    ----------
-    pieces : sequence of trajectories
-        Each with ``t0``, ``duration``, ``time_scale`` and ``derivatives`` (a
-        :class:`~quadopt.FourierPrimitive`, a :class:`PolynomialPiece`, ...); piece i + 1 starts
-        where piece i ends (to ``JOIN_ATOL``).
-
-    Notes
-    -----
-    At a join, :meth:`derivatives` uses the later piece. The checker never crosses a join: it
-    iterates :meth:`pieces` and certifies each smooth piece over its own closed interval.
+    Subclasses are frozen dataclasses with one field ``pieces_``, and set ``_KIND`` (the name in
+    error messages) and ``_SHAPE`` (the trailing shape of one derivative: ``(3,)`` or ``()``).
     """
 
+    _KIND = "pieces"
+    _SHAPE: tuple[int, ...] = ()
     pieces_: tuple[Any, ...]
 
-    def __post_init__(self) -> None:
+    def _validate(self) -> None:
         pieces = tuple(self.pieces_)
         if not pieces:
-            raise InvalidInput("PiecewiseTrajectory.pieces", pieces, "at least one piece")
+            raise InvalidInput(f"{self._KIND}.pieces", pieces, "at least one piece")
         for i, p in enumerate(pieces):
             for attr in ("t0", "duration", "time_scale", "derivatives"):
                 if not hasattr(p, attr):
-                    raise InvalidInput(f"PiecewiseTrajectory.pieces[{i}]", p,
-                                       f"a trajectory with {attr!r}")
+                    raise InvalidInput(f"{self._KIND}.pieces[{i}]", p, f"a piece with {attr!r}")
         for i, (p, q) in enumerate(zip(pieces[:-1], pieces[1:])):
             if abs(p.t0 + p.duration - q.t0) > JOIN_ATOL * max(1.0, abs(q.t0)):
-                raise InvalidInput(f"PiecewiseTrajectory.pieces[{i + 1}].t0", q.t0,
+                raise InvalidInput(f"{self._KIND}.pieces[{i + 1}].t0", q.t0,
                                    f"the end of piece {i}, t = {p.t0 + p.duration:.12g} s")
         object.__setattr__(self, "pieces_", pieces)
         object.__setattr__(self, "_starts", np.array([p.t0 for p in pieces]))
@@ -216,10 +207,6 @@ class PiecewiseTrajectory:
         return self.t0 + self.duration
 
     @property
-    def time_scale(self) -> float:
-        return min(p.time_scale for p in self.pieces_)
-
-    @property
     def breakpoints(self) -> tuple[float, ...]:
         """Interior joins, s."""
         return tuple(float(p.t0) for p in self.pieces_[1:])
@@ -231,23 +218,51 @@ class PiecewiseTrajectory:
         return np.clip(idx, 0, len(self.pieces_) - 1)
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
-        """Derivatives 0..max_order at global times ``t``: (max_order + 1, T, 3), SI."""
+        """Derivatives 0..max_order at global times ``t``: (max_order + 1, T, *shape), SI."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.zeros((max_order + 1, t.size, 3))
+        out = np.zeros((max_order + 1, t.size) + self._SHAPE)
         idx = self.piece_index(t)
         for i in np.unique(idx):
             sel = idx == i
             out[:, sel] = self.pieces_[i].derivatives(t[sel], max_order)
         return out
 
+    def __repr__(self) -> str:
+        return f"{self._KIND}({len(self.pieces_)} pieces, t = [{self.t0:g}, {self.t_end:g}] s)"
+
+
+@dataclasses.dataclass(frozen=True, eq=False, repr=False)
+class PiecewiseTrajectory(_Pieces):
+    """Smooth pieces back to back: a path the checker, the plots and the exporters accept.
+
+    Parameters
+    ----------
+    pieces : sequence of trajectories
+        Each with ``t0``, ``duration``, ``time_scale`` and ``derivatives`` (a
+        :class:`~quadopt.FourierPrimitive`, a :class:`PolynomialPiece`, ...); piece i + 1 starts
+        where piece i ends (to ``JOIN_ATOL``).
+
+    Notes
+    -----
+    At a join, :meth:`derivatives` uses the later piece. The checker never crosses a join: it
+    iterates :meth:`pieces` and certifies each smooth piece over its own closed interval.
+    """
+
+    pieces_: tuple[Any, ...]
+    _KIND = "PiecewiseTrajectory"
+    _SHAPE = (3,)
+
+    def __post_init__(self) -> None:
+        self._validate()
+
+    @property
+    def time_scale(self) -> float:
+        return min(p.time_scale for p in self.pieces_)
+
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
         scalar = np.ndim(t) == 0
         d = self.derivatives(t, order)[order]
         return d[0] if scalar else d
-
-    def __repr__(self) -> str:
-        return (f"PiecewiseTrajectory({len(self.pieces_)} pieces, t = [{self.t0:g}, "
-                f"{self.t_end:g}] s)")
 
 
 def transition(start: np.ndarray, end: np.ndarray, t0: float, duration: float) -> PolynomialPiece:
@@ -374,8 +389,8 @@ class SegmentYaw:
         return self.local.derivatives(t - self.t0, max_order)
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class PiecewiseYaw:
+@dataclasses.dataclass(frozen=True, eq=False, repr=False)
+class PiecewiseYaw(_Pieces):
     """Yaw pieces back to back, in global time: the yaw :func:`quadopt.check` takes for a show.
 
     Parameters
@@ -393,40 +408,11 @@ class PiecewiseYaw:
     """
 
     pieces_: tuple[Any, ...]
+    _KIND = "PiecewiseYaw"
+    _SHAPE = ()
 
     def __post_init__(self) -> None:
-        pieces = tuple(self.pieces_)
-        if not pieces:
-            raise InvalidInput("PiecewiseYaw.pieces", pieces, "at least one piece")
-        for i, p in enumerate(pieces):
-            for attr in ("t0", "duration", "time_scale", "derivatives"):
-                if not hasattr(p, attr):
-                    raise InvalidInput(f"PiecewiseYaw.pieces[{i}]", p, f"a yaw piece with {attr!r}")
-        for i, (p, q) in enumerate(zip(pieces[:-1], pieces[1:])):
-            if abs(p.t0 + p.duration - q.t0) > JOIN_ATOL * max(1.0, abs(q.t0)):
-                raise InvalidInput(f"PiecewiseYaw.pieces[{i + 1}].t0", q.t0,
-                                   f"the end of piece {i}, t = {p.t0 + p.duration:.12g} s")
-        object.__setattr__(self, "pieces_", pieces)
-        object.__setattr__(self, "_starts", np.array([p.t0 for p in pieces]))
-
-    def pieces(self) -> tuple[Any, ...]:
-        return self.pieces_
-
-    def __len__(self) -> int:
-        return len(self.pieces_)
-
-    @property
-    def t0(self) -> float:
-        return float(self.pieces_[0].t0)
-
-    @property
-    def duration(self) -> float:
-        last = self.pieces_[-1]
-        return float(last.t0 + last.duration - self.t0)
-
-    @property
-    def breakpoints(self) -> tuple[float, ...]:
-        return tuple(float(p.t0) for p in self.pieces_[1:])
+        self._validate()
 
     @property
     def time_scale(self) -> float:
@@ -438,20 +424,6 @@ class PiecewiseYaw:
         inside = [p.time_scale for p in self.pieces_
                   if p.t0 < b - JOIN_ATOL and p.t0 + p.duration > a + JOIN_ATOL]
         return min(inside) if inside else self.time_scale
-
-    def derivatives(self, t: Any, max_order: int) -> np.ndarray:
-        """Yaw derivatives 0..max_order at global times ``t``: (max_order + 1, T), rad, rad/s, ..."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.zeros((max_order + 1, t.size))
-        idx = np.clip(np.searchsorted(self._starts, t, side="right") - 1,  # type: ignore[attr-defined]
-                      0, len(self.pieces_) - 1)
-        for i in np.unique(idx):
-            sel = idx == i
-            out[:, sel] = self.pieces_[i].derivatives(t[sel], max_order)
-        return out
-
-    def __repr__(self) -> str:
-        return f"PiecewiseYaw({len(self.pieces_)} pieces, t = [{self.t0:g}, {self.t0 + self.duration:g}] s)"
 
 
 def yaw_transition(start: Any, end: Any, t0: float, duration: float) -> PolynomialYaw:
