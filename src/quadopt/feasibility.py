@@ -218,7 +218,7 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
                 np.vstack([np.broadcast_to(m.c[k] * scale, (n,)) for m in j.motors]),
                 np.broadcast_to(j.cos_roll.c[k] * scale, (n,))))
     out = []
-    for k, (f, motors, cos_roll) in enumerate(per_order):
+    for k, (f, motors, _cos_roll) in enumerate(per_order):
         rows = np.empty((12, n))
         if k == 0:
             rows[0] = vehicle.thrust_max - f

@@ -345,9 +345,8 @@ def _thrust_socp(n: int, samples: int):
 
     coef = cp.Variable((2 * n, 3))
     basis2 = cp.Parameter((samples, 2 * n))  # omega^2 * d^2/dphase^2 basis: coef -> acceleration
-    target = cp.Parameter((2 * n, 3))
     sqrt_w = cp.Parameter((2 * n, 3), nonneg=True)
-    w_target = cp.Parameter((2 * n, 3))  # sqrt_w * target: a product of parameters is not DPP
+    w_target = cp.Parameter((2 * n, 3))  # sqrt_w * target as one (a product of parameters is not DPP)
     f_hi = cp.Parameter(nonneg=True)
     f_lo = cp.Parameter(nonneg=True)
     acc = basis2 @ coef
