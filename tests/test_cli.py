@@ -182,7 +182,7 @@ def test_missing_file_and_bad_usage(capsys, tmp_path):
     assert code == 2 and "invalid choice" in err
 
 
-@pytest.mark.parametrize("command", ["check", "boundary", "map", "repair", "plot", "show", "demo"])
+@pytest.mark.parametrize("command", ["check", "boundary", "map", "repair", "plot", "show", "tempo", "demo"])
 def test_help_has_an_example(capsys, command):
     code, out, _ = run(capsys, command, "--help")
     assert code == 0 and "example:" in out and f"quadopt {command}" in out
@@ -248,3 +248,19 @@ def test_show_honours_the_files_top_level_yaw(capsys, tmp_path):
     assert chor.choreography.yaw == pytest.approx(1.4)
     assert m_yawed == pytest.approx(chor.margin, abs=1e-12)
     assert abs(m_yawed - m_plain) > 1e-3  # the yaw changes the rotor forces (k = 0.016 m)
+
+
+def test_tempo_answers_what_may_i_do_at_120_bpm(capsys):
+    code, text, _ = run(capsys, "tempo", "120", "--json")
+    assert code == 0
+    doc = json.loads(text)
+    assert doc["bpm"] == 120 and {a["name"] for a in doc["answers"]} >= {"side_to_side", "circle"}
+    side = next(a for a in doc["answers"] if a["name"] == "side_to_side")
+    # 120 bpm at 4 beats per period is omega = pi rad/s; the size is certified by the checker
+    assert side["omega_rad_s"] == pytest.approx(math.pi)
+    assert q.check(q.side_to_side(side["max_size_m"] * (1 - 1e-6), math.pi), "fma2011").feasible
+    assert not q.check(q.side_to_side(side["max_size_m"] * (1 + 1e-4), math.pi), "fma2011").feasible
+    code, text, _ = run(capsys, "tempo", "120")
+    assert code == 0 and "side_to_side" in text and "certified" in text
+    code, _, err = run(capsys, "tempo", "120", "--vehicle", "nope")
+    assert code == 2 and "--vehicle" in err

@@ -42,6 +42,9 @@ _EPILOG = {
     "show": """example:
   quadopt show problems/show_three_primitives.toml
   quadopt show problems/show_three_primitives.toml --csv samples.csv -o crazyflie.csv""",
+    "tempo": """example:
+  quadopt tempo 120                     # what may I do at 120 bpm on the Table I vehicle?
+  quadopt tempo 96 --vehicle crazyflie2 --beats-per-period 2 --json""",
     "demo": """example:
   quadopt demo                  # writes ./quadopt-demo/*.png and summary.md
   quadopt demo -o /tmp/demo""",
@@ -472,6 +475,30 @@ def cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_INFEASIBLE
 
 
+def cmd_tempo(args: argparse.Namespace) -> int:
+    from .vehicle import as_vehicle
+
+    library = _module("library")
+    vehicle = as_vehicle(args.vehicle, "--vehicle")
+    answers = library.what_at_tempo(vehicle, args.bpm, args.beats_per_period)
+    if args.json:
+        _print_json({"command": "tempo", "bpm": args.bpm, "beats_per_period": args.beats_per_period,
+                     "vehicle": vehicle.name,
+                     "answers": [{"name": a.name, "size_parameter": a.size_parameter,
+                                  "max_size_m": a.max_size, "omega_rad_s": a.omega} for a in answers]})
+        return EXIT_OK
+    omega = answers[0].omega if answers else float("nan")
+    print(f"{args.bpm:g} bpm, {args.beats_per_period:g} beats per period: omega = {omega:.4g} rad/s "
+          f"on {vehicle.name}")
+    print(f"  {'primitive':<16} {'size':<10} {'largest':>10}")
+    print("  " + "-" * 40)
+    for a in answers:
+        unit = "x" if a.size_parameter == "scale" else "m"  # a scale multiplies the shape as given
+        print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}")
+    print("(every size certified by the checker at this tempo; cached, see quadopt.library)")
+    return EXIT_OK
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -555,6 +582,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="CSV", help="write samples of the show's nominal inputs (CSV)")
     p.add_argument("-o", "--output", metavar="CSV", help="export the show as Crazyflie piecewise "
                                                           "polynomials (CSV), fitted and re-checked")
+
+    p = add("tempo", "What may I do at this tempo? The largest size of every library primitive.",
+            cmd_tempo, file=False)
+    p.add_argument("bpm", type=float, help="tempo, beats per minute")
+    p.add_argument("--beats-per-period", type=float, default=4.0,
+                   help="beats in one period of each primitive (default 4)")
+    p.add_argument("--vehicle", default="fma2011", help="vehicle preset (default fma2011)")
+    p.add_argument("--json", action="store_true", help="print the answers as JSON")
 
     p = add("demo", "Reproduce the paper (Figs. 1, 4-6) and a repair; write figures and a summary.",
             cmd_demo, file=False)
