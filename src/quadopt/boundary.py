@@ -115,6 +115,13 @@ def _shape_at(shape: Any, omega: Any) -> FourierPrimitive:
     return shape.with_omega(finite_float("omega", omega, positive=True))
 
 
+def _sweep_inputs(shape: Any, vehicle: Any, omegas: Any, progress: Any):
+    """The validated omega grid, vehicle and progress callback of a sweep over omega."""
+    if not isinstance(shape, FourierPrimitive):
+        raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
+    return _grid("omegas", omegas, positive=True), _vehicle(vehicle), _progress(progress)
+
+
 def _vehicle(vehicle: Any) -> Vehicle:
     if isinstance(vehicle, str):
         return Vehicle.preset(vehicle)
@@ -799,11 +806,7 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     depend on the path only through s_ddot = A W^2 x shape'' (W t)), when the interval starts at 0
     or spans whole periods.
     """
-    omegas = _grid("omegas", omegas, positive=True)
-    v = _vehicle(vehicle)
-    progress = _progress(progress)
-    if not isinstance(shape, FourierPrimitive):
-        raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
+    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
     motors = _Problem(v, yaw, "motors")
     _hover_ok(motors, shape)
     thrust = _thrust_curve(_Problem(v, yaw, "thrust"), shape, omegas)
@@ -874,11 +877,7 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     decides the cells in between.
     """
     amps = _grid("amplitudes", amplitudes, positive=False)
-    omegas = _grid("omegas", omegas, positive=True)
-    v = _vehicle(vehicle)
-    progress = _progress(progress)
-    if not isinstance(shape, FourierPrimitive):
-        raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
+    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
     pb = _Problem(v, yaw, "motors")
     out = np.empty((amps.size, omegas.size), dtype=int)
     u_max = math.inf

@@ -1263,20 +1263,28 @@ def _parse_segment_primitive(raw: Any, source: str, path: str, tempo_omega: floa
         if k in raw:
             raise ProblemFileError(source, f"{path}.{k}", "not in a show: a segment's place and "
                                    "length come from the beat grid (periods, beats or seconds)")
+    if not _given_tempo_agrees(raw, tempo_omega, source, path):
+        if tempo_omega is None:
+            raise ProblemFileError(source, f"{path}.omega",
+                                   "missing: give the segment's beats_per_period or the omega")
+        raw["omega"] = tempo_omega
+    return _parse_fourier(raw, source, path)
+
+
+def _given_tempo_agrees(raw: dict, expected: float | None, source: str, path: str) -> bool:
+    """Whether the table gives its own ``omega`` or ``period``; if it does, it must agree with the
+    tempo's ``expected`` omega (checked by :func:`_check_omega`, errors naming the key path)."""
+    if "omega" in raw:
+        _check_omega(raw["omega"], expected, source, f"{path}.omega")
+        return True
     if "period" in raw:
         try:
             period = finite_float("period", raw["period"], positive=True)
         except InvalidInput as e:
             raise ProblemFileError(source, f"{path}.period", str(e)) from e
-        _check_omega(2.0 * math.pi / period, tempo_omega, source, f"{path}.period")
-    elif "omega" in raw:
-        _check_omega(raw["omega"], tempo_omega, source, f"{path}.omega")
-    elif tempo_omega is not None:
-        raw["omega"] = tempo_omega
-    else:
-        raise ProblemFileError(source, f"{path}.omega",
-                               "missing: give the segment's beats_per_period or the omega")
-    return _parse_fourier(raw, source, path)
+        _check_omega(2.0 * math.pi / period, expected, source, f"{path}.period")
+        return True
+    return False
 
 
 def _parse_segment_yaw(raw: Any, source: str, path: str, segment_omega: float) -> Any:
@@ -1286,15 +1294,7 @@ def _parse_segment_yaw(raw: Any, source: str, path: str, segment_omega: float) -
 
     if isinstance(raw, dict):
         raw = dict(raw)
-        if "omega" in raw:
-            _check_omega(raw["omega"], segment_omega, source, f"{path}.omega")
-        elif "period" in raw:
-            try:
-                period = finite_float("period", raw["period"], positive=True)
-            except InvalidInput as e:
-                raise ProblemFileError(source, f"{path}.period", str(e)) from e
-            _check_omega(2.0 * math.pi / period, segment_omega, source, f"{path}.period")
-        else:
+        if not _given_tempo_agrees(raw, segment_omega, source, path):
             raw["omega"] = segment_omega
     return parse_yaw(raw, source, path)
 
