@@ -16,8 +16,8 @@ import numpy as np
 from _common import machine
 
 import quadopt as q
-from quadopt import _compiled
-from quadopt.dynamics import rotor_forces
+from quadopt.physics import _kernel
+from quadopt.physics.dynamics import rotor_forces
 
 BASELINE_SAMPLES = 2001  # per period
 REPEATS = 200
@@ -63,7 +63,7 @@ def main() -> None:
 
     p = q.figure1()
     t = np.linspace(0.0, p.period, THROUGHPUT_SAMPLES)
-    kern = _compiled.kernel(2)
+    kern = _kernel.kernel(2)
     ours = median_time(lambda: rotor_forces(p, VEHICLE, t), repeats=5)
     tb = np.linspace(0.0, p.period, BASELINE_SAMPLES)
     chunks = THROUGHPUT_SAMPLES // BASELINE_SAMPLES
@@ -74,7 +74,8 @@ def main() -> None:
     n_base = chunks * BASELINE_SAMPLES
     rows.append(f"| rotor forces, {THROUGHPUT_SAMPLES:,} samples ({'compiled' if kern else 'numpy'}) | "
                 f"{THROUGHPUT_SAMPLES / ours / 1e6:.1f} M samples/s | {n_base / base / 1e6:.2f} M samples/s "
-                f"(2001-sample calls) | {n_base / base and (THROUGHPUT_SAMPLES / ours) / (n_base / base):.0f}x | "
+                f"(2001-sample calls) | "
+                f"{n_base / base and (THROUGHPUT_SAMPLES / ours) / (n_base / base):.0f}x | "
                 f"numpy jets on one array: {THROUGHPUT_SAMPLES / big_numpy / 1e6:.2f} M samples/s; "
                 f"max difference {err:.1e} m/s^2 |")
     text = "\n".join([

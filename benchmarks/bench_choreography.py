@@ -26,13 +26,11 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from _common import machine  # noqa: E402
 
-from quadopt import (
-    check,  # noqa: E402
-    library,  # noqa: E402
-)
-from quadopt.choreography import PiecewiseTrajectory, hermite_piece, run_show  # noqa: E402
-from quadopt.export import export_crazyflie, fit_crazyflie  # noqa: E402
+from quadopt import check  # noqa: E402
 from quadopt.problem import load_problem  # noqa: E402
+from quadopt.shows import library  # noqa: E402
+from quadopt.shows._choreography import PiecewiseTrajectory, hermite_piece, run_show  # noqa: E402
+from quadopt.shows.export import export_crazyflie, fit_crazyflie  # noqa: E402
 
 REPEATS = 5
 
@@ -75,7 +73,7 @@ def main() -> None:
     rows.append(("run_show (every item + whole show)", f"{t_run * 1e3:.1f} ms", "-",
                  "FEASIBLE" if srep.feasible else "INFEASIBLE"))
 
-    from quadopt.choreography import Choreography, Segment
+    from quadopt.shows._choreography import Choreography, Segment
 
     wild = Choreography([Segment(library.build("side_to_side", amplitude=2.5, omega=1.0, centre=(0, 0, 2)),
                                  4, periods=2, name="sway")] + list(show.segments[1:]), show.bpm,
@@ -106,7 +104,8 @@ def main() -> None:
         t_exp, exp = _best(lambda: export_crazyflie(show, Path(tmp) / "cf.csv", veh), repeats=3)
         rows.append(("export_crazyflie: fit + write + read back + check flown", f"{t_exp * 1e3:.1f} ms",
                      "-", f"{exp.n_pieces} pieces, error {exp.max_error * 1e3:.3g} mm, flown "
-                          f"{'FEASIBLE' if exp.feasible else 'INFEASIBLE'} (margin {exp.report.margin:+.4f})"))
+                          f"{'FEASIBLE' if exp.feasible else 'INFEASIBLE'} "
+                          f"(margin {exp.report.margin:+.4f})"))
 
     lines = ["# Choreography benchmark", "", f"Machine: {machine()}.",
              f"Show: `problems/show_three_primitives.toml` (3 segments at 120 bpm, fma2011). Best of "

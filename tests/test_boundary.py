@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import quadopt as q
-from quadopt import boundary as B
 from quadopt.errors import InvalidInput
+from quadopt.optimisation import _boundary as B
 
 #: The issue's tolerance for boundary points against a brute-force bisection with the checker.
 RTOL_BOUNDARY = 1e-4

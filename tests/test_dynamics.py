@@ -1,4 +1,4 @@
-"""Nominal inputs (eqs. 7-11, 16-17) against references that do not use quadopt.dynamics.
+"""Nominal inputs (eqs. 7-11, 16-17) against references that do not use quadopt.physics.dynamics.
 
 - Hover: every rotor at g/4.
 - The paper's closed forms: side-to-side eqs. (17), (22), (25)-(29) (with eq. (28) as corrected
@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from quadopt import FourierPrimitive, FourierYaw, Vehicle, circle, figure1, hover, side_to_side
-from quadopt.dynamics import casadi_rigid_body, nominal_inputs
+from quadopt.physics.dynamics import casadi_rigid_body, nominal_inputs
 
 G = 9.81  # the paper's gravity (Sec. III-A), written here so the reference does not import it
 
@@ -49,7 +49,7 @@ CF2 = Vehicle.preset("crazyflie2")
 FMA_X = FMA.replace(configuration="x", name="fma2011_x")
 
 
-# -- references independent of quadopt.dynamics ------------------------------------------------------
+# -- references independent of quadopt.physics.dynamics ------------------------------------------------------
 def rot_x(g):
     return np.array([[1, 0, 0], [0, math.cos(g), -math.sin(g)], [0, math.sin(g), math.cos(g)]])
 
@@ -100,12 +100,16 @@ def euler_zyx(r):
 
 # -- strategies: primitives a quadrotor can fly, away from free fall --------------------------------
 # (tiny non-zero coefficients only exercise floating-point underflow)
-coef = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False).map(lambda x: 0.0 if abs(x) < 1e-100 else x)
+coef = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False).map(
+    lambda x: 0.0 if abs(x) < 1e-100 else x)
+
+
+OMEGAS = st.floats(0.5, 3.0)
 
 
 @st.composite
 def flyable_primitives(draw, max_harmonics: int = 3, acc_fraction: float = 0.6,
-                       omegas=st.floats(0.5, 3.0)) -> FourierPrimitive:
+                       omegas=OMEGAS) -> FourierPrimitive:
     """Random eq. (2) primitives with |s_ddot| <= acc_fraction * g, so the thrust stays >= 0.4 g."""
     n = draw(st.integers(1, max_harmonics))
     omega = draw(omegas)
@@ -121,7 +125,7 @@ def flyable_primitives(draw, max_harmonics: int = 3, acc_fraction: float = 0.6,
 
 
 @st.composite
-def yaw_profiles(draw, omegas=st.floats(0.5, 3.0)):
+def yaw_profiles(draw, omegas=OMEGAS):
     """A constant Euler yaw or a Fourier yaw with up to two harmonics of up to 0.6 rad."""
     if draw(st.booleans()):
         return draw(st.floats(-math.pi, math.pi))
@@ -217,7 +221,8 @@ def test_side_to_side_closed_forms_eqs_25_to_29(amp, omega):
 
 
 def test_side_to_side_thrust_bound_eq_22():
-    """max over a period of the thrust is sqrt(A^2 W^4 + g^2): within 4 f_max iff A W^2 <= sqrt(f_max^2 - g^2)."""
+    """max over a period of the thrust is sqrt(A^2 W^4 + g^2): within 4 f_max iff
+    A W^2 <= sqrt(f_max^2 - g^2)."""
     omega = 7.0
     limit = math.sqrt(FMA.thrust_max**2 - G**2) / omega**2  # A on the boundary, m
     for amp in (0.3, limit):
@@ -275,7 +280,8 @@ def test_circle_body_rates_are_not_printed_eq_9():
     ni = nominal_inputs(p, FMA, [t])
     np.testing.assert_allclose(ni.body_rates[0], [1.13, 2.26, -1.65], rtol=0, atol=ATOL_PRINTED)
     _, beta, gamma = ni.euler[0]
-    d = (nominal_inputs(p, FMA, [t + FD_H]).euler[0] - nominal_inputs(p, FMA, [t - FD_H]).euler[0]) / (2 * FD_H)
+    euler = [nominal_inputs(p, FMA, [t + s * FD_H]).euler[0] for s in (1, -1)]
+    d = (euler[0] - euler[1]) / (2 * FD_H)
     printed = printed_eq9(beta, gamma, d[2], d[1], d[0])
     np.testing.assert_allclose(printed, [-0.77, 2.90, 0.32], rtol=0, atol=ATOL_PRINTED)
     assert np.max(np.abs(ni.body_rates[0] - printed)) > 1.0

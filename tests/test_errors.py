@@ -16,7 +16,7 @@ import pytest
 
 import quadopt
 from quadopt import FourierPrimitive, FourierYaw, InvalidInput, QuadoptError, Vehicle, check
-from quadopt.dynamics import nominal_inputs
+from quadopt.physics.dynamics import nominal_inputs
 
 G = 9.81  # the paper's gravity (Sec. III-A)
 NAN, INF = math.nan, math.inf

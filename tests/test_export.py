@@ -12,13 +12,21 @@ import pytest
 
 import quadopt
 from quadopt import FourierYaw, Vehicle, check, hover, side_to_side
-from quadopt.choreography import Choreography, PiecewiseTrajectory, PolynomialPiece, Segment
 from quadopt.errors import InvalidInput
-from quadopt.export import (CRAZYFLIE_HEADER, CRAZYFLIE_MAX_PIECES, SAMPLE_COLUMNS, export_crazyflie,
-                            fit_crazyflie, flown_yaw, read_crazyflie_csv, sample_show,
-                            write_samples_csv)
-from quadopt.library import build
-from quadopt.vehicle import G
+from quadopt.physics.vehicle import G
+from quadopt.shows._choreography import Choreography, PiecewiseTrajectory, PolynomialPiece, Segment
+from quadopt.shows.export import (
+    CRAZYFLIE_HEADER,
+    CRAZYFLIE_MAX_PIECES,
+    SAMPLE_COLUMNS,
+    export_crazyflie,
+    fit_crazyflie,
+    flown_yaw,
+    read_crazyflie_csv,
+    sample_show,
+    write_samples_csv,
+)
+from quadopt.shows.library import build
 
 FMA = Vehicle.preset("fma2011")
 #: The fit's position tolerance asked for in these tests, m.

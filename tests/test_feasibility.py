@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq, minimize_scalar
 
 import quadopt as q
-from quadopt import _compiled
-from quadopt.feasibility import check
+from quadopt.checking._feasibility import check
+from quadopt.physics import _kernel
 
 #: The issue's promise: no violation larger than this is ever missed (m/s^2).
 MARGIN_ATOL = 1e-9
@@ -157,12 +157,12 @@ def test_margins_equal_brute_force_with_fourier_yaw(p, a1, a0):
 
 
 def test_compiled_and_numpy_backends_agree(monkeypatch):
-    if _compiled.kernel(3) is None:
+    if _kernel.kernel(3) is None:
         pytest.fail("the compiled evaluator is unavailable on this machine (no C compiler?)")
     cases = [q.figure1(), q.side_to_side(0.3, 7.0), q.circle(0.4, 5.0)]
     compiled = [check(p, FMA, 0.4) for p in cases]
     monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
-    assert _compiled.kernel(3) is None
+    assert _kernel.kernel(3) is None
     for p, rc in zip(cases, compiled):
         rn = check(p, FMA, 0.4)
         for bc, bn in zip(rc.bounds, rn.bounds):
@@ -227,11 +227,12 @@ def test_top_level_names_stay_functions_after_their_modules_are_imported():
 
     code = ("import quadopt as q, importlib\n"
             "first = q.repair\n"
-            "importlib.import_module('quadopt.repairing'); importlib.import_module('quadopt.feasibility')\n"
-            "import quadopt.choreography\n"
+            "importlib.import_module('quadopt.optimisation._repair')\n"
+            "importlib.import_module('quadopt.checking._feasibility')\n"
+            "import quadopt.shows._choreography\n"
             "assert callable(q.repair) and q.repair is first, q.repair\n"
-            "assert callable(q.check) and q.check.__module__ == 'quadopt.feasibility'\n"
+            "assert callable(q.check) and q.check.__module__ == 'quadopt.checking._feasibility'\n"
             "assert callable(q.max_amplitude) and callable(q.run_show)\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
-    assert importlib.import_module("quadopt.feasibility").check is q.check
+    assert importlib.import_module("quadopt.checking._feasibility").check is q.check

@@ -11,9 +11,9 @@ import pytest
 
 import quadopt
 from quadopt import Vehicle, check
-from quadopt import library as lib
 from quadopt.errors import InvalidInput
-from quadopt.vehicle import G
+from quadopt.physics.vehicle import G
+from quadopt.shows import library as lib
 
 FMA = Vehicle.preset("fma2011")
 #: Geometry of the builders (sums of sines and cosines at exact phases).
@@ -113,7 +113,7 @@ def test_what_at_tempo_is_certified_and_matches_the_closed_form(monkeypatch):
         bigger = entry.build(**{entry.size: a.max_size * (1 + PAST_BOUNDARY), "omega": w})
         assert not check(bigger, FMA).feasible, a
     # asked again: from the cache, without the optimiser
-    import quadopt.boundary as boundary
+    import quadopt.optimisation._boundary as boundary
 
     def boom(*args, **kwargs):
         raise AssertionError("recomputed despite the cache")
@@ -124,7 +124,7 @@ def test_what_at_tempo_is_certified_and_matches_the_closed_form(monkeypatch):
 
 
 def test_feasible_region_is_cached_and_keyed_by_vehicle(monkeypatch, tmp_path):
-    import quadopt.boundary as boundary
+    import quadopt.optimisation._boundary as boundary
 
     calls = []
     real = boundary.trace_boundary

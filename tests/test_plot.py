@@ -8,8 +8,17 @@ import pytest
 
 import quadopt as q
 from quadopt.errors import InvalidInput
-from quadopt.plot import (new_figure, plot_boundary, plot_check, plot_path, plot_repair,
-                          plot_rotor_forces, plot_thrust, sample_times, save_figure)
+from quadopt.plot import (
+    new_figure,
+    plot_boundary,
+    plot_check,
+    plot_path,
+    plot_repair,
+    plot_rotor_forces,
+    plot_thrust,
+    sample_times,
+    save_figure,
+)
 
 VEHICLE = q.Vehicle.preset("fma2011")
 #: Curves are drawn from the same nominal_inputs call: equal to the last bit up to float copies.

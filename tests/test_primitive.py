@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 import quadopt
 from quadopt import FourierPrimitive, FourierYaw, circle, figure1, hover, side_to_side
-from quadopt.primitive import fourier_basis
+from quadopt.trajectories.fourier import fourier_basis
 
 # -- tolerances --------------------------------------------------------------------------------
 #: Closed form vs code: both are sums of at most ~10 products of O(scale) numbers; the only error

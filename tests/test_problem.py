@@ -11,8 +11,18 @@ import pytest
 
 import quadopt as q
 from quadopt.errors import ProblemFileError
-from quadopt.problem import (BoundaryOptions, MapOptions, RepairOptions, load_problem, loads_problem,
-                             parse_grid, parse_primitive, parse_vehicle, parse_yaw, problem_to_toml)
+from quadopt.problem import (
+    BoundaryOptions,
+    MapOptions,
+    RepairOptions,
+    load_problem,
+    loads_problem,
+    parse_grid,
+    parse_primitive,
+    parse_vehicle,
+    parse_yaw,
+    problem_to_toml,
+)
 
 PROBLEMS = sorted((Path(__file__).parent.parent / "problems").glob("*.toml"))
 #: Period of the sped-up Fig. 1 primitive in problems/repair_fig1_fast.toml, s.
@@ -193,8 +203,9 @@ BAD = [
     ('yaw = true\n' + GOOD, "yaw", "a number"),
     (GOOD.replace("a = [[", 'builder = "circle"\nradius = 1.0\nomega2 = 1\na = [['), "primitive.",
      "unknown key"),
-    (GOOD.replace('task = "check"', 'task = "map"') + "[map]\namplitudes = {start = 0.0, stop = 1.0, num = 1}\n"
-     "omegas = [1.0]\n", "map.amplitudes.num", "integer >= 2"),
+    (GOOD.replace('task = "check"', 'task = "map"')
+     + "[map]\namplitudes = {start = 0.0, stop = 1.0, num = 1}\n" "omegas = [1.0]\n",
+     "map.amplitudes.num", "integer >= 2"),
     (GOOD.replace('task = "check"', 'task = "map"') + "[map]\namplitudes = [0.0, 1.0]\n"
      "omegas = {start = 3.0, stop = 2.0, num = 5}\n", "map.omegas.stop", "stop > start"),
     (GOOD.replace('task = "check"', 'task = "map"') + "[map]\namplitudes = [0.0, 1.0]\n"
@@ -240,7 +251,7 @@ def test_repair_names_agree_with_the_repair_module():
 
     from quadopt import problem
 
-    assert problem.REPAIR_FIXABLE == importlib.import_module("quadopt.repairing").FIXABLE
+    assert problem.REPAIR_FIXABLE == importlib.import_module("quadopt.optimisation._repair").FIXABLE
 
 
 @pytest.mark.parametrize("text,key,words", [

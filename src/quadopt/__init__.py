@@ -4,12 +4,20 @@ Implements and extends Schoellig, Hehn, Lupashin, D'Andrea, "Feasibility of Moti
 Choreographed Quadrocopter Flight", ACC 2011.
 """
 
-from .feasibility import BoundMargin, FeasibilityReport, check
-from .dynamics import NominalInputs, nominal_inputs
-from .errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
-from .primitive import (ConstantYaw, FourierPrimitive, FourierYaw, Trajectory, circle, figure1, hover,
-                        side_to_side)
-from .vehicle import G, Vehicle
+from quadopt.checking._feasibility import BoundMargin, FeasibilityReport, check
+from quadopt.errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
+from quadopt.physics.dynamics import NominalInputs, nominal_inputs
+from quadopt.physics.vehicle import G, Vehicle
+from quadopt.trajectories.fourier import (
+    ConstantYaw,
+    FourierPrimitive,
+    FourierYaw,
+    Trajectory,
+    circle,
+    figure1,
+    hover,
+    side_to_side,
+)
 
 __all__ = [
     "BoundMargin", "ConstantYaw", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
@@ -21,21 +29,26 @@ __version__ = "0.1.0"
 # The optimisers, figures and choreography pull in CasADi, cvxpy and matplotlib: import them on
 # first use so that `import quadopt` and the checker stay quick.
 _LAZY = {
-    "max_amplitude": "boundary", "trace_boundary": "boundary", "feasibility_map": "boundary",
-    "Boundary": "boundary", "thrust_limit_convex": "boundary",
-    "repair": "repairing", "RepairResult": "repairing", "thrust_projection": "repairing",
-    "Choreography": "choreography", "Segment": "choreography", "PolynomialPiece": "choreography",
-    "PiecewiseTrajectory": "choreography", "run_show": "choreography", "load_show": "choreography",
-    "ShowReport": "choreography",
+    "max_amplitude": "optimisation", "trace_boundary": "optimisation", "feasibility_map": "optimisation",
+    "Boundary": "optimisation", "thrust_limit_convex": "optimisation",
+    "repair": "optimisation", "RepairResult": "optimisation", "thrust_projection": "optimisation",
+    "Choreography": "shows", "Segment": "shows", "PolynomialPiece": "shows",
+    "PiecewiseTrajectory": "shows", "run_show": "shows", "load_show": "shows",
+    "ShowReport": "shows",
     "load_problem": "problem", "loads_problem": "problem", "Problem": "problem",
 }
+#: Modules reachable as attributes (``quadopt.library.what_at_tempo``), imported on first use.
+_LAZY_MODULES = {"library": "shows.library", "export": "shows.export", "plot": "plot"}
 __all__ += sorted(_LAZY)
 
 
 def __getattr__(name: str):
+    import importlib
+
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f"{__name__}.{_LAZY_MODULES[name]}")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'quadopt' has no attribute {name!r}")
-    import importlib
 
     return getattr(importlib.import_module(f".{module}", __name__), name)

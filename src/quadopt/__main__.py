@@ -1,5 +1,5 @@
 """`python -m quadopt`: the command line (see quadopt.cli)."""
 
-from .cli import main
+from quadopt.cli import main
 
 raise SystemExit(main())

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InvalidInput
+from quadopt.errors import InvalidInput
 
 
 def finite_float(field: str, value: Any, *, positive: bool = False, nonnegative: bool = False,

@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import QuadoptError, SolverFailed
+from quadopt.errors import QuadoptError, SolverFailed
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_ERROR = 0, 1, 2
 
@@ -115,13 +115,13 @@ def _write_csv(path: str, header: list[str], rows: Any) -> Path:
 
 
 def _save(fig: Any, path: str) -> Path:
-    from .plot.figures import save_figure
+    from quadopt.plot.figures import save_figure
 
     return save_figure(fig, path)
 
 
 def _load(path: str, tasks: tuple[str, ...], command: str):
-    from .problem import load_problem
+    from quadopt.problem import load_problem
 
     problem = load_problem(path)
     if problem.task not in tasks:
@@ -173,8 +173,8 @@ def _header(problem: Any) -> str:
 
 # -- the commands ----------------------------------------------------------------------------------
 def cmd_check(args: argparse.Namespace) -> int:
-    from . import check, nominal_inputs
-    from .feasibility import BASE_SAMPLES_PER_FEATURE
+    from quadopt import check, nominal_inputs
+    from quadopt.checking._feasibility import BASE_SAMPLES_PER_FEATURE
 
     problem = _load(args.file, ("check", "repair"), "check")
     samples = getattr(problem.options, "samples_per_feature", BASE_SAMPLES_PER_FEATURE)
@@ -188,7 +188,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         print(format_report_table(report))
         print(_verdict_line(report))
     if args.csv:
-        from .plot.figures import sample_times
+        from quadopt.plot.figures import sample_times
 
         t = sample_times(problem.primitive)
         ni = nominal_inputs(problem.primitive, problem.vehicle, t, problem.yaw)
@@ -198,7 +198,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                                   "f3_m_s2", "f4_m_s2"], rows)
         _note(args, f"wrote {p}")
     if args.output:
-        from .plot import plot_check
+        from quadopt.plot import plot_check
 
         p = _save(plot_check(problem.primitive, problem.vehicle, problem.yaw, report,
                              title=problem.name), args.output)
@@ -212,7 +212,7 @@ def _note(args: argparse.Namespace, text: str) -> None:
 
 
 def _boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
-    boundary = _module("boundary")
+    boundary = _module("optimisation")
     return _call_with_progress(boundary.trace_boundary, problem.primitive, problem.vehicle, omegas,
                                yaw=problem.yaw, progress=_progress(show_progress, "boundary"))
 
@@ -243,7 +243,7 @@ def cmd_boundary(args: argparse.Namespace) -> int:
                        zip(b.omegas, b.thrust_limit, b.motor_limit))
         _note(args, f"wrote {p}")
     if args.output:
-        from .plot import plot_boundary
+        from quadopt.plot import plot_boundary
 
         p = _save(plot_boundary(b, title=problem.name).figure, args.output)
         _note(args, f"wrote {p}")
@@ -272,7 +272,7 @@ def format_map(amplitudes: np.ndarray, omegas: np.ndarray, fmap: np.ndarray, wid
 def cmd_map(args: argparse.Namespace) -> int:
     problem = _load(args.file, ("map",), "map")
     opts = problem.options
-    boundary = _module("boundary")
+    boundary = _module("optimisation")
     show = _show_progress(args)
     fmap = _call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
                                opts.amplitudes, opts.omegas, yaw=problem.yaw,
@@ -316,7 +316,7 @@ def _map_figure(problem: Any, fmap: np.ndarray, boundary: Any):
 
 
 def _repair_of(problem: Any):
-    rep = _module("repairing")
+    rep = _module("optimisation")
     o = problem.options
     return rep.repair(problem.primitive, problem.vehicle, fixed=o.fixed, margin=o.margin,
                       yaw=problem.yaw, weights=o.weights)
@@ -345,12 +345,12 @@ def format_changes(intent: Any, repaired: Any) -> str:
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
-    from . import check
-    from .problem import problem_to_toml
+    from quadopt import check
+    from quadopt.problem import problem_to_toml
 
     problem = _load(args.file, ("repair", "check"), "repair")
     if problem.task == "check":
-        from .problem import RepairOptions
+        from quadopt.problem import RepairOptions
 
         problem = _replace_options(problem, RepairOptions())
     intent_report = check(problem.primitive, problem.vehicle, problem.yaw)
@@ -385,7 +385,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
         out.write_text(text, encoding="utf-8")
         _note(args, f"wrote {out}")
     if args.figure:
-        from .plot import plot_repair
+        from quadopt.plot import plot_repair
 
         p = _save(plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
                               title=problem.name, intent_report=intent_report,
@@ -408,7 +408,7 @@ def _replace_options(problem: Any, options: Any):
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .problem import load_problem
+    from quadopt.problem import load_problem
 
     problem = load_problem(args.file)
     out = args.output or f"{Path(args.file).stem}.png"
@@ -420,7 +420,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def make_figure(problem: Any, show_progress: bool = False):
     """The figure of a problem's task: check, boundary, map, repair (intent beside repair) or show."""
-    from . import plot
+    from quadopt import plot
 
     if problem.task == "check":
         return plot.plot_check(problem.primitive, problem.vehicle, problem.yaw, title=problem.name)
@@ -428,7 +428,7 @@ def make_figure(problem: Any, show_progress: bool = False):
         b = _boundary_of(problem, problem.options.omegas, show_progress)
         return plot.plot_boundary(b, title=problem.name).figure
     if problem.task == "map":
-        boundary = _module("boundary")
+        boundary = _module("optimisation")
         o = problem.options
         fmap = _call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
                                    o.amplitudes, o.omegas, yaw=problem.yaw,
@@ -448,12 +448,12 @@ def make_figure(problem: Any, show_progress: bool = False):
 
 def cmd_show(args: argparse.Namespace) -> int:
     problem = _load(args.file, ("show",), "show")
-    chor = _module("choreography")
+    chor = _module("shows")
     # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
     report = chor.run_show(problem, problem.vehicle, repair=args.repair)
     flown = None
     if args.csv or args.output:
-        export = _module("export")
+        export = _module("shows.export")
         if args.csv:
             p = export.write_samples_csv(report.choreography, problem.vehicle, args.csv)
             _note(args, f"wrote {p} (samples of the nominal inputs)")
@@ -476,9 +476,9 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_tempo(args: argparse.Namespace) -> int:
-    from .vehicle import as_vehicle
+    from quadopt.physics.vehicle import as_vehicle
 
-    library = _module("library")
+    library = _module("shows.library")
     vehicle = as_vehicle(args.vehicle, "--vehicle")
     answers = library.what_at_tempo(vehicle, args.bpm, args.beats_per_period)
     if args.json:
@@ -495,12 +495,12 @@ def cmd_tempo(args: argparse.Namespace) -> int:
     for a in answers:
         unit = "x" if a.size_parameter == "scale" else "m"  # a scale multiplies the shape as given
         print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}")
-    print("(every size certified by the checker at this tempo; cached, see quadopt.library)")
+    print("(every size certified by the checker at this tempo; cached, see quadopt.shows.library)")
     return EXIT_OK
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    from quadopt.demo import run_demo
 
     result = run_demo(args.output, progress=_show_progress(args), echo=print)
     return EXIT_OK if result.ok else EXIT_ERROR
@@ -524,7 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
                "  quadopt map problems/fig4_side_to_side.toml -o fig4.png\n"
                "  quadopt repair problems/repair_fig1_fast.toml -o repaired.toml",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    from . import __version__
+    from quadopt import __version__
 
     parser.add_argument("--version", action="version", version=f"quadopt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)

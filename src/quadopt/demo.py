@@ -21,10 +21,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .feasibility import check
-from .errors import QuadoptError
-from .primitive import circle, figure1, side_to_side
-from .vehicle import G, Vehicle
+from quadopt.checking._feasibility import check
+from quadopt.errors import QuadoptError
+from quadopt.physics.vehicle import G, Vehicle
+from quadopt.trajectories.fourier import circle, figure1, side_to_side
 
 __all__ = ["DemoResult", "FIGURE_CASES", "run_demo"]
 
@@ -95,7 +95,7 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
     echo : callable, optional
         Called with one line of text per step (the CLI passes ``print``).
     """
-    from .plot import plot_check, plot_repair, save_figure
+    from quadopt.plot import plot_check, plot_repair, save_figure
 
     say = echo or (lambda _line: None)
     out = Path(out_dir)
@@ -131,8 +131,8 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
                                        for w in SUMMARY_OMEGAS) + " |",
            "|---|" + "---|" * (2 * len(SUMMARY_OMEGAS))]
     try:
-        from . import boundary as bd
-        from .plot.maps import plot_feasibility_map
+        from quadopt.optimisation import _boundary as bd
+        from quadopt.plot.maps import plot_feasibility_map
     except ImportError as e:
         failures.append(f"Figs. 4-6 need quadopt.boundary and quadopt.plot.maps ({e})")
         say("Figs. 4-6: skipped, " + failures[-1])
@@ -152,7 +152,8 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
             say(f"{case.title}: map {len(AMPLITUDES)} x {len(OMEGAS)}, "
                 f"{int(np.sum(np.asarray(fmap) == 0))} feasible cells; wrote {case.name}.png")
         md += ["", "Interpolated from the traced boundaries. Figs. 5 and 6 differ only in k: "
-               "holding the Euler yaw at 0 on a banked circle takes yaw torque (w_z = -sin(roll) pitch_rate != 0).", ""]
+               "holding the Euler yaw at 0 on a banked circle takes yaw torque "
+               "(w_z = -sin(roll) pitch_rate != 0).", ""]
         md += [f"![{c.title}]({c.name}.png)" for c in FIGURE_CASES] + [""]
 
     # 3. repair of the sped-up Fig. 1 primitive
@@ -162,7 +163,7 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
            f"Intent: **{'FEASIBLE' if intent_report.feasible else 'INFEASIBLE'}**, "
            f"{intent_report.binding.describe()}.", ""]
     try:
-        from .repairing import repair
+        from quadopt.optimisation._repair import repair
     except ImportError as e:
         failures.append(f"the repair needs quadopt.repair ({e})")
         say("repair: skipped, " + failures[-1])
@@ -173,8 +174,8 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
             failures.append(f"the repair failed: {e}")
             say("repair: " + failures[-1])
         else:
-            from .cli import format_changes
-            from .problem import problem_to_toml
+            from quadopt.cli import format_changes
+            from quadopt.problem import problem_to_toml
 
             files.append(save_figure(
                 plot_repair(intent, result.primitive, table1, 0.0,
@@ -213,12 +214,12 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
 
 
 def _bar(enabled: bool, label: str):
-    from .cli import _progress
+    from quadopt.cli import _progress
 
     return _progress(enabled, label)
 
 
 def _sweep(fn: Callable[..., Any], *args: Any, progress: Any = None) -> Any:
-    from .cli import _call_with_progress
+    from quadopt.cli import _call_with_progress
 
     return _call_with_progress(fn, *args, progress=progress)

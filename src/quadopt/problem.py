@@ -21,10 +21,18 @@ from typing import Any
 
 import numpy as np
 
-from .feasibility import BASE_SAMPLES_PER_FEATURE
-from .errors import InvalidInput, ProblemFileError
-from .primitive import ConstantYaw, FourierPrimitive, FourierYaw, circle, figure1, hover, side_to_side
-from .vehicle import PRESETS, Vehicle
+from quadopt.checking._feasibility import BASE_SAMPLES_PER_FEATURE
+from quadopt.errors import InvalidInput, ProblemFileError
+from quadopt.physics.vehicle import PRESETS, Vehicle
+from quadopt.trajectories.fourier import (
+    ConstantYaw,
+    FourierPrimitive,
+    FourierYaw,
+    circle,
+    figure1,
+    hover,
+    side_to_side,
+)
 
 __all__ = [
     "BoundaryOptions", "CheckOptions", "MapOptions", "Problem", "RepairOptions", "TASKS",
@@ -177,7 +185,7 @@ def _matrix(value: Any, source: str, key: str, unit: str = "m") -> np.ndarray:
 
 
 def _from_invalid(e: InvalidInput, source: str, key: str) -> ProblemFileError:
-    """Name a library validation error by its key path in the file (``Vehicle.f_min`` -> ``vehicle.f_min``)."""
+    """Name a library validation error by its key path (``Vehicle.f_min`` -> ``vehicle.f_min``)."""
     field = e.field.split(".", 1)[1] if "." in e.field else ""
     path = f"{key}.{field}" if field and key else (key or field)
     return ProblemFileError(source, path, f"{e.value!r}: expected {e.expected}")
@@ -490,7 +498,7 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
                                          "not from [primitive]")
         show_table = top.raw("show")
         try:
-            from .choreography import load_show
+            from quadopt.shows._choreography import load_show
         except ImportError as e:
             raise ProblemFileError(source, "task", "task 'show' needs quadopt.choreography, "
                                                    "which is not available in this install") from e

@@ -5,12 +5,12 @@ Every function returns matplotlib objects made without pyplot; save them with :f
 (PNG, SVG or PDF by extension).
 """
 
-from .figures import *  # noqa: F401,F403
-from .figures import __all__ as _figures_all
-from .maps import *  # noqa: F401,F403
-from .maps import __all__ as _maps_all
-from .show import *  # noqa: F401,F403
-from .show import __all__ as _show_all
-from .style import style_context  # noqa: F401
+from quadopt.plot.figures import *  # noqa: F401,F403
+from quadopt.plot.figures import __all__ as _figures_all
+from quadopt.plot.maps import *  # noqa: F401,F403
+from quadopt.plot.maps import __all__ as _maps_all
+from quadopt.plot.show import *  # noqa: F401,F403
+from quadopt.plot.show import __all__ as _show_all
+from quadopt.plot.style import style_context  # noqa: F401
 
 __all__ = list(_figures_all) + list(_maps_all) + list(_show_all) + ["style_context"]

@@ -15,12 +15,21 @@ from typing import Any
 
 import numpy as np
 
-from ..feasibility import FeasibilityReport, check
-from ..dynamics import nominal_inputs
-from ..errors import InvalidInput
-from ..vehicle import Vehicle
-from .style import (BINDING_COLOR, INFEASIBLE_MOTOR_GRAY, INFEASIBLE_THRUST_GRAY, INTENT_COLOR,
-                    LIMIT_COLOR, REPAIR_COLOR, ROTOR_COLORS, THRUST_COLOR, style_context)
+from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.errors import InvalidInput
+from quadopt.physics.dynamics import nominal_inputs
+from quadopt.physics.vehicle import Vehicle
+from quadopt.plot.style import (
+    BINDING_COLOR,
+    INFEASIBLE_MOTOR_GRAY,
+    INFEASIBLE_THRUST_GRAY,
+    INTENT_COLOR,
+    LIMIT_COLOR,
+    REPAIR_COLOR,
+    ROTOR_COLORS,
+    THRUST_COLOR,
+    style_context,
+)
 
 __all__ = [
     "FIGURE_FORMATS", "new_figure", "plot_boundary", "plot_check", "plot_path", "plot_repair",

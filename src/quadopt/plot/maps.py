@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .style import FEASIBLE_COLOR, INFEASIBLE_MOTOR_GRAY, INFEASIBLE_THRUST_GRAY, style_context
+from quadopt.errors import InvalidInput
+from quadopt.plot.style import FEASIBLE_COLOR, INFEASIBLE_MOTOR_GRAY, INFEASIBLE_THRUST_GRAY, style_context
 
 __all__ = ["plot_feasibility_map"]
 
@@ -54,7 +54,7 @@ def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any 
     if not np.all(np.isin(m, (0, 1, 2))):
         raise InvalidInput("fmap", fmap, "entries 0 (feasible), 1 (single rotors) or 2 (thrust)")
     if ax is None:
-        from .figures import new_figure
+        from quadopt.plot.figures import new_figure
 
         ax = new_figure((6.0, 4.0)).add_subplot()
     cmap = ListedColormap([FEASIBLE_COLOR, INFEASIBLE_MOTOR_GRAY, INFEASIBLE_THRUST_GRAY])

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from .dynamics import casadi_rigid_body
-from .primitive import FourierPrimitive, as_yaw, fourier_basis
-from .vehicle import Vehicle
+from quadopt.physics.dynamics import casadi_rigid_body
+from quadopt.physics.vehicle import Vehicle
+from quadopt.trajectories.fourier import FourierPrimitive, as_yaw, fourier_basis
 
 
 @dataclasses.dataclass(frozen=True)

@@ -11,8 +11,8 @@ it with numpy arrays (vectorised over time); the optimisers call it with CasADi 
 Notes
 -----
 The paper's eq. (9) is not the body-rate map of its own attitude parametrisation, eq. (3), when the
-roll angle is non-zero (README: "A note on the paper's eq. (9)"). quadopt never uses eq. (9): the body rates are
-``w = vee(R^T R_dot)`` with R built from the thrust direction and the Euler yaw.
+roll angle is non-zero (README: "A note on the paper's eq. (9)"). quadopt never uses eq. (9): the
+body rates are ``w = vee(R^T R_dot)`` with R built from the thrust direction and the Euler yaw.
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .jet import Jet, Vec, cross, dot, scale, vdt
-from .primitive import Trajectory, as_yaw
-from ._validate import finite_array
-from .vehicle import G, Vehicle, as_vehicle
+from quadopt._validate import finite_array
+from quadopt.physics.jet import Jet, Vec, cross, dot, scale, vdt
+from quadopt.physics.vehicle import G, Vehicle, as_vehicle
+from quadopt.trajectories.fourier import Trajectory, as_yaw
 
 #: Below this thrust (m/s^2) or this cos(roll), the attitude is taken as undefined: the numeric
 #: path guards its divisions with it and the checker reports such points as infeasible.
@@ -269,23 +269,23 @@ def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.
     """Mass-normalised rotor forces f1..f4 at times ``t``: (T, 4) array, m/s^2, paper numbering.
 
     The fast path for many samples: the compiled evaluator of :func:`rigid_body` when a C compiler
-    is available (see :mod:`quadopt._compiled`), the numpy jets otherwise. Same numbers as
+    is available (see :mod:`quadopt._kernel`), the numpy jets otherwise. Same numbers as
     :func:`nominal_inputs` ``.motor_forces``.
     """
-    from . import _compiled
+    from quadopt.physics import _kernel
 
     t = finite_array("t", np.atleast_1d(np.asarray(t, dtype=float)), (None,))
     vehicle = as_vehicle(vehicle)
-    kern = _compiled.kernel(2)
+    kern = _kernel.kernel(2)
     if kern is None:
         return nominal_inputs(trajectory, vehicle, t, yaw).motor_forces
     yaw = as_yaw(yaw)
-    params = _compiled.vehicle_params(vehicle)
+    params = _kernel.vehicle_params(vehicle)
     out = np.empty((t.size, 4))
 
     def run(chunk: slice) -> None:
         tc = t[chunk]
-        raw = kern(_compiled.acceleration_derivatives(trajectory, tc, 2), yaw.derivatives(tc, 2).T,
+        raw = kern(_kernel.acceleration_derivatives(trajectory, tc, 2), yaw.derivatives(tc, 2).T,
                    params, parallel=False)
         out[chunk] = raw[:, 1:5]
 

@@ -34,11 +34,11 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ._validate import finite_array, finite_float
-from .feasibility import FeasibilityReport, check
-from .errors import InvalidInput, ProblemFileError
-from .primitive import ConstantYaw, FourierPrimitive, FourierYaw
-from .vehicle import Vehicle
+from quadopt._validate import finite_array, finite_float
+from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.errors import InvalidInput, ProblemFileError
+from quadopt.physics.vehicle import Vehicle
+from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw
 
 __all__ = [
     "PolynomialPiece", "PiecewiseTrajectory", "Segment", "Choreography", "ShowItem", "ItemReport",
@@ -977,7 +977,7 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
     item_reports : sequence of ItemReport, optional
         Verdicts already computed for ``choreography`` (saves re-checking).
     """
-    from .repairing import repair  # CasADi: import on first use
+    from quadopt.optimisation._repair import repair  # CasADi: import on first use
 
     reports = item_reports if item_reports is not None else _check_items(choreography, vehicle)
     wanted = None if only is None else set(only)
@@ -1113,7 +1113,7 @@ A show is a list of segments at one tempo; quadopt inserts transitions smooth th
     [show.segments.primitive]      # a library primitive by name ...
     library = "side_to_side"       # side_to_side, circle, figure_eight, vertical_bounce, helix, figure1
     amplitude = 0.6                # the primitive's size parameter, m
-    direction = [1, 0, 0]          # its other named parameters (see quadopt.library)
+    direction = [1, 0, 0]          # its other named parameters (see quadopt.shows.library)
     centre = [0, 0, 2]
 
     [[show.segments]]
@@ -1238,7 +1238,7 @@ def _parse_segment_primitive(raw: Any, source: str, path: str, tempo_omega: floa
         raise ProblemFileError(source, path, f"expected a table, got {type(raw).__name__}")
     raw = dict(raw)
     if "library" in raw:
-        from .library import LIBRARY
+        from quadopt.shows.library import LIBRARY
 
         name = raw.pop("library")
         if name not in LIBRARY:
@@ -1290,7 +1290,7 @@ def _given_tempo_agrees(raw: dict, expected: float | None, source: str, path: st
 def _parse_segment_yaw(raw: Any, source: str, path: str, segment_omega: float) -> Any:
     """A segment's yaw: a number (rad) or a Fourier yaw table (``quadopt.problem.parse_yaw``) whose
     omega, when given, must be the segment's (it rides on the tempo); left out, it is filled in."""
-    from .problem import parse_yaw
+    from quadopt.problem import parse_yaw
 
     if isinstance(raw, dict):
         raw = dict(raw)
@@ -1312,7 +1312,7 @@ def _check_omega(omega: Any, tempo_omega: float | None, source: str, path: str) 
 def _parse_fourier(raw: dict, source: str, path: str) -> FourierPrimitive:
     """Fourier coefficients through the front door's parser when it exists (one schema)."""
     try:
-        from .problem import parse_primitive
+        from quadopt.problem import parse_primitive
     except ImportError:  # the problem module is not written yet: the same keys, parsed here
         parse_primitive = None
     if parse_primitive is not None:

@@ -24,10 +24,10 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ._validate import finite_array, finite_float
-from .errors import InvalidInput
-from .primitive import FourierPrimitive
-from .vehicle import Vehicle, as_vehicle
+from quadopt._validate import finite_array, finite_float
+from quadopt.errors import InvalidInput
+from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = [
     "LIBRARY", "LibraryEntry", "FeasibleRegion", "TempoAnswer", "build", "feasible_region",
@@ -229,19 +229,19 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "quadopt"
 
 
-#: The modules whose code decides a cached answer: a change to any of them invalidates the cache,
-#: so a cached "certified" number is never one the current checker would not give.
-_CODE_MODULES = ("primitive", "vehicle", "jet", "dynamics", "feasibility", "constraints", "solvers",
-                 "boundary")
+#: The layers whose code decides a cached answer: a change to any file in them invalidates the
+#: cache, so a cached "certified" number is never one the current checker would not give.
+_CODE_PACKAGES = ("trajectories", "physics", "checking", "optimisation")
 
 
 @functools.lru_cache(maxsize=1)
 def _code_fingerprint() -> str:
-    here = os.path.dirname(os.path.abspath(__file__))
+    here = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
-    for module in _CODE_MODULES:
-        with open(os.path.join(here, f"{module}.py"), "rb") as f:
-            digest.update(f.read())
+    for package in _CODE_PACKAGES:
+        for path in sorted((here / package).glob("*.py")):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
@@ -347,7 +347,7 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
         return FeasibleRegion(name, key["shape"], vehicle.name, np.array(data["omegas"]),
                               np.array(data["thrust_limit"]), np.array(data["motor_limit"]),
                               cached=True)
-    from .boundary import trace_boundary
+    from quadopt.optimisation._boundary import trace_boundary
 
     unit = entry.shape(float(omegas_arr[0]), **shape)
     boundary = trace_boundary(unit, vehicle, omegas_arr)
@@ -432,7 +432,7 @@ def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period:
     if data is not None:
         size = float(data["max_size"])
     else:
-        from .boundary import max_amplitude
+        from quadopt.optimisation._boundary import max_amplitude
 
         unit = entry.shape(omega, **shape)
         size = float(max_amplitude(unit, vehicle, omega=omega, limit="motors", yaw=yaw))

@@ -5,8 +5,8 @@ therefore finds the true extremum of every margin: a grid (``BASE_SAMPLES_PER_FE
 shortest time scale of the path) with exact first derivatives from the jets, every cell tested at
 its midpoint against its cubic Hermite interpolant and split until the interpolant predicts it
 (so narrow spikes are resolved), a Hermite estimate of the minimum in every cell, and Newton's
-method on the exact first and second derivatives in the worst cells of each margin. The reported margins are values of the true
-functions at the located minima, accurate to well below 1e-9 m/s^2.
+method on the exact first and second derivatives in the worst cells of each margin. The reported
+margins are values of the true functions at the located minima, accurate to well below 1e-9 m/s^2.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from . import _compiled
-from .errors import InvalidInput
-from .dynamics import evaluate
-from .primitive import Trajectory, as_yaw
-from .vehicle import Vehicle, as_vehicle
+from quadopt.errors import InvalidInput
+from quadopt.physics import _kernel
+from quadopt.physics.dynamics import evaluate
+from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.trajectories.fourier import Trajectory, as_yaw
 
 #: Minimum number of grid cells per smooth piece of a path (before adaptive splitting).
 MIN_CELLS = 32
@@ -203,10 +203,10 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
         evaluator of the same physics is used when it is available, the numpy jets otherwise.
     """
     n = t.size
-    kern = _compiled.kernel(order)
+    kern = _kernel.kernel(order)
     if kern is not None:
-        raw = kern(_compiled.acceleration_derivatives(trajectory, t, order),
-                   yaw.derivatives(t, order).T, _compiled.vehicle_params(vehicle)).T  # (6(K-1), T)
+        raw = kern(_kernel.acceleration_derivatives(trajectory, t, order),
+                   yaw.derivatives(t, order).T, _kernel.vehicle_params(vehicle)).T  # (6(K-1), T)
         per_order = [(raw[6 * k], raw[6 * k + 1: 6 * k + 5], raw[6 * k + 5]) for k in range(order - 1)]
     else:
         j = evaluate(trajectory, vehicle, t, yaw, order=order)

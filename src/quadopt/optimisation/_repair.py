@@ -33,12 +33,12 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from ._validate import finite_float
-from .feasibility import FeasibilityReport, check
-from .errors import InvalidInput
-from .primitive import FourierPrimitive, as_yaw, fourier_basis
-from .solvers import NlpResult, Status, cvxpy_status, make_ipopt, solve_ipopt
-from .vehicle import G, Vehicle
+from quadopt._validate import finite_float
+from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.errors import InvalidInput
+from quadopt.optimisation._solvers import NlpResult, Status, cvxpy_status, make_ipopt, solve_ipopt
+from quadopt.physics.vehicle import G, Vehicle
+from quadopt.trajectories.fourier import FourierPrimitive, as_yaw, fourier_basis
 
 __all__ = ["RepairResult", "ThrustProjection", "repair", "thrust_projection", "STATUSES",
            "OMEGA_BOUNDS"]
@@ -387,7 +387,7 @@ def _ipopt_thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, phases:
     """The same sampled convex problem through IPOPT and the one copy of the physics."""
     import casadi as ca
 
-    from .constraints import fourier_derivatives, sampled_limits
+    from quadopt.optimisation._constraints import fourier_derivatives, sampled_limits
 
     n = intent.n_harmonics
     c0 = np.vstack([intent.a, intent.b])
@@ -516,7 +516,7 @@ def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool
         return hit
     import casadi as ca
 
-    from .dynamics import casadi_rigid_body
+    from quadopt.physics.dynamics import casadi_rigid_body
 
     phases = ca.MX.sym("phases", slots)
     target = ca.MX.sym("target", 2 * n, 3)
@@ -612,7 +612,7 @@ def _grow_active(cand: FourierPrimitive, veh: Vehicle, yaw: Any, phases: np.ndar
     """Mark active (in place) every sample at which some rotor's slack at ``cand`` is below
     :data:`ACTIVE_FRACTION` of f_max - f_min (the rotor forces through the one copy of the
     physics). True when the set grew."""
-    from .dynamics import rotor_forces
+    from quadopt.physics.dynamics import rotor_forces
 
     f = rotor_forces(cand, veh, phases / cand.omega, yaw)  # (S, 4); phase = omega t
     slack = np.minimum(f - veh.f_min, veh.f_max - f).min(axis=1)
@@ -714,7 +714,7 @@ def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any,
     minimum per bound, and a second peak of the same bound would otherwise cost a re-solve of
     its own. The grid only proposes samples; the checker still decides.
     """
-    from .dynamics import rotor_forces
+    from quadopt.physics.dynamics import rotor_forces
 
     times = [b.time for b in sorted(rep.violations, key=lambda b: b.margin)]
     periods = max(1.0, cand.duration / cand.period)

@@ -24,14 +24,21 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import finite_float
-from .feasibility import FeasibilityReport, check
-from .choreography import (Choreography, PiecewiseTrajectory, PiecewiseYaw, PolynomialPiece,
-                           PolynomialYaw, hermite_piece, yaw_transition)
-from .dynamics import nominal_inputs
-from .errors import InvalidInput
-from .primitive import as_yaw
-from .vehicle import Vehicle
+from quadopt._validate import finite_float
+from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.errors import InvalidInput
+from quadopt.physics.dynamics import nominal_inputs
+from quadopt.physics.vehicle import Vehicle
+from quadopt.shows._choreography import (
+    Choreography,
+    PiecewiseTrajectory,
+    PiecewiseYaw,
+    PolynomialPiece,
+    PolynomialYaw,
+    hermite_piece,
+    yaw_transition,
+)
+from quadopt.trajectories.fourier import as_yaw
 
 __all__ = [
     "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",

@@ -28,15 +28,15 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from . import _compiled
-from ._validate import finite_float
-from .feasibility import FeasibilityReport, check
-from .feasibility import margin_signals as _margin_signals
-from .dynamics import SINGULAR_EPS, rigid_body
-from .errors import InvalidInput, SolverFailed
-from .jet import Jet
-from .primitive import FourierPrimitive, as_yaw
-from .vehicle import G, Vehicle
+from quadopt._validate import finite_float
+from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.checking._feasibility import margin_signals as _margin_signals
+from quadopt.errors import InvalidInput, SolverFailed
+from quadopt.physics import _kernel
+from quadopt.physics.dynamics import SINGULAR_EPS, rigid_body
+from quadopt.physics.jet import Jet
+from quadopt.physics.vehicle import G, Vehicle
+from quadopt.trajectories.fourier import FourierPrimitive, as_yaw
 
 __all__ = ["Boundary", "feasibility_map", "max_amplitude", "thrust_limit_convex", "trace_boundary"]
 
@@ -205,8 +205,8 @@ class _Problem:
         if key not in _NLP_CACHE:
             import casadi as ca
 
-            from .constraints import limits_at
-            from .solvers import make_ipopt
+            from quadopt.optimisation._constraints import limits_at
+            from quadopt.optimisation._solvers import make_ipopt
 
             amp = ca.SX.sym("A")
             p = ca.SX.sym("p", (9 if self.const_yaw is not None else 12) * n)
@@ -225,7 +225,7 @@ class _Problem:
         return np.concatenate(parts)
 
     def solve(self, prim: FourierPrimitive, t: np.ndarray, guess: float, cap: float):
-        from .solvers import solve_ipopt
+        from quadopt.optimisation._solvers import solve_ipopt
 
         solver, lbg, ubg = self.nlp(t.size)
         self.solves += 1
@@ -266,12 +266,12 @@ class _Problem:
         n amplitudes at the S times, as an (n, S, 6) array: the compiled rigid body when it is
         available (the checker's fast path, ~5x the numpy jets on a map column), else the jets."""
         n, s = amps.size, t.size
-        kern = _compiled.kernel(2)
+        kern = _kernel.kernel(2)
         if kern is not None:
-            unit = _compiled.acceleration_derivatives(prim, t, 2)  # (S, 9), at A = 1
+            unit = _kernel.acceleration_derivatives(prim, t, 2)  # (S, 9), at A = 1
             d = (amps[:, None, None] * unit[None]).reshape(n * s, 9)
             y = np.tile(self.yaw.derivatives(t, 2).T, (n, 1))
-            return kern(d, y, _compiled.vehicle_params(self.vehicle)).reshape(n, s, 6)
+            return kern(d, y, _kernel.vehicle_params(self.vehicle)).reshape(n, s, 6)
         d = prim.derivatives(t, 4)
         acc = tuple(Jet.from_derivatives([(amps[:, None] * d[2 + r][None, :, i]).ravel()
                                           for r in range(3)]) for i in range(3))
@@ -509,7 +509,7 @@ def thrust_limit_convex(shape: FourierPrimitive, vehicle: Vehicle | str, omega: 
     """
     import cvxpy as cp
 
-    from .solvers import cvxpy_status
+    from quadopt.optimisation._solvers import cvxpy_status
 
     prim = _shape_at(shape, omega)
     v = _vehicle(vehicle)

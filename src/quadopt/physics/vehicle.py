@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import finite_array, finite_float
-from .errors import InvalidInput
+from quadopt._validate import finite_array, finite_float
+from quadopt.errors import InvalidInput
 
 #: Gravitational acceleration, m/s^2, as in the paper (Sec. III-A uses g along -z).
 G = 9.81

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .jet import Jet
+from quadopt.physics.jet import Jet
 
 log = logging.getLogger(__name__)
 
@@ -70,7 +70,7 @@ class _Kernel:
 def _source(orders: tuple[int, ...]) -> str:
     import casadi as ca
 
-    from .dynamics import SINGULAR_EPS, rigid_body
+    from quadopt.physics.dynamics import SINGULAR_EPS, rigid_body
 
     class _SymbolicVehicle:
         mass = 1.0

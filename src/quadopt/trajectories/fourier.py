@@ -13,8 +13,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validate import finite_array, finite_float
-from .errors import InvalidInput
+from quadopt._validate import finite_array, finite_float
+from quadopt.errors import InvalidInput
 
 #: Samples per shortest time scale that a plain dense evaluation of a path uses (plots, exports).
 SAMPLES_PER_FEATURE = 64
