@@ -21,8 +21,9 @@ from _common import machine
 from scipy.optimize import minimize
 
 import quadopt as q
+from quadopt.optimisation._coefficients import _base_phases
 from quadopt.optimisation._constraints import sampled_limits
-from quadopt.optimisation._repair import _base_phases, parseval_distance, repair
+from quadopt.optimisation._repair import parseval_distance, repair
 
 REPEATS = 5  # timed runs per intent (after one warm-up run that builds and caches the solvers)
 SLSQP_OPTIONS = {"maxiter": 500, "ftol": 1e-10}
@@ -35,7 +36,7 @@ def intents() -> dict[str, q.FourierPrimitive]:
     rng = np.random.default_rng(2011)
     for i in range(6):
         shape = q.FourierPrimitive(2.0, [0, 0, 2.0], rng.normal(size=(3, 3)), rng.normal(size=(3, 3)))
-        from quadopt.optimisation._boundary import max_amplitude
+        from quadopt.optimisation import max_amplitude
 
         out[f"random N = 3 #{i + 1} (2 x max amplitude)"] = shape.scaled(2 * max_amplitude(shape, VEHICLE))
     return out

@@ -9,7 +9,9 @@ import pytest
 
 import quadopt as q
 from quadopt.errors import InvalidInput
-from quadopt.optimisation import _boundary as B
+from quadopt.optimisation._context import RTOL_CERTIFY, _Problem
+from quadopt.optimisation._continuation import _Scaled
+from quadopt.optimisation._screen import screen
 
 #: The issue's tolerance for boundary points against a brute-force bisection with the checker.
 RTOL_BOUNDARY = 1e-4
@@ -17,9 +19,9 @@ RTOL_BOUNDARY = 1e-4
 RTOL_ACCEPT = 1e-6
 RTOL_REJECT = 1e-4
 #: Eq. (22)/(32) against the certified thrust limits: both are within RTOL_CERTIFY of the truth.
-RTOL_EQ22 = 2 * B.RTOL_CERTIFY
+RTOL_EQ22 = 2 * RTOL_CERTIFY
 #: Clarabel against IPOPT on the thrust limit: each is certified to RTOL_CERTIFY.
-RTOL_SOLVERS = 2 * B.RTOL_CERTIFY
+RTOL_SOLVERS = 2 * RTOL_CERTIFY
 #: Bisection steps of the brute-force reference: 2^-40 of the bracket is far below RTOL_BOUNDARY.
 BISECTION_STEPS = 40
 #: PHYSICS.md: a boundary from 64 samples per period lies ~1.6 % above the true one (side-to-side,
@@ -159,20 +161,20 @@ def test_trace_boundary_every_point_certified_and_the_nlp_only_starts_it(name, m
     shape, preset = CASES[name]
     v = q.Vehicle.preset(preset)
     motor_solves = []
-    solve = B._Problem.solve
+    solve = _Problem.solve
 
     def counted(self, *args):
         if self.limit == "motors":
             motor_solves.append(args[0].omega)
         return solve(self, *args)
 
-    monkeypatch.setattr(B._Problem, "solve", counted)
+    monkeypatch.setattr(_Problem, "solve", counted)
     b = q.trace_boundary(shape, v, CONTINUATION_OMEGAS)
     assert set(motor_solves) == {CONTINUATION_OMEGAS[0]}
     for w, a in zip(CONTINUATION_OMEGAS, b.motor_limit, strict=True):
         s = shape.with_omega(float(w))
         assert q.check(s.scaled(a), v).feasible
-        assert not q.check(s.scaled(a * (1 + B.RTOL_CERTIFY)), v).feasible
+        assert not q.check(s.scaled(a * (1 + RTOL_CERTIFY)), v).feasible
 
 
 def test_trace_boundary_numpy_backend_agrees(monkeypatch, fma):
@@ -181,24 +183,24 @@ def test_trace_boundary_numpy_backend_agrees(monkeypatch, fma):
     compiled = q.trace_boundary(q.circle(1.0, 1.0), fma, omegas).motor_limit
     monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
     numpy = q.trace_boundary(q.circle(1.0, 1.0), fma, omegas).motor_limit
-    np.testing.assert_allclose(numpy, compiled, rtol=2 * B.RTOL_CERTIFY)
+    np.testing.assert_allclose(numpy, compiled, rtol=2 * RTOL_CERTIFY)
 
 
 def test_scaled_view_has_the_derivatives_of_the_scaled_primitive():
     shape = q.figure1()
     t = np.linspace(0.0, shape.period, 7)
-    np.testing.assert_allclose(B._Scaled(shape, 0.7).derivatives(t, 6), shape.scaled(0.7).derivatives(t, 6),
+    np.testing.assert_allclose(_Scaled(shape, 0.7).derivatives(t, 6), shape.scaled(0.7).derivatives(t, 6),
                                rtol=1e-14, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["circle", "figure1"])
 def test_screen_compiled_and_numpy_backends_classify_alike(name, monkeypatch):
     shape, preset = CASES[name]
-    pb = B._Problem(q.Vehicle.preset(preset), 0.0, "motors")
+    pb = _Problem(q.Vehicle.preset(preset), 0.0, "motors")
     amps = np.linspace(0.0, 1.5 * q.max_amplitude(shape, preset), 40)
-    compiled = pb.screen(shape, amps)
+    compiled = screen(pb, shape, amps)
     monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
-    numpy = pb.screen(shape, amps)
+    numpy = screen(pb, shape, amps)
     for c, n in zip(compiled, numpy, strict=True):
         np.testing.assert_array_equal(c, n)
     assert {-1, 1} <= set(compiled[1].tolist())  # both certain outcomes occur

@@ -113,7 +113,7 @@ def test_what_at_tempo_is_certified_and_matches_the_closed_form(monkeypatch):
         bigger = entry.build(**{entry.size: a.max_size * (1 + PAST_BOUNDARY), "omega": w})
         assert not check(bigger, FMA).feasible, a
     # asked again: from the cache, without the optimiser
-    import quadopt.optimisation._boundary as boundary
+    import quadopt.optimisation as boundary
 
     def boom(*args, **kwargs):
         raise AssertionError("recomputed despite the cache")
@@ -124,7 +124,7 @@ def test_what_at_tempo_is_certified_and_matches_the_closed_form(monkeypatch):
 
 
 def test_feasible_region_is_cached_and_keyed_by_vehicle(monkeypatch, tmp_path):
-    import quadopt.optimisation._boundary as boundary
+    import quadopt.optimisation as boundary
 
     calls = []
     real = boundary.trace_boundary

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from quadopt import FourierPrimitive, FourierYaw, InvalidInput, Vehicle, check, figure1, side_to_side
-from quadopt.optimisation._boundary import max_amplitude
+from quadopt.optimisation import max_amplitude
 from quadopt.optimisation._repair import (
     OMEGA_BOUNDS,
     RepairResult,
@@ -24,8 +24,8 @@ from quadopt.optimisation._repair import (
 )
 from quadopt.trajectories.fourier import fourier_basis
 
-#: max_amplitude certifies its answer to a relative 1e-6 (RTOL_CERTIFY in boundary.py); the repair's
-#: scale search is certified to 1e-10. They must agree to the looser of the two.
+#: max_amplitude certifies its answer to a relative 1e-6 (RTOL_CERTIFY, optimisation/_context.py); the
+#: repair's scale search is certified to 1e-10. They must agree to the looser of the two.
 RTOL_SCALE = 2e-6
 #: "Never farther than the best pure scaling": the scaling distance is known to RTOL_SCALE.
 RTOL_NOT_FARTHER = 2e-6
@@ -210,7 +210,7 @@ def test_thrust_projection_clarabel_and_ipopt_agree(period):
 def test_symbolic_basis_matches_fourier_basis():
     import casadi as ca
 
-    from quadopt.optimisation._repair import _symbolic_derivatives
+    from quadopt.optimisation._rotor_nlp import _symbolic_derivatives
 
     rng = np.random.default_rng(3)
     n, omega = 3, 1.7
@@ -304,7 +304,7 @@ RTOL_ACTIVE_SET = 5e-3
 def test_active_set_reaches_the_distance_of_all_samples(intent, monkeypatch):
     """Dropping the rows of samples far from every limit changes the sampled problem only where it
     cannot bind: the certified distance is no worse than with the full sample set."""
-    import quadopt.optimisation._repair as rp
+    import quadopt.optimisation._refinement as rp
 
     r = repair(intent, FMA)
     monkeypatch.setattr(rp, "ACTIVE_FRACTION", math.inf)  # every sample active (slack < inf)
@@ -318,7 +318,7 @@ def test_active_set_marks_only_samples_near_a_limit():
     """Hover is far from both rotor limits (f = g/4 each, eq. 12); the side-to-side peak of
     eq. (22) at A omega^2 = sqrt((4 f_max)^2 - g^2) puts the collective thrust on 4 f_max at phases
     0 and pi, so those two samples, and no sample a quarter period away, are near a limit."""
-    from quadopt.optimisation._repair import ACTIVE_FRACTION, _grow_active
+    from quadopt.optimisation._refinement import ACTIVE_FRACTION, _grow_active
     from quadopt.physics.vehicle import G
 
     assert min(FMA.f_max - G / 4, G / 4 - FMA.f_min) > ACTIVE_FRACTION * (FMA.f_max - FMA.f_min)

@@ -131,7 +131,7 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
                                        for w in SUMMARY_OMEGAS) + " |",
            "|---|" + "---|" * (2 * len(SUMMARY_OMEGAS))]
     try:
-        from quadopt.optimisation import _boundary as bd
+        from quadopt.optimisation import feasibility_map, trace_boundary
         from quadopt.plot.maps import plot_feasibility_map
     except ImportError as e:
         failures.append(f"Figs. 4-6 need quadopt.boundary and quadopt.plot.maps ({e})")
@@ -140,8 +140,8 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
         for case in FIGURE_CASES:
             vehicle = Vehicle.preset(case.vehicle)
             bar = _bar(progress, case.name)
-            fmap = _sweep(bd.feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS, progress=bar)
-            curve = _sweep(bd.trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
+            fmap = _sweep(feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS, progress=bar)
+            curve = _sweep(trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
                            progress=_bar(progress, case.name + " boundary"))
             ax = plot_feasibility_map(AMPLITUDES, OMEGAS, np.asarray(fmap), boundary=curve,
                                       title=f"{case.title} ({vehicle.name})")
@@ -163,7 +163,7 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
            f"Intent: **{'FEASIBLE' if intent_report.feasible else 'INFEASIBLE'}**, "
            f"{intent_report.binding.describe()}.", ""]
     try:
-        from quadopt.optimisation._repair import repair
+        from quadopt.optimisation import repair
     except ImportError as e:
         failures.append(f"the repair needs quadopt.repair ({e})")
         say("repair: skipped, " + failures[-1])

@@ -977,7 +977,7 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
     item_reports : sequence of ItemReport, optional
         Verdicts already computed for ``choreography`` (saves re-checking).
     """
-    from quadopt.optimisation._repair import repair  # CasADi: import on first use
+    from quadopt.optimisation import repair  # CasADi: import on first use
 
     reports = item_reports if item_reports is not None else _check_items(choreography, vehicle)
     wanted = None if only is None else set(only)

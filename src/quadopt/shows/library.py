@@ -347,7 +347,7 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
         return FeasibleRegion(name, key["shape"], vehicle.name, np.array(data["omegas"]),
                               np.array(data["thrust_limit"]), np.array(data["motor_limit"]),
                               cached=True)
-    from quadopt.optimisation._boundary import trace_boundary
+    from quadopt.optimisation import trace_boundary
 
     unit = entry.shape(float(omegas_arr[0]), **shape)
     boundary = trace_boundary(unit, vehicle, omegas_arr)
@@ -432,7 +432,7 @@ def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period:
     if data is not None:
         size = float(data["max_size"])
     else:
-        from quadopt.optimisation._boundary import max_amplitude
+        from quadopt.optimisation import max_amplitude
 
         unit = entry.shape(omega, **shape)
         size = float(max_amplitude(unit, vehicle, omega=omega, limit="motors", yaw=yaw))

@@ -1,0 +1,83 @@
+"""Feasibility maps: :func:`feasibility_map`, the gray regions of Figs. 4-6, cell by cell.
+
+Each cell is screened by sampled margins (:mod:`quadopt.optimisation._screen`) and the cells left
+unsure are checked; beyond the certified convex thrust limit every cell is dark gray.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import numpy as np
+
+from quadopt.optimisation._context import RTOL_CERTIFY, _Problem, _sample_times, _scales_with_omega
+from quadopt.optimisation._convex import thrust_limit_convex
+from quadopt.optimisation._inputs import _grid, _sweep_inputs
+from quadopt.optimisation._screen import SCREEN_REFINE, SCREEN_SAMPLES_PER_FEATURE, screen
+from quadopt.physics.vehicle import Vehicle
+from quadopt.trajectories.fourier import FourierPrimitive
+
+__all__ = ["feasibility_map"]
+
+
+def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes: Any, omegas: Any,
+                    yaw: Any = 0.0, progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+    """Feasibility of "A times ``shape``" on a grid: what Figs. 4-6 shade.
+
+    Parameters
+    ----------
+    shape : FourierPrimitive
+    vehicle : Vehicle or str
+    amplitudes : (M,) array_like, m, >= 0
+    omegas : (W,) array_like, rad/s, > 0
+    yaw : float or FourierYaw
+    progress : callable, optional
+        ``progress(done, total)`` after each omega column.
+
+    Returns
+    -------
+    (M, W) int array
+        0 feasible; 1 infeasible by single rotors only (eq. 12; light gray); 2 infeasible by
+        collective thrust (eq. 18; dark gray). A cell is what :func:`quadopt.check` says of it:
+        2 if not ``thrust_feasible``, else 1 if not ``feasible`` (a singular attitude counts as 1).
+
+    Notes
+    -----
+    The feasible amplitudes need not form one interval, so no boundary is assumed: amplitudes
+    beyond the certified thrust limit of the convex program are dark gray (the upper thrust bound
+    is convex in A); every other cell is screened with sampled margins of all its amplitudes at once
+    (a negative sample is a true violation; a margin larger than the sampling-error bound, which
+    is estimated from second differences with a safety factor, counts as a pass) and the checker
+    decides the cells in between.
+    """
+    amps = _grid("amplitudes", amplitudes, positive=False)
+    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
+    pb = _Problem(v, yaw, "motors")
+    out = np.empty((amps.size, omegas.size), dtype=int)
+    u_max = math.inf
+    if _scales_with_omega(shape):
+        # above this A W^2 the thrust exceeds 4 f_max for sure (convex in A, checker-rejected)
+        u_max = thrust_limit_convex(shape, v) * shape.omega**2 * (1 + 2 * RTOL_CERTIFY)
+    def dense(prim: FourierPrimitive) -> np.ndarray:
+        per_feature = SCREEN_SAMPLES_PER_FEATURE * SCREEN_REFINE
+        return _sample_times(prim, per_feature, 2 * per_feature, True)
+
+    for j, w in enumerate(omegas):
+        prim = shape.with_omega(float(w))
+        col = np.full(amps.size, 2)
+        live = np.flatnonzero(amps * w**2 <= u_max)
+        if live.size:
+            tc, mc = screen(pb, prim, amps[live])
+            unsure = np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0)))
+            if unsure.size:  # a denser screen of the few cells near a limit, before the checker
+                tc[unsure], mc[unsure] = screen(pb, prim, amps[live[unsure]], t=dense(prim))
+            cls = np.where(tc == -1, 2, np.where(mc == -1, 1, 0))
+            for k in np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0))):
+                rep = pb.check(prim, float(amps[live[k]]))
+                cls[k] = 2 if not rep.thrust_feasible else (0 if rep.feasible else 1)
+            col[live] = cls
+        out[:, j] = col
+        if progress is not None:
+            progress(j + 1, omegas.size)
+    return out
