@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import inspect
 import json
 import math
 import sys
@@ -17,6 +16,9 @@ from typing import Any, Callable
 
 import numpy as np
 
+from quadopt._console import call_with_progress as _call_with_progress
+from quadopt._console import format_changes
+from quadopt._console import progress_bar as _progress
 from quadopt.errors import QuadoptError, SolverFailed
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_ERROR = 0, 1, 2
@@ -56,30 +58,6 @@ class _Fail(Exception):
 
 
 # -- output helpers --------------------------------------------------------------------------------
-def _progress(enabled: bool, label: str) -> Callable[[int, int], None] | None:
-    """A text progress bar on stderr, ``progress(done, total)``; None when disabled."""
-    if not enabled:
-        return None
-    width = 28
-
-    def update(done: int, total: int) -> None:
-        frac = done / total if total else 1.0
-        bar = "#" * int(round(frac * width))
-        sys.stderr.write(f"\r{label} [{bar:<{width}}] {done}/{total}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    return update
-
-
-def _call_with_progress(fn: Callable[..., Any], *args: Any, progress: Any = None, **kwargs: Any) -> Any:
-    """Call a sweep, passing ``progress`` only if it takes one (it is optional in the contract)."""
-    if progress is not None and "progress" in inspect.signature(fn).parameters:
-        kwargs["progress"] = progress
-    return fn(*args, **kwargs)
-
-
 def _jsonable(x: Any) -> Any:
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
@@ -320,28 +298,6 @@ def _repair_of(problem: Any):
     o = problem.options
     return rep.repair(problem.primitive, problem.vehicle, fixed=o.fixed, margin=o.margin,
                       yaw=problem.yaw, weights=o.weights)
-
-
-def format_changes(intent: Any, repaired: Any) -> str:
-    """Which coefficients the repair changed, and by how much (m)."""
-    lines = []
-    if not math.isclose(intent.omega, repaired.omega, rel_tol=1e-12):
-        lines.append(f"  omega {intent.omega:.6g} -> {repaired.omega:.6g} rad/s "
-                     f"(period {intent.period:.4g} -> {repaired.period:.4g} s)")
-    if not np.allclose(intent.a0, repaired.a0, rtol=0, atol=1e-9):
-        lines.append(f"  a0 {np.round(intent.a0, 4).tolist()} -> {np.round(repaired.a0, 4).tolist()} m")
-    n = max(intent.n_harmonics, repaired.n_harmonics)
-
-    def row(p: Any, name: str, k: int) -> np.ndarray:
-        m = getattr(p, name)
-        return m[k] if k < m.shape[0] else np.zeros(3)
-
-    for name in ("a", "b"):
-        for k in range(n):
-            u, v = row(intent, name, k), row(repaired, name, k)
-            if not np.allclose(u, v, rtol=0, atol=1e-9):
-                lines.append(f"  {name}{k + 1} {np.round(u, 4).tolist()} -> {np.round(v, 4).tolist()} m")
-    return "\n".join(lines) if lines else "  (nothing changed)"
 
 
 def cmd_repair(args: argparse.Namespace) -> int:

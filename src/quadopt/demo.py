@@ -21,6 +21,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from quadopt._console import call_with_progress, format_changes, progress_bar
 from quadopt.checking._feasibility import check
 from quadopt.errors import QuadoptError
 from quadopt.physics.vehicle import G, Vehicle
@@ -139,10 +140,11 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
     else:
         for case in FIGURE_CASES:
             vehicle = Vehicle.preset(case.vehicle)
-            bar = _bar(progress, case.name)
-            fmap = _sweep(feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS, progress=bar)
-            curve = _sweep(trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
-                           progress=_bar(progress, case.name + " boundary"))
+            bar = progress_bar(progress, case.name)
+            fmap = call_with_progress(feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS,
+                                      progress=bar)
+            curve = call_with_progress(trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
+                                       progress=progress_bar(progress, case.name + " boundary"))
             ax = plot_feasibility_map(AMPLITUDES, OMEGAS, np.asarray(fmap), boundary=curve,
                                       title=f"{case.title} ({vehicle.name})")
             files.append(save_figure(ax.figure, out / f"{case.name}.png"))
@@ -174,7 +176,6 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
             failures.append(f"the repair failed: {e}")
             say("repair: " + failures[-1])
         else:
-            from quadopt.cli import format_changes
             from quadopt.problem import problem_to_toml
 
             files.append(save_figure(
@@ -211,15 +212,3 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
     files.append(summary_path)
     say(f"wrote {len(files)} files to {out.resolve()}/ (start with summary.md)")
     return DemoResult(out, tuple(files), summary, tuple(failures))
-
-
-def _bar(enabled: bool, label: str):
-    from quadopt.cli import _progress
-
-    return _progress(enabled, label)
-
-
-def _sweep(fn: Callable[..., Any], *args: Any, progress: Any = None) -> Any:
-    from quadopt.cli import _call_with_progress
-
-    return _call_with_progress(fn, *args, progress=progress)
