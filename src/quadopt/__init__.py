@@ -35,6 +35,8 @@ _LAZY = {
     "Choreography": "shows", "Segment": "shows", "PolynomialPiece": "shows",
     "PiecewiseTrajectory": "shows", "run_show": "shows", "load_show": "shows",
     "ShowReport": "shows",
+    "Drone": "shows.fleet", "Fleet": "shows.fleet", "FleetReport": "shows.fleet",
+    "run_fleet": "shows.fleet", "export_fleet": "shows.fleet",
     "load_problem": "problem", "loads_problem": "problem", "Problem": "problem",
 }
 #: Modules reachable as attributes (``quadopt.library.what_at_tempo``), imported on first use.

@@ -404,6 +404,8 @@ def make_figure(problem: Any, show_progress: bool = False):
 
 def cmd_show(args: argparse.Namespace) -> int:
     problem = _load(args.file, ("show",), "show")
+    if getattr(problem, "fleet", None) is not None:
+        return _cmd_fleet(args, problem)
     chor = _module("shows")
     # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
     report = chor.run_show(problem, problem.vehicle, repair=args.repair)
@@ -429,6 +431,44 @@ def cmd_show(args: argparse.Namespace) -> int:
             print(str(flown))
     ok = report.feasible and (flown is None or flown.feasible is not False)
     return EXIT_OK if ok else EXIT_INFEASIBLE
+
+
+def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
+    """``quadopt show`` of a file with ``[[drones]]``: every drone, every pair, start positions."""
+    fleet = _module("shows.fleet")
+    if args.repair:
+        raise _Fail("--repair works on one show; a fleet file is checked as written")
+    if args.csv:
+        raise _Fail("--csv samples one show; for a fleet use -o DIR (one Crazyflie file per drone)")
+    executor = None
+    if args.workers and args.workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        executor = ProcessPoolExecutor(max_workers=args.workers)
+    try:
+        report = fleet.run_fleet(problem.fleet, problem.vehicle, executor=executor)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    manifest = None
+    if args.output:
+        manifest = fleet.export_fleet(report, args.output)
+    if args.json:
+        doc = {"command": "show", "file": problem.path, "title": problem.name,
+               "fleet": report.as_dict()}
+        if manifest is not None:
+            doc["manifest"] = manifest
+        _print_json(doc)
+    else:
+        print(_header(problem))
+        print(str(report))
+        if manifest is not None:
+            print(f"wrote {len(manifest['drones'])} Crazyflie files and manifest.json to {args.output}")
+            for d in manifest["drones"]:
+                print(f"  {d['file']}: {d['n_pieces']} pieces, {d['uploads']} upload(s), as flown "
+                      f"{'feasible' if d['flown_feasible'] else 'INFEASIBLE'}")
+    flown_ok = manifest is None or all(d["flown_feasible"] for d in manifest["drones"])
+    return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
 
 
 def cmd_tempo(args: argparse.Namespace) -> int:
@@ -537,7 +577,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repair", action="store_true", help="repair infeasible segments (tempo kept)")
     p.add_argument("--csv", metavar="CSV", help="write samples of the show's nominal inputs (CSV)")
     p.add_argument("-o", "--output", metavar="CSV", help="export the show as Crazyflie piecewise "
-                                                          "polynomials (CSV), fitted and re-checked")
+                                                          "polynomials (CSV), fitted and re-checked; "
+                                                          "for a fleet ([[drones]]) a folder: one "
+                                                          "file per drone and manifest.json")
+    p.add_argument("--workers", type=int, default=0, metavar="N",
+                   help="check a fleet's drones on N local processes (default: here, serially)")
 
     p = add("tempo", "What may I do at this tempo? The largest size of every library primitive.",
             cmd_tempo, file=False)

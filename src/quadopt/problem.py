@@ -453,6 +453,8 @@ class Problem:
         The task's table.
     show : object or None
         The choreography of a ``task = "show"`` file (:func:`quadopt.choreography.load_show`).
+    fleet : Fleet or None
+        Several drones (``[[drones]]``, ``[fleet]``; :mod:`quadopt._problem_fleet`), else None.
     vehicle_table : dict
         The vehicle as it was written (a preset stays a preset when the file is rewritten).
     """
@@ -467,13 +469,14 @@ class Problem:
     options: Any
     show: Any = None
     vehicle_table: Any = None
+    fleet: Any = None
 
     @property
     def name(self) -> str:
         return self.title or Path(self.path).stem
 
 
-_TOP_KEYS = ("task", "title", "description", "vehicle", "primitive", "yaw") + TASKS
+_TOP_KEYS = ("task", "title", "description", "vehicle", "primitive", "yaw") + TASKS + ("drones", "fleet")
 
 
 def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
@@ -491,18 +494,23 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
     yaw = parse_yaw(top.raw("yaw"), source, "yaw") if top.has("yaw") else 0.0
     top.used.add("yaw")
     primitive = None
-    show = None
+    show = fleet = None
     if task == "show":
         if top.has("primitive"):
             raise top.error("primitive", "a show takes its primitives from [show] segments, "
                                          "not from [primitive]")
-        show_table = top.raw("show")
+        several = top.has("drones") or top.has("fleet")
+        show_table = top.raw("show", None if several else ...)
         try:
             from quadopt.shows._choreography import load_show
         except ImportError as e:
             raise ProblemFileError(source, "task", "task 'show' needs quadopt.choreography, "
                                                    "which is not available in this install") from e
-        show = load_show(show_table, source, "show")
+        show = None if show_table is None else load_show(show_table, source, "show")
+        if several:
+            from quadopt._problem_fleet import parse_fleet
+
+            fleet = parse_fleet(top.raw("fleet", None), top.raw("drones", None), show, source, yaw)
     else:
         primitive = parse_primitive(top.raw("primitive"), source, "primitive",
                                     shape=task in ("boundary", "map"))
@@ -544,9 +552,12 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
         options = RepairOptions(tuple(fixed_raw), margin, weights)
     if opt is not None:
         opt.done()
+    for other in ("drones", "fleet"):
+        if task != "show" and top.has(other):
+            raise top.error(other, f"[{other}] belongs to a show (task = \"show\"), not {task!r}")
     top.done(_TOP_KEYS)
     return Problem(source, task, title, description, vehicle, primitive, yaw, options, show,
-                   vehicle_table)
+                   vehicle_table, fleet)
 
 
 def load_problem(path: str | Path) -> Problem:

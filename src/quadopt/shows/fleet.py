@@ -1,0 +1,415 @@
+"""Several drones: each its own show (or a shared one placed in a formation), checked drone by
+drone and for separation between every pair, ground to ground.
+
+A :class:`Drone` flies a :class:`~quadopt.shows.Choreography` moved to its formation position,
+shifted in phase along every primitive and started a whole number of beats late, optionally
+taking off from rest on the floor and landing back at rest (degree-9 pieces on the beat grid,
+continuous through snap like every transition). :func:`run_fleet` certifies
+
+* every drone, item by item (segments, transitions, lead-in and lead-out, take-off, landing)
+  with :func:`quadopt.check`, the items of all drones spread over an optional
+  :class:`concurrent.futures.Executor` (a process pool, or a Dask ``Client.get_executor()``);
+* the minimum separation between every pair over the whole show
+  (:func:`~quadopt.shows._separation.certify_separation`).
+
+Crazyswarm2's ``startTrajectory`` is relative to where the drone stands by default: the report
+therefore gives every drone's start position and heading, and :func:`export_fleet` writes them
+into the manifest beside one Crazyflie file per drone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from concurrent.futures import Executor
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from quadopt._validate import finite_array, finite_float
+from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.errors import InvalidInput
+from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.shows._choreography import (
+    TRANSITION_ORDER,
+    YAW_TRANSITION_ORDER,
+    Choreography,
+    ItemReport,
+    PiecewiseTrajectory,
+    PiecewiseYaw,
+    ShowItem,
+    ShowReport,
+    transition,
+    yaw_transition,
+)
+from quadopt.shows._separation import DOWNWASH_RADII, SeparationReport, Track, certify_separation
+from quadopt.trajectories.fourier import FourierPrimitive
+
+__all__ = ["Drone", "Fleet", "FleetReport", "DroneStart", "run_fleet", "export_fleet"]
+
+
+def _whole(field: str, value: Any) -> int:
+    v = finite_float(field, value, nonnegative=True)
+    if v != round(v):
+        raise InvalidInput(field, value, "a whole number of beats >= 0")
+    return int(round(v))
+
+
+def _phase_shifted(p: FourierPrimitive, omega: float, phase: float) -> FourierPrimitive:
+    """``p`` at tempo ``omega`` advanced by ``phase`` rad of its fundamental: p(t + phase / omega).
+
+    ``a cos(k(Wt + phi)) + b sin(k(Wt + phi)) = (a cos k phi + b sin k phi) cos kWt
+    + (b cos k phi - a sin k phi) sin kWt``: still eq. (2).
+    """
+    k = np.arange(1, p.n_harmonics + 1, dtype=float)[:, None]
+    c, s = np.cos(k * phase), np.sin(k * phase)
+    return FourierPrimitive(omega, p.a0, p.a * c + p.b * s, p.b * c - p.a * s)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Drone:
+    """One drone of a fleet.
+
+    Parameters
+    ----------
+    name : str
+        Its name in reports and the file names of its export.
+    choreography : Choreography
+        What it flies (its own, or the fleet's shared show).
+    position : (3,) array, m
+        Formation position: added to every primitive's centre (the transitions follow).
+    phase : float, rad
+        Advance along every segment's primitive, in radians of the segment's fundamental (drones on
+        one circle at different angles). The yaw keeps its own phase.
+    offset_beats : int
+        Start this many beats after the fleet (a canon).
+    takeoff_beats, landing_beats : int
+        Take off from rest on the floor below the first point, and land at rest below the last,
+        over this many beats (0: start and end hovering, as a plain show does).
+    ground : float, m
+        Height of the floor it stands on (z of the take-off and landing points).
+    """
+
+    name: str
+    choreography: Choreography
+    position: Any = (0.0, 0.0, 0.0)
+    phase: float = 0.0
+    offset_beats: int = 0
+    takeoff_beats: int = 0
+    landing_beats: int = 0
+    ground: float = 0.0
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if not isinstance(self.choreography, Choreography):
+            raise InvalidInput(f"Drone({self.name!r}).choreography", self.choreography, "a Choreography")
+        set_(self, "name", str(self.name))
+        set_(self, "position", finite_array(f"Drone({self.name!r}).position", self.position, (3,)))
+        set_(self, "phase", finite_float(f"Drone({self.name!r}).phase", self.phase))
+        set_(self, "ground", finite_float(f"Drone({self.name!r}).ground", self.ground))
+        for f in ("offset_beats", "takeoff_beats", "landing_beats"):
+            set_(self, f, _whole(f"Drone({self.name!r}).{f}", getattr(self, f)))
+        set_(self, "_items", None)
+
+    def show(self) -> Choreography:
+        """The drone's choreography in place: moved, phase-shifted, and started on its beat."""
+        c = self.choreography
+        segments = []
+        for s in c.segments:
+            loc = s.local_primitive(c.bpm)
+            p = _phase_shifted(loc, loc.omega, self.phase) if self.phase else loc
+            p = FourierPrimitive(p.omega, p.a0 + self.position, p.a, p.b)
+            segments.append(dataclasses.replace(s, primitive=p))
+        t0 = c.t0 + (self.offset_beats + self.takeoff_beats) * c.beat
+        return dataclasses.replace(c, segments=tuple(segments), t0=t0)
+
+    def items(self) -> tuple[ShowItem, ...]:
+        """Take-off, the show's items, landing, in time order; beats counted from the fleet's start."""
+        if self._items is not None:  # type: ignore[attr-defined]
+            return self._items  # type: ignore[attr-defined]
+        c = self.show()
+        shift = self.offset_beats + self.takeoff_beats
+        items = [dataclasses.replace(it, beat=it.beat + shift) for it in c.items()]
+        ko, ky = TRANSITION_ORDER, YAW_TRANSITION_ORDER
+        if self.takeoff_beats:
+            first, first_yaw = items[0].trajectory, items[0].yaw
+            state = first.derivatives(first.t0, ko)[:, 0]
+            yaw_state = first_yaw.derivatives(first.t0, ky)[:, 0]
+            d = self.takeoff_beats * c.beat
+            t0 = float(first.t0) - d
+            items.insert(0, ShowItem("take-off", -1, "take-off",
+                                     transition(self._floor(state), state, t0, d),
+                                     self.offset_beats, self.takeoff_beats,
+                                     yaw_transition(_rest(yaw_state), yaw_state, t0, d)))
+        if self.landing_beats:
+            last, last_yaw = items[-1].trajectory, items[-1].yaw
+            t1 = float(last.t0 + last.duration)
+            state = last.derivatives(t1, ko)[:, 0]
+            yaw_state = last_yaw.derivatives(t1, ky)[:, 0]
+            d = self.landing_beats * c.beat
+            items.append(ShowItem("landing", len(c.segments), "landing",
+                                  transition(state, self._floor(state), t1, d),
+                                  items[-1].beat + items[-1].beats, self.landing_beats,
+                                  yaw_transition(yaw_state, _rest(yaw_state), t1, d)))
+        out = tuple(items)
+        object.__setattr__(self, "_items", out)
+        return out
+
+    def _floor(self, state: np.ndarray) -> np.ndarray:
+        rest = np.zeros_like(state)
+        rest[0] = (state[0, 0], state[0, 1], self.ground)
+        return rest
+
+    def trajectory(self) -> PiecewiseTrajectory:
+        """The whole flight as one path (take-off to landing)."""
+        return PiecewiseTrajectory(tuple(it.trajectory for it in self.items()))
+
+    def yaw_trajectory(self) -> PiecewiseYaw:
+        return PiecewiseYaw(tuple(it.yaw for it in self.items()))
+
+    def start(self) -> "DroneStart":
+        """Where and how it stands before the show (or hovers, without a take-off)."""
+        it = self.items()[0]
+        p = it.trajectory.derivatives(it.t0, 0)[0, 0]
+        yaw = float(it.yaw.derivatives(it.t0, 0)[0, 0])
+        return DroneStart(self.name, tuple(float(x) for x in p), yaw, it.t0,
+                          on_floor=bool(self.takeoff_beats))
+
+
+def _rest(state: np.ndarray) -> np.ndarray:
+    rest = np.zeros_like(state)
+    rest[0] = state[0]
+    return rest
+
+
+@dataclasses.dataclass(frozen=True)
+class DroneStart:
+    """A drone's start: where to place it and which way it faces.
+
+    Attributes
+    ----------
+    name : str
+    position : (float, float, float), m
+    yaw : float, rad
+        Euler yaw (heading) at the start.
+    time : float, s
+        When its trajectory starts (the fleet's clock).
+    on_floor : bool
+        Standing on the floor (a take-off), or hovering there.
+    """
+
+    name: str
+    position: tuple[float, float, float]
+    yaw: float
+    time: float
+    on_floor: bool
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Fleet:
+    """Drones that fly one show together.
+
+    Parameters
+    ----------
+    drones : sequence of Drone
+        Names must differ.
+    radii : float or (3,) array, m
+        The safety volume between any two drones: a number is a minimum distance, three numbers
+        an ellipsoid (default Crazyswarm's downwash ellipsoid, 0.12, 0.12, 0.3 m).
+    name : str
+    """
+
+    drones: tuple[Drone, ...]
+    radii: Any = DOWNWASH_RADII
+    name: str = "fleet"
+
+    def __post_init__(self) -> None:
+        drones = tuple(self.drones)
+        if not drones:
+            raise InvalidInput("Fleet.drones", drones, "at least one Drone")
+        for i, d in enumerate(drones):
+            if not isinstance(d, Drone):
+                raise InvalidInput(f"Fleet.drones[{i}]", d, "a Drone")
+        names = [d.name for d in drones]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InvalidInput("Fleet.drones", dup[0], "distinct drone names")
+        object.__setattr__(self, "drones", drones)
+        r = np.broadcast_to(np.asarray(self.radii, dtype=float), (3,))
+        object.__setattr__(self, "radii", finite_array("Fleet.radii", r, (3,)))
+        if np.any(self.radii <= 0):
+            raise InvalidInput("Fleet.radii", self.radii, "positive radii, m")
+
+    def __len__(self) -> int:
+        return len(self.drones)
+
+
+# -- the report -------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class FleetReport:
+    """Verdicts for a fleet: every drone's show, and the separation of every pair.
+
+    Attributes
+    ----------
+    fleet : Fleet
+    vehicle : Vehicle
+    drones : tuple of ShowReport
+        One per drone, in the fleet's order (items include take-off and landing).
+    separation : SeparationReport
+    starts : tuple of DroneStart
+    """
+
+    fleet: Fleet
+    vehicle: Vehicle
+    drones: tuple[ShowReport, ...]
+    separation: SeparationReport
+    starts: tuple[DroneStart, ...]
+
+    @property
+    def feasible(self) -> bool:
+        return all(r.feasible for r in self.drones) and self.separation.feasible
+
+    @property
+    def infeasible_drones(self) -> tuple[str, ...]:
+        return tuple(d.name for d, r in zip(self.fleet.drones, self.drones) if not r.feasible)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.fleet.name, "vehicle": self.vehicle.name, "feasible": self.feasible,
+                "drones": [{"name": d.name, **r.as_dict()}
+                           for d, r in zip(self.fleet.drones, self.drones)],
+                "separation": self.separation.as_dict(),
+                "starts": [dataclasses.asdict(s) for s in self.starts]}
+
+    def __str__(self) -> str:
+        head = "FEASIBLE" if self.feasible else "INFEASIBLE"
+        lines = [f"{head}: fleet {self.fleet.name!r} of {len(self.fleet)} drones on {self.vehicle.name}"]
+        lines.append(f"  {'drone':<12} {'verdict':<11} {'margin':>10}  {'items':>5}  binding")
+        for d, r in zip(self.fleet.drones, self.drones):
+            b = r.show.binding
+            lines.append(f"  {d.name[:12]:<12} {'ok' if r.feasible else 'INFEASIBLE':<11} "
+                         f"{r.margin:>+10.4f}  {len(r.items):>5}  {b.quantity} {b.bound} at "
+                         f"t = {b.time:.3f} s")
+            for ir in r.infeasible[:3]:
+                lines.append(f"      {ir.item.kind} {ir.item.name!r}: {ir.report.binding.describe()}")
+        lines.append("  separation: " + str(self.separation).replace("\n", "\n  "))
+        lines.append("  start (place each drone here; Crazyswarm2's startTrajectory is relative "
+                     "by default):")
+        for s in self.starts:
+            x, y, z = s.position
+            where = "on the floor" if s.on_floor else "hovering"
+            lines.append(f"    {s.name[:12]:<12} x {x:+8.3f}  y {y:+8.3f}  z {z:+7.3f} m  yaw "
+                         f"{s.yaw:+.4f} rad ({math.degrees(s.yaw):+.1f} deg)  t = {s.time:.3f} s, "
+                         f"{where}")
+        return "\n".join(lines)
+
+
+def merge_reports(reports: Sequence[FeasibilityReport], t0: float, t_end: float,
+                  vehicle: str) -> FeasibilityReport:
+    """The verdict on consecutive pieces from the verdicts on each: each bound's smallest slack.
+
+    Equal to :func:`quadopt.check` of the whole path, which also takes each bound's minimum over
+    its smooth pieces on the same per-piece grids; a singular piece makes the whole singular.
+    """
+    bounds = []
+    for k in range(len(reports[0].bounds)):
+        bounds.append(min((r.bounds[k] for r in reports), key=lambda b: b.margin))
+    singular = next((r.singular for r in reports if r.singular), None)
+    thrust_ok = all(b.ok for b in bounds if b.quantity == "thrust")
+    motors_ok = all(b.ok for b in bounds if b.quantity != "thrust") and singular is None
+    return FeasibilityReport(feasible=bool(thrust_ok and motors_ok and singular is None),
+                             thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok),
+                             bounds=tuple(bounds), singular=singular, t0=float(t0),
+                             t_end=float(t_end), vehicle=vehicle)
+
+
+def _check_item(task: tuple[Any, Vehicle, Any]) -> FeasibilityReport:
+    """One item on a worker (a module-level function, so that process pools can pickle it)."""
+    trajectory, vehicle, yaw = task
+    return check(trajectory, vehicle, yaw)
+
+
+def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None = None,
+              ) -> FleetReport:
+    """Check every drone of a fleet and the separation of every pair, certified.
+
+    Parameters
+    ----------
+    fleet : Fleet
+    vehicle : Vehicle or str
+        Every drone's vehicle.
+    executor : concurrent.futures.Executor, optional
+        Where the items (segments, transitions, take-offs, landings) of all drones are checked:
+        ``None`` checks them here, one after another; a ``ProcessPoolExecutor`` spreads them over
+        local cores; a Dask ``distributed.Client(...).get_executor()`` over a cluster, unchanged.
+        The report is the same either way.
+
+    Returns
+    -------
+    FleetReport
+    """
+    if not isinstance(fleet, Fleet):
+        raise InvalidInput("run_fleet.fleet", fleet, "a Fleet")
+    vehicle = as_vehicle(vehicle)
+    if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
+        raise InvalidInput("run_fleet.executor", executor, "a concurrent.futures.Executor or None")
+    items = [d.items() for d in fleet.drones]
+    tasks = [(it.trajectory, vehicle, it.yaw) for its in items for it in its]
+    if executor is None:
+        verdicts = [_check_item(t) for t in tasks]
+    else:
+        futures = [executor.submit(_check_item, t) for t in tasks]
+        verdicts = [f.result() for f in futures]
+    reports, k = [], 0
+    for d, its in zip(fleet.drones, items):
+        rep = tuple(ItemReport(it, v) for it, v in zip(its, verdicts[k:k + len(its)]))
+        k += len(its)
+        whole = merge_reports([r.report for r in rep], its[0].t0, its[-1].t_end, vehicle.name)
+        reports.append(ShowReport(d.show(), vehicle, rep, whole))
+    tracks = [Track(d.name, tuple(it.trajectory for it in its)) for d, its in zip(fleet.drones, items)]
+    sep = certify_separation(tracks, fleet.radii)
+    return FleetReport(fleet, vehicle, tuple(reports), sep, tuple(d.start() for d in fleet.drones))
+
+
+# -- the export -------------------------------------------------------------------------------------
+def export_fleet(report: FleetReport, directory: str | Path, **fit: Any) -> dict[str, Any]:
+    """One Crazyflie file per drone, fitted, read back and checked, and a ``manifest.json``.
+
+    Parameters
+    ----------
+    report : FleetReport
+        From :func:`run_fleet`.
+    directory : str or Path
+        Created if missing; holds ``<drone>.csv`` and ``manifest.json``.
+    **fit
+        ``tolerance``, ``yaw_tolerance`` for :func:`~quadopt.shows.export.export_crazyflie`.
+
+    Returns
+    -------
+    dict
+        The manifest: per drone its file, start position and heading, start time, pieces, uploads,
+        fit errors and the verdict on the flown polynomials.
+    """
+    from quadopt.shows.export import CRAZYFLIE_MAX_PIECES, export_crazyflie
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for d, start in zip(report.fleet.drones, report.starts):
+        exp = export_crazyflie(d.trajectory(), out / f"{d.name}.csv", report.vehicle,
+                               yaw=d.yaw_trajectory(), **fit)
+        entries.append({"name": d.name, "file": f"{d.name}.csv", "start_position": list(start.position),
+                        "start_yaw": start.yaw, "start_time": start.time, "on_floor": start.on_floor,
+                        "n_pieces": exp.n_pieces, "uploads": exp.uploads,
+                        "max_error": exp.max_error, "max_yaw_error": exp.max_yaw_error,
+                        "flown_feasible": exp.feasible})
+    manifest = {
+        "fleet": report.fleet.name, "vehicle": report.vehicle.name, "feasible": report.feasible,
+        "separation": report.separation.as_dict(), "max_pieces_per_upload": CRAZYFLIE_MAX_PIECES,
+        "how_to_fly": ("place each drone at start_position facing start_yaw; upload its file; at "
+                       "start_time start_trajectory(relative=False) on every drone together"),
+        "drones": entries,
+    }
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
