@@ -27,6 +27,7 @@ LAYERS = {
     "quadopt.optimisation": 4,
     "quadopt.shows": 5,
     "quadopt.problem": 6,
+    "quadopt._problem_fleet": 6,
     "quadopt.plot": 6,
     "quadopt._console": 6,
     "quadopt.demo": 6,
@@ -47,7 +48,10 @@ KNOWN_CYCLES: dict[frozenset[str], str] = {
     frozenset({"quadopt.physics.dynamics", "quadopt.physics._kernel"}):
         "the kernel generates its C from dynamics.rigid_body and dynamics picks the kernel as its "
         "back-end; the `physics` helper puts the back-end choice behind one function (issue 9)",
-    frozenset({"quadopt.problem", "quadopt.shows._choreography"}): "as the upward import above",
+    # one strongly connected component: the upward import above closes it; the fleet tables'
+    # parser (front) reads [drones.show] with shows' load_show and so joins it; it goes with that
+    frozenset({"quadopt._problem_fleet", "quadopt.problem", "quadopt.shows._choreography",
+               "quadopt.shows.export", "quadopt.shows.fleet"}): "as the upward import above",
 }
 
 
