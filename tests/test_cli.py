@@ -182,7 +182,8 @@ def test_missing_file_and_bad_usage(capsys, tmp_path):
     assert code == 2 and "invalid choice" in err
 
 
-@pytest.mark.parametrize("command", ["check", "boundary", "map", "repair", "plot", "show", "tempo", "demo"])
+@pytest.mark.parametrize("command", ["check", "boundary", "map", "repair", "plot", "show", "tempo", "beats",
+                                     "demo"])
 def test_help_has_an_example(capsys, command):
     code, out, _ = run(capsys, command, "--help")
     assert code == 0 and "example:" in out and f"quadopt {command}" in out

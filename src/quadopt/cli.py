@@ -46,7 +46,12 @@ _EPILOG = {
   quadopt show problems/show_three_primitives.toml --csv samples.csv -o crazyflie.csv""",
     "tempo": """example:
   quadopt tempo 120                     # what may I do at 120 bpm on the Table I vehicle?
-  quadopt tempo 96 --vehicle crazyflie2 --beats-per-period 2 --json""",
+  quadopt tempo 96 --vehicle crazyflie2 --beats-per-period 2 --json
+  quadopt tempo problems/drum_loop_ramp.wav   # per tempo section of a song (quadopt[music])""",
+    "beats": """example:
+  quadopt beats problems/drum_loop_ramp.wav          # tempo, bars, tempo sections
+  quadopt beats song.flac --json                     # every beat time, for scripts
+  quadopt beats song.ogg -o beats.png                # onsets, beat grid, tempo over time""",
     "demo": """example:
   quadopt demo                  # writes ./quadopt-demo/*.png and summary.md
   quadopt demo -o /tmp/demo""",
@@ -471,27 +476,94 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
 
 
-def cmd_tempo(args: argparse.Namespace) -> int:
-    from quadopt.physics.vehicle import as_vehicle
+def _tempo_or_song(text: str) -> float | None:
+    """The tempo if ``text`` is a number of beats per minute, None if it names a song."""
+    try:
+        bpm = float(text)
+    except ValueError:
+        return None
+    if not (math.isfinite(bpm) and bpm > 0):
+        raise _Fail(f"tempo = {text!r}: expected beats per minute > 0, or a song file")
+    return bpm
 
-    library = _module("shows.library")
-    vehicle = as_vehicle(args.vehicle, "--vehicle")
-    answers = library.what_at_tempo(vehicle, args.bpm, args.beats_per_period)
-    if args.json:
-        _print_json({"command": "tempo", "bpm": args.bpm, "beats_per_period": args.beats_per_period,
-                     "vehicle": vehicle.name,
-                     "answers": [{"name": a.name, "size_parameter": a.size_parameter,
-                                  "max_size_m": a.max_size, "omega_rad_s": a.omega} for a in answers]})
-        return EXIT_OK
-    omega = answers[0].omega if answers else float("nan")
-    print(f"{args.bpm:g} bpm, {args.beats_per_period:g} beats per period: omega = {omega:.4g} rad/s "
-          f"on {vehicle.name}")
+
+def _answers_json(answers: Any) -> list[dict[str, Any]]:
+    return [{"name": a.name, "size_parameter": a.size_parameter, "max_size_m": a.max_size,
+             "omega_rad_s": a.omega} for a in answers]
+
+
+def _print_answers(answers: Any) -> None:
     print(f"  {'primitive':<16} {'size':<10} {'largest':>10}")
     print("  " + "-" * 40)
     for a in answers:
         unit = "x" if a.size_parameter == "scale" else "m"  # a scale multiplies the shape as given
         print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}")
+
+
+def cmd_tempo(args: argparse.Namespace) -> int:
+    from quadopt.physics.vehicle import as_vehicle
+
+    library = _module("shows.library")
+    vehicle = as_vehicle(args.vehicle, "--vehicle")
+    bpm = _tempo_or_song(args.tempo)
+    if bpm is None:
+        return _tempo_of_song(args, library, vehicle)
+    answers = library.what_at_tempo(vehicle, bpm, args.beats_per_period)
+    if args.json:
+        _print_json({"command": "tempo", "bpm": bpm, "beats_per_period": args.beats_per_period,
+                     "vehicle": vehicle.name, "answers": _answers_json(answers)})
+        return EXIT_OK
+    omega = answers[0].omega if answers else float("nan")
+    print(f"{bpm:g} bpm, {args.beats_per_period:g} beats per period: omega = {omega:.4g} rad/s "
+          f"on {vehicle.name}")
+    _print_answers(answers)
     print("(every size certified by the checker at this tempo; cached, see quadopt.shows.library)")
+    return EXIT_OK
+
+
+def _tempo_of_song(args: argparse.Namespace, library: Any, vehicle: Any) -> int:
+    """`quadopt tempo SONG`: the answers at the fastest tempo of each of the song's tempo sections."""
+    song = _module("music").analyse(args.tempo)
+    per_section = [library.what_at_tempo(vehicle, s.bpm_max, args.beats_per_period) for s in song.sections]
+    if args.json:
+        _print_json({"command": "tempo", "song": song.path, "tempo_bpm": song.tempo,
+                     "beats_per_period": args.beats_per_period, "vehicle": vehicle.name,
+                     "sections": [{**s.as_dict(), "answered_at_bpm": s.bpm_max, "answers": _answers_json(a)}
+                                  for s, a in zip(song.sections, per_section)]})
+        return EXIT_OK
+    print(f"{Path(song.path).name}: mean tempo {song.tempo:.2f} bpm, {len(song.sections)} tempo "
+          f"section(s); {args.beats_per_period:g} beats per period on {vehicle.name}")
+    for i, (s, answers) in enumerate(zip(song.sections, per_section)):
+        print(f"section {i}: {s.start:.2f}-{s.end:.2f} s, beats {s.first_beat}-"
+              f"{s.first_beat + s.n_beats - 1}, {s.bpm_min:.2f}-{s.bpm_max:.2f} bpm ({s.kind.value}); "
+              f"sizes at its fastest, {s.bpm_max:.2f} bpm (omega = {answers[0].omega:.4g} rad/s)")
+        _print_answers(answers)
+    print("(every size certified by the checker at the tempo it names; a section's slower beats are "
+          "certified for a show by `quadopt show`)")
+    return EXIT_OK
+
+
+def cmd_beats(args: argparse.Namespace) -> int:
+    music = _module("music")
+    song = music.analyse(args.song, beats_per_bar=args.beats_per_bar)
+    if args.output:
+        from quadopt.plot.music import plot_song
+
+        p = _save(plot_song(song, title=Path(song.path).name), args.output)
+        _note(args, f"wrote {p}")
+    if args.json:
+        _print_json({"command": "beats", **song.as_dict()})
+        return EXIT_OK
+    print(str(song))
+    print(f"  {'beat':>5} {'time s':>9} {'bpm':>8}  bar")
+    down = set() if song.downbeats is None else set(np.round(song.downbeats, 9).tolist())
+    bar = 0
+    for i, (t, bpm) in enumerate(zip(song.beats, song.local_tempo)):
+        mark = ""
+        if round(float(t), 9) in down:
+            bar += 1
+            mark = f"| bar {bar}"
+        print(f"  {i:>5} {t:>9.3f} {bpm:>8.2f}  {mark}")
     return EXIT_OK
 
 
@@ -583,13 +655,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=0, metavar="N",
                    help="check a fleet's drones on N local processes (default: here, serially)")
 
-    p = add("tempo", "What may I do at this tempo? The largest size of every library primitive.",
-            cmd_tempo, file=False)
-    p.add_argument("bpm", type=float, help="tempo, beats per minute")
+    p = add("tempo", "What may I do at this tempo (or on this song)? The largest size of every library "
+                     "primitive.", cmd_tempo, file=False)
+    p.add_argument("tempo", metavar="BPM|SONG", help="tempo, beats per minute; or a song (WAV, FLAC, "
+                                                      "OGG, MP3), answered per tempo section")
     p.add_argument("--beats-per-period", type=float, default=4.0,
                    help="beats in one period of each primitive (default 4)")
     p.add_argument("--vehicle", default="fma2011", help="vehicle preset (default fma2011)")
     p.add_argument("--json", action="store_true", help="print the answers as JSON")
+
+    p = add("beats", "A song's tempo, beats, bars and tempo over time (needs quadopt[music]).",
+            cmd_beats, file=False)
+    p.add_argument("song", metavar="SONG", help="audio file: WAV, FLAC, OGG; MP3 where libsndfile "
+                                                "decodes it")
+    p.add_argument("--beats-per-bar", type=int, default=None, help="the meter, if known (default: "
+                                                                   "try 4 and 3)")
+    p.add_argument("--json", action="store_true", help="print the analysis as JSON")
+    p.add_argument("-o", "--output", metavar="FIG", help="figure: onsets, beat grid, tempo over time")
 
     p = add("demo", "Reproduce the paper (Figs. 1, 4-6) and a repair; write figures and a summary.",
             cmd_demo, file=False)

@@ -40,6 +40,15 @@ class ProblemFileError(QuadoptError, ValueError):
         super().__init__(f"{self.path}: {key}: {message}" if key else f"{self.path}: {message}")
 
 
+class AudioError(QuadoptError, ValueError):
+    """A song cannot be analysed (missing, empty, silent, not audio, an unsupported format, or the
+    ``music`` extra is not installed); the message names the file and what was expected."""
+
+    def __init__(self, path: object, message: str):
+        self.path = str(path)
+        super().__init__(f"{self.path}: {message}")
+
+
 class SolverFailed(QuadoptError, RuntimeError):
     """An optimiser did not reach a certified answer; the message says what it reported."""
 
