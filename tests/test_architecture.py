@@ -26,6 +26,7 @@ LAYERS = {
     "quadopt.checking": 3,
     "quadopt.optimisation": 4,
     "quadopt.shows": 5,
+    "quadopt.music": 5,  # beside shows: the song analysis; the front uses both
     "quadopt.problem": 6,
     "quadopt._problem_fleet": 6,
     "quadopt.plot": 6,
