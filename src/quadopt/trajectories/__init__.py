@@ -19,3 +19,8 @@ from quadopt.trajectories.fourier import (
 
 __all__ = ["ConstantYaw", "FourierPrimitive", "FourierYaw", "Trajectory", "as_yaw", "circle", "figure1",
            "fourier_basis", "hover", "side_to_side"]
+
+# a primitive at a changing tempo: composed with a monotone time warp (issue 16)
+from quadopt.trajectories.warp import PolynomialWarp, WarpedTrajectory, WarpedYaw  # noqa: E402
+
+__all__ += ["PolynomialWarp", "WarpedTrajectory", "WarpedYaw"]
