@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -560,34 +562,76 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
                    vehicle_table, fleet)
 
 
-def load_problem(path: str | Path) -> Problem:
-    """Read and validate a problem file.
+#: Largest problem file read, bytes: a problem is a few kB; more is almost surely the wrong file.
+MAX_FILE_BYTES = 16 * 2**20
 
-    Raises
-    ------
-    ProblemFileError
-        The file is missing, is not TOML, or breaks the schema; the message names the file,
-        the key path and what was expected.
-    """
-    path = Path(path)
+
+def _decode(raw: bytes, source: str) -> str:
+    """The text of a problem file: UTF-8, with or without a byte-order mark (editors on Windows
+    write one); UTF-16 and undecodable bytes are errors that say so."""
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ProblemFileError(source, "", "the file is UTF-16 text; save it as UTF-8")
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ProblemFileError(path, "", f"cannot read the file ({e.strerror or e})") from e
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ProblemFileError(path, "", f"not valid TOML: {e}") from e
-    return parse_problem(data, str(path))
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise ProblemFileError(source, "", f"not UTF-8 text (byte 0x{raw[e.start]:02x} on line {line} "
+                                           f"cannot be decoded); save it as UTF-8") from e
 
 
-def loads_problem(text: str, source: str = "<string>") -> Problem:
-    """Read a problem from TOML text (tests, notebooks)."""
+def _parse_text(text: str, source: str) -> Problem:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ProblemFileError(source, "", f"not valid TOML: {e}") from e
-    return parse_problem(data, source)
+    except RecursionError as e:  # tomllib recurses once per level of nesting
+        raise ProblemFileError(source, "", "not valid TOML here: arrays or tables nested too deeply "
+                                           "(a problem file needs at most three levels)") from e
+    try:
+        return parse_problem(data, source)
+    except RecursionError as e:
+        raise ProblemFileError(source, "", "arrays or tables nested too deeply (a problem file "
+                                           "needs at most three levels)") from e
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file (UTF-8 TOML, at most :data:`MAX_FILE_BYTES`).
+
+    Raises
+    ------
+    ProblemFileError
+        The file is missing, is not a regular file (a FIFO or a device is refused rather than
+        read forever), is not UTF-8 TOML, or breaks the schema; the message names the file,
+        the key path and what was expected.
+    InvalidInput
+        ``path`` is not a path.
+    """
+    if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
+        raise InvalidInput("load_problem.path", path, "a file path (str or pathlib.Path)")
+    path = Path(path)
+    try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(info.st_mode) else "a FIFO" if stat.S_ISFIFO(info.st_mode)
+                    else "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode)
+                    else "not a regular file")
+            raise ProblemFileError(path, "", f"cannot read the file: it is {kind}, not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise ProblemFileError(path, "", f"cannot read the file: {info.st_size} bytes, more than "
+                                             f"the {MAX_FILE_BYTES} a problem file may have")
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as e:
+        raise ProblemFileError(path, "", f"cannot read the file ({e.strerror or e})") from e
+    return _parse_text(_decode(raw, str(path)), str(path))
+
+
+def loads_problem(text: str, source: str = "<string>") -> Problem:
+    """Read a problem from TOML text (tests, notebooks)."""
+    if not isinstance(text, str):
+        raise InvalidInput("loads_problem.text", text, "TOML text (a str; decode bytes first, or use "
+                                                      "load_problem for a file)")
+    return _parse_text(text, str(source))
 
 
 # -- writing ---------------------------------------------------------------------------------------

@@ -58,7 +58,7 @@ class _Bracket:
 def _refine(pb: _Problem, prim: FourierPrimitive, br: _Bracket) -> _Bracket:
     """Shrink ``[lo, hi]`` with the checker (Illinois regula falsi) until hi <= lo (1 + RTOL)."""
     last = 0  # which end moved last: +1 lo, -1 hi (Illinois: halve the stale end's margin)
-    while br.hi > br.lo * (1.0 + RTOL_CERTIFY) and br.hi - br.lo > 1e-15:
+    while br.hi > br.lo * (1.0 + RTOL_CERTIFY) and br.hi - br.lo > 1e-300:
         if br.m_lo > 0 > br.m_hi:
             x = br.lo + (br.hi - br.lo) * (br.m_lo / (br.m_lo - br.m_hi))
         else:

@@ -25,7 +25,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from quadopt._validate import finite_array
+from quadopt._validate import finite_array, finite_float
+from quadopt.errors import InvalidInput
 from quadopt.physics.jet import Jet, Vec, cross, dot, scale, vdt
 from quadopt.physics.vehicle import G, Vehicle, as_vehicle
 from quadopt.trajectories.fourier import Trajectory, as_yaw
@@ -193,6 +194,16 @@ class NominalInputs:
         return np.column_stack([alpha, beta, gamma])
 
 
+def _times(trajectory: Any, t: Any) -> np.ndarray:
+    """Validate the path and the sample times (s) of :func:`nominal_inputs` and :func:`rotor_forces`."""
+    if not isinstance(trajectory, Trajectory):
+        raise InvalidInput("trajectory", trajectory, "a path with t0, duration, time_scale, breakpoints "
+                           "and derivatives(t, max_order), e.g. a quadopt.FourierPrimitive")
+    if not isinstance(t, (list, tuple, np.ndarray)):
+        t = [finite_float("t", t)]
+    return finite_array("t", np.atleast_1d(t) if isinstance(t, np.ndarray) else t, (None,))
+
+
 def nominal_inputs(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0) -> NominalInputs:
     """Thrust, attitude, body rates, angular acceleration and rotor forces at times ``t``.
 
@@ -205,7 +216,7 @@ def nominal_inputs(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 
     yaw : float or FourierYaw
         Euler yaw alpha (rad): a constant (the paper's alpha = 0) or a scalar Fourier series.
     """
-    t = finite_array("t", np.atleast_1d(np.asarray(t, dtype=float)), (None,))
+    t = _times(trajectory, t)
     vehicle = as_vehicle(vehicle)
     j = evaluate(trajectory, vehicle, t, yaw, order=2)
     n = t.size
@@ -274,7 +285,7 @@ def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.
     """
     from quadopt.physics import _kernel
 
-    t = finite_array("t", np.atleast_1d(np.asarray(t, dtype=float)), (None,))
+    t = _times(trajectory, t)
     vehicle = as_vehicle(vehicle)
     kern = _kernel.kernel(2)
     if kern is None:

@@ -67,8 +67,10 @@ class Vehicle:
         set_ = object.__setattr__
         set_(self, "mass", finite_float("Vehicle.mass", self.mass, positive=True))
         set_(self, "arm_length", finite_float("Vehicle.arm_length", self.arm_length, positive=True))
-        inertia = np.broadcast_to(np.asarray(self.inertia, dtype=float), (3,)) \
-            if np.ndim(self.inertia) == 0 else self.inertia
+        inertia = self.inertia
+        if not isinstance(inertia, (list, tuple, np.ndarray)) or np.ndim(inertia) == 0:
+            # one number: the same moment about every axis (validated as a number first)
+            inertia = [finite_float("Vehicle.inertia", inertia, positive=True)] * 3
         inertia = finite_array("Vehicle.inertia", inertia, (3,))
         if not np.all(inertia > 0):
             raise InvalidInput("Vehicle.inertia", self.inertia, "three moments (Ix, Iy, Iz) > 0, kg m^2")

@@ -13,11 +13,43 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from quadopt._validate import finite_array, finite_float
+from quadopt._validate import finite_array, finite_float, finite_range
 from quadopt.errors import InvalidInput
 
 #: Samples per shortest time scale that a plain dense evaluation of a path uses (plots, exports).
 SAMPLES_PER_FEATURE = 64
+#: Fundamental frequencies a primitive may have, rad/s: periods from 6.3 microseconds to 73 days.
+#: Beyond them the period, or the powers omega^r of the derivatives, over- or underflow in double
+#: precision long before anything physical is reached (omega = 1e-320 has an infinite period).
+OMEGA_RANGE = (1e-6, 1e6)
+#: Largest coefficient magnitude, m (or rad for a yaw): 1000 km, far beyond any flying room.
+COEFFICIENT_MAX = 1e6
+#: Highest position derivative the checker evaluates (the acceleration and four of its derivatives,
+#: for Newton's method on the rotor forces), and the bound on its size: sum_k (k W)^6 (|a_k| + |b_k|)
+#: must stay below MAX_DERIVATIVE so that the rotor forces, products of such terms, stay finite.
+CHECKED_ORDER = 6
+MAX_DERIVATIVE = 1e150
+
+
+def _omega(field: str, value: Any) -> float:
+    lo, hi = OMEGA_RANGE
+    return finite_range(field, value, lo, hi, "rad/s (periods from 6.3 us to 73 days)")
+
+
+def _derivative_bound(field: str, omega: float, coef: np.ndarray) -> None:
+    """Refuse coefficients whose CHECKED_ORDER-th derivative would overflow (see MAX_DERIVATIVE)."""
+    if coef.size == 0:
+        return
+    if np.max(np.abs(coef)) > COEFFICIENT_MAX:
+        raise InvalidInput(field, coef, f"coefficients of magnitude <= {COEFFICIENT_MAX:g}")
+    mag = np.abs(coef).reshape(coef.shape[0], -1).sum(axis=1)
+    k = np.arange(1, coef.shape[0] + 1, dtype=float)
+    with np.errstate(over="ignore"):
+        bound = float(np.sum((k * omega) ** CHECKED_ORDER * mag))
+    if not bound <= MAX_DERIVATIVE:
+        raise InvalidInput(field, f"{coef.shape[0]} harmonics at omega = {omega:g} rad/s",
+                           f"sum_k (k omega)^{CHECKED_ORDER} |c_k| <= {MAX_DERIVATIVE:g} (the "
+                           f"{CHECKED_ORDER}th derivative the checker evaluates), got {bound:.3g}")
 
 
 @runtime_checkable
@@ -94,13 +126,17 @@ class FourierPrimitive:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "omega", finite_float("FourierPrimitive.omega", self.omega, positive=True))
+        set_(self, "omega", _omega("FourierPrimitive.omega", self.omega))
         set_(self, "a0", finite_array("FourierPrimitive.a0", self.a0, (3,)))
+        if np.max(np.abs(self.a0)) > COEFFICIENT_MAX:
+            raise InvalidInput("FourierPrimitive.a0", self.a0, f"|a0| <= {COEFFICIENT_MAX:g} m")
         set_(self, "a", finite_array("FourierPrimitive.a", self.a, (None, 3)))
         set_(self, "b", finite_array("FourierPrimitive.b", self.b, (None, 3)))
         if self.a.shape != self.b.shape:
             raise InvalidInput("FourierPrimitive.b", self.b,
                                f"the same shape as a {self.a.shape}, got {self.b.shape}")
+        _derivative_bound("FourierPrimitive.a", self.omega, self.a)
+        _derivative_bound("FourierPrimitive.b", self.omega, self.b)
         set_(self, "t0", finite_float("FourierPrimitive.t0", self.t0))
         if self.duration is None:
             set_(self, "duration", self.period)
@@ -201,7 +237,7 @@ class FourierPrimitive:
 
     def with_omega(self, omega: float, *, keep_periods: bool = True) -> "FourierPrimitive":
         """The same shape at another tempo; the duration keeps its number of periods."""
-        omega = finite_float("omega", omega, positive=True)
+        omega = _omega("omega", omega)
         duration = self.duration * self.omega / omega if keep_periods else self.duration
         return dataclasses.replace(self, omega=omega, duration=duration)
 
@@ -237,8 +273,10 @@ def figure1() -> FourierPrimitive:
 def hover(position=(0.0, 0.0, 0.0), duration: float = 1.0) -> FourierPrimitive:
     """Hover at ``position`` (N = 0) for ``duration`` seconds."""
     duration = finite_float("hover.duration", duration, positive=True)
-    return FourierPrimitive(2 * math.pi / duration, position, np.zeros((0, 3)), np.zeros((0, 3)),
-                            duration=duration)
+    # N = 0: omega only names the period, so a very long or short hover keeps the nearest
+    # allowed omega (the duration is what is checked)
+    omega = min(max(2 * math.pi / duration, OMEGA_RANGE[0]), OMEGA_RANGE[1])
+    return FourierPrimitive(omega, position, np.zeros((0, 3)), np.zeros((0, 3)), duration=duration)
 
 
 # -- yaw: the fourth flat output --------------------------------------------------------------------
@@ -254,12 +292,15 @@ class FourierYaw:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "omega", finite_float("FourierYaw.omega", self.omega, positive=True))
-        set_(self, "a0", finite_float("FourierYaw.a0", self.a0))
+        set_(self, "omega", _omega("FourierYaw.omega", self.omega))
+        set_(self, "a0", finite_range("FourierYaw.a0", self.a0, -COEFFICIENT_MAX, COEFFICIENT_MAX,
+                                      "rad"))
         set_(self, "a", finite_array("FourierYaw.a", self.a, (None,)))
         set_(self, "b", finite_array("FourierYaw.b", self.b, (None,)))
         if self.a.shape != self.b.shape:
             raise InvalidInput("FourierYaw.b", self.b, f"the same length as a ({self.a.size})")
+        _derivative_bound("FourierYaw.a", self.omega, self.a)
+        _derivative_bound("FourierYaw.b", self.omega, self.b)
 
     @property
     def time_scale(self) -> float:
