@@ -6,6 +6,7 @@ Choreographed Quadrocopter Flight", ACC 2011.
 
 from quadopt.checking._feasibility import BoundMargin, FeasibilityReport, check
 from quadopt.errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
+from quadopt.limits import LimitExceeded, Limits, get_limits, set_limits
 from quadopt.physics.dynamics import NominalInputs, nominal_inputs
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.fourier import (
@@ -21,8 +22,10 @@ from quadopt.trajectories.fourier import (
 
 __all__ = [
     "BoundMargin", "ConstantYaw", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
-    "InvalidInput", "NominalInputs", "ProblemFileError", "QuadoptError", "SolverFailed", "Trajectory",
-    "Vehicle", "check", "circle", "figure1", "hover", "nominal_inputs", "side_to_side",
+    "InvalidInput", "LimitExceeded", "Limits", "NominalInputs", "ProblemFileError", "QuadoptError",
+    "SolverFailed", "Trajectory",
+    "Vehicle", "check", "circle", "figure1", "get_limits", "hover", "nominal_inputs", "set_limits",
+    "side_to_side",
 ]
 __version__ = "0.1.0"
 

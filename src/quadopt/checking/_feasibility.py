@@ -18,6 +18,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from quadopt.errors import InvalidInput
+from quadopt.limits import Limits, get_limits, within_limit
 from quadopt.physics import _kernel
 from quadopt.physics.dynamics import evaluate
 from quadopt.physics.vehicle import Vehicle, as_vehicle
@@ -33,9 +34,10 @@ BASE_SAMPLES_PER_FEATURE = 32
 HERMITE_ATOL = 1e-4
 HERMITE_RTOL = 1e-4
 MAX_SPLITS = 48
-#: At most this many samples per smooth piece: a path whose rotor forces change faster than that
-#: resolves is reported as not certified (and so not feasible), never a crash or an exhausted memory.
-MAX_SAMPLES = 200_000
+#: At most this many samples per smooth piece (the default; the limit in force is
+#: ``quadopt.get_limits().check_samples``, which a user can raise): a path that needs more is
+#: reported as not certified (and so not feasible), never a crash or an exhausted memory.
+MAX_SAMPLES = Limits().check_samples
 #: Cells per margin refined by Newton's method (the worst by their Hermite estimate).
 CANDIDATES_PER_MARGIN = 4
 #: Newton iterations at most on each candidate (it stops early when the steps vanish): the
@@ -273,7 +275,8 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     before the minima are located: a cell is split until its midpoint agrees with the
     interpolant to ``HERMITE_ATOL + HERMITE_RTOL |value|`` in every signal.
     """
-    cells = min(cells, MAX_SAMPLES // 2)
+    max_samples = get_limits().check_samples
+    cells = min(cells, max_samples // 2)
     resolved = True
     t = np.linspace(t0, t1, cells + 1)
     p, d = margin_signals(trajectory, vehicle, t, yaw, order=3)
@@ -282,7 +285,7 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     lo, hi = t[:-1], t[1:]
     p0, p1, d0, d1 = p[:, :-1], p[:, 1:], d[:, :-1], d[:, 1:]
     for split in range(MAX_SPLITS + 1):
-        if split == MAX_SPLITS or total + lo.size > MAX_SAMPLES:
+        if split == MAX_SPLITS or total + lo.size > max_samples:
             resolved = False
             break
         total += lo.size
@@ -364,6 +367,20 @@ def _pieces(trajectory: Trajectory) -> Iterable[tuple[Trajectory, float, float]]
             yield trajectory, a, b
 
 
+def _unresolved(a: float, b: float, scale: float, cells: int) -> str:
+    """Why [a, b] is not certified: which limit was hit, and how to raise it."""
+    limit = get_limits().check_samples
+    how = ("raise it with quadopt.set_limits(check_samples=...) or the environment variable "
+           "QUADOPT_CHECK_SAMPLES")
+    where = f"not certified on t = [{a:.3f}, {b:.3f}] s: "
+    if 2 * cells > limit:  # the base grid alone (cells and their midpoints) fills the budget
+        return (where + f"the interval is {(b - a) / scale:.4g} of the path's shortest time scale long "
+                f"({cells} base cells and their midpoints), beyond the checker's limit of {limit} samples "
+                f"per smooth piece (Limits.check_samples); check one period of a periodic path, or {how}")
+    return (where + f"the rotor forces change faster than {limit} samples per smooth piece resolve "
+            f"there (Limits.check_samples; {how}), or than {MAX_SPLITS} halvings of a cell do")
+
+
 def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
           samples_per_feature: int = BASE_SAMPLES_PER_FEATURE) -> FeasibilityReport:
     """Can ``vehicle`` fly ``trajectory``? Certified over the whole interval.
@@ -396,6 +413,9 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     if not isinstance(trajectory, Trajectory):
         raise InvalidInput("trajectory", trajectory, "a path with t0, duration, time_scale, "
                            "breakpoints and derivatives(t, max_order), e.g. a quadopt.FourierPrimitive")
+    n_harmonics = getattr(trajectory, "n_harmonics", None)
+    if isinstance(n_harmonics, int):  # memory grows as N^2 (quadopt.limits)
+        within_limit("trajectory.a", n_harmonics, "check_harmonics")
     best_v = np.full(12, np.inf)
     best_t = np.full(12, float(trajectory.t0))
     unresolved: str | None = None
@@ -407,8 +427,7 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
         cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
         v, t, resolved = _piece_extrema(piece, vehicle, a, b, yaw, cells)
         if not resolved and unresolved is None:
-            unresolved = (f"not certified on t = [{a:.3f}, {b:.3f}] s: the rotor forces change faster "
-                          f"than {MAX_SAMPLES} samples resolve there")
+            unresolved = _unresolved(a, b, scale, cells)
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
         better = v < best_v
         best_v[better], best_t[better] = v[better], t[better]

@@ -34,6 +34,7 @@ import numpy as np
 from quadopt._validate import finite_float
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
+from quadopt.limits import within_limit
 from quadopt.optimisation._coefficients import _base_phases, parseval_distance
 from quadopt.optimisation._inputs import FIXABLE, _certification_vehicle, _fixed, _weights
 from quadopt.optimisation._projection import ThrustProjection, _clarabel_projection, thrust_projection
@@ -83,6 +84,19 @@ class _Request:
         return prim, check(prim, self.veh, self.yaw)
 
 
+def _omega_factors(omega_bounds: Any) -> tuple[float, float]:
+    """``omega_bounds`` as two factors (low, high) of the intent's omega, low <= 1 <= high."""
+    expected = "(low, high): two factors of the intent's omega with 0 < low <= 1 <= high"
+    if isinstance(omega_bounds, (str, bytes)) or not hasattr(omega_bounds, "__len__") \
+            or len(omega_bounds) != 2:
+        raise InvalidInput("omega_bounds", omega_bounds, expected)
+    lo_f = finite_float("omega_bounds[0]", omega_bounds[0], positive=True)
+    hi_f = finite_float("omega_bounds[1]", omega_bounds[1], positive=True)
+    if not lo_f <= 1.0 <= hi_f:
+        raise InvalidInput("omega_bounds", omega_bounds, expected)
+    return lo_f, hi_f
+
+
 def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weights: Any,
              omega_bounds: Any, start: float) -> _Request:
     """Validate the arguments of :func:`repair`."""
@@ -95,13 +109,9 @@ def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weigh
     veh = _certification_vehicle(vehicle, margin)
     yaw = as_yaw(yaw)
     w = _weights(weights, intent.n_harmonics)
+    within_limit("intent.a", intent.n_harmonics, "repair_harmonics")
     bounds_given = omega_bounds is not None
-    if omega_bounds is None:
-        omega_bounds = OMEGA_BOUNDS
-    lo_f = finite_float("omega_bounds[0]", omega_bounds[0], positive=True)
-    hi_f = finite_float("omega_bounds[1]", omega_bounds[1], positive=True)
-    if not lo_f <= 1.0 <= hi_f:
-        raise InvalidInput("omega_bounds", omega_bounds, "(low, high) with low <= 1 <= high")
+    lo_f, hi_f = _omega_factors(OMEGA_BOUNDS if omega_bounds is None else omega_bounds)
     # "shape": only one common scale changes, so the tempo stays too, unless the caller says how
     # far it may move (omega_bounds): then the scale and the tempo within those bounds
     omega_free = "omega" not in fx and ("shape" not in fx or bounds_given)
@@ -161,6 +171,11 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     if first.feasible:
         return req.result(req.intent, first, "already_feasible",
                           "the checker accepts the intent as it is: nothing to repair")
+    if req.intent.n_harmonics == 0:
+        # nothing oscillates, so no coefficient and no tempo can change what the vehicle does
+        return req.result(req.intent, first, "impossible",
+                          "the intent has no harmonics (N = 0, a hover): there is nothing to repair, "
+                          f"and it fails: {first.singular or first.binding.describe()}")
     if req.shape and not req.omega_free:
         return _scale_at_tempo(req, first)
     # The best pure scaling: the start when only the scale and the tempo move, else a guard,

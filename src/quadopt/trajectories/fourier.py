@@ -22,34 +22,22 @@ SAMPLES_PER_FEATURE = 64
 #: Beyond them the period, or the powers omega^r of the derivatives, over- or underflow in double
 #: precision long before anything physical is reached (omega = 1e-320 has an infinite period).
 OMEGA_RANGE = (1e-6, 1e6)
-#: Largest coefficient magnitude, m (or rad for a yaw): 1000 km, far beyond any flying room.
+#: Largest coefficient magnitude of a primitive, m: 1000 km, far beyond any flying room.
 COEFFICIENT_MAX = 1e6
-#: Highest position derivative the checker evaluates (the acceleration and four of its derivatives,
-#: for Newton's method on the rotor forces), and the bound on its size: sum_k (k W)^6 (|a_k| + |b_k|)
-#: must stay below MAX_DERIVATIVE so that the rotor forces, products of such terms, stay finite.
-CHECKED_ORDER = 6
-MAX_DERIVATIVE = 1e150
-
-
+#: Largest yaw coefficient, rad: beyond 2^53 rad (9e15) the cosine and sine of the yaw, which set
+#: the attitude (eq. 3), carry no correct digit in double precision.
+YAW_COEFFICIENT_MAX = 1e15
 def _omega(field: str, value: Any) -> float:
     lo, hi = OMEGA_RANGE
     return finite_range(field, value, lo, hi, "rad/s (periods from 6.3 us to 73 days)")
 
 
-def _derivative_bound(field: str, omega: float, coef: np.ndarray) -> None:
-    """Refuse coefficients whose CHECKED_ORDER-th derivative would overflow (see MAX_DERIVATIVE)."""
-    if coef.size == 0:
-        return
-    if np.max(np.abs(coef)) > COEFFICIENT_MAX:
-        raise InvalidInput(field, coef, f"coefficients of magnitude <= {COEFFICIENT_MAX:g}")
-    mag = np.abs(coef).reshape(coef.shape[0], -1).sum(axis=1)
-    k = np.arange(1, coef.shape[0] + 1, dtype=float)
-    with np.errstate(over="ignore"):
-        bound = float(np.sum((k * omega) ** CHECKED_ORDER * mag))
-    if not bound <= MAX_DERIVATIVE:
-        raise InvalidInput(field, f"{coef.shape[0]} harmonics at omega = {omega:g} rad/s",
-                           f"sum_k (k omega)^{CHECKED_ORDER} |c_k| <= {MAX_DERIVATIVE:g} (the "
-                           f"{CHECKED_ORDER}th derivative the checker evaluates), got {bound:.3g}")
+def _coefficients(field: str, coef: np.ndarray, largest: float = COEFFICIENT_MAX) -> None:
+    """Refuse coefficients beyond COEFFICIENT_MAX. With omega <= OMEGA_RANGE[1] the r-th derivative
+    of harmonic k is then at most 1e6 (1e6 k)^r, finite in double precision for every derivative
+    the checker takes (r <= 6) and any N that fits in memory (1e300 needs k > 1e40)."""
+    if coef.size and np.max(np.abs(coef)) > largest:
+        raise InvalidInput(field, coef, f"coefficients of magnitude <= {largest:g}")
 
 
 @runtime_checkable
@@ -135,8 +123,8 @@ class FourierPrimitive:
         if self.a.shape != self.b.shape:
             raise InvalidInput("FourierPrimitive.b", self.b,
                                f"the same shape as a {self.a.shape}, got {self.b.shape}")
-        _derivative_bound("FourierPrimitive.a", self.omega, self.a)
-        _derivative_bound("FourierPrimitive.b", self.omega, self.b)
+        _coefficients("FourierPrimitive.a", self.a)
+        _coefficients("FourierPrimitive.b", self.b)
         set_(self, "t0", finite_float("FourierPrimitive.t0", self.t0))
         if self.duration is None:
             set_(self, "duration", self.period)
@@ -293,14 +281,14 @@ class FourierYaw:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "omega", _omega("FourierYaw.omega", self.omega))
-        set_(self, "a0", finite_range("FourierYaw.a0", self.a0, -COEFFICIENT_MAX, COEFFICIENT_MAX,
-                                      "rad"))
+        set_(self, "a0", finite_range("FourierYaw.a0", self.a0, -YAW_COEFFICIENT_MAX,
+                                      YAW_COEFFICIENT_MAX, "rad"))
         set_(self, "a", finite_array("FourierYaw.a", self.a, (None,)))
         set_(self, "b", finite_array("FourierYaw.b", self.b, (None,)))
         if self.a.shape != self.b.shape:
             raise InvalidInput("FourierYaw.b", self.b, f"the same length as a ({self.a.size})")
-        _derivative_bound("FourierYaw.a", self.omega, self.a)
-        _derivative_bound("FourierYaw.b", self.omega, self.b)
+        _coefficients("FourierYaw.a", self.a, YAW_COEFFICIENT_MAX)
+        _coefficients("FourierYaw.b", self.b, YAW_COEFFICIENT_MAX)
 
     @property
     def time_scale(self) -> float:
