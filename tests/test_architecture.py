@@ -3,7 +3,7 @@ layers or stays in its own, and the module import graph has no cycle.
 
 Layers, bottom to top (issue 9; docs: the layout in PROTOCOL/README):
 trajectories -> physics -> checking -> optimisation -> shows -> front (problem files, CLI, demo,
-plots). ``errors`` and ``_validate`` are the base every layer may use. A module of a new package
+plots). ``errors``, ``_validate`` and ``limits`` are the base every layer may use. A module of a new package
 must be given a layer in :data:`LAYERS` before it is merged.
 """
 
@@ -21,6 +21,7 @@ PACKAGE = "quadopt"
 LAYERS = {
     "quadopt.errors": 0,
     "quadopt._validate": 0,
+    "quadopt.limits": 0,  # resource limits, read by the checker and the optimisers
     "quadopt.trajectories": 1,
     "quadopt.physics": 2,
     "quadopt.checking": 3,
