@@ -417,20 +417,38 @@ def cmd_show(args: argparse.Namespace) -> int:
     flown = None
     if args.csv or args.output:
         export = _module("shows.export")
+        too_long = None
+        if args.output:  # decided before anything is written: no partial output on a refusal
+            uploads = _module("shows.uploads")
+            too_long = uploads.too_long(export.fit_crazyflie(report.choreography,
+                                                             tolerance=args.tolerance))
+            if too_long and not args.split:
+                raise _Fail(too_long)
         if args.csv:
             p = export.write_samples_csv(report.choreography, problem.vehicle, args.csv)
             _note(args, f"wrote {p} (samples of the nominal inputs)")
-        if args.output:
-            flown = export.export_crazyflie(report.choreography, args.output, problem.vehicle)
+        if args.output and too_long:
+            flown = uploads.export_uploads(report.choreography, args.output, problem.vehicle,
+                                           tolerance=args.tolerance)
+        elif args.output:
+            flown = export.export_crazyflie(report.choreography, args.output, problem.vehicle,
+                                            tolerance=args.tolerance)
+    first = report.choreography.items()[0]
+    start = first.trajectory.derivatives(first.t0, 0)[0, 0]
+    start_yaw = float(first.yaw.derivatives(first.t0, 0)[0, 0])
     if args.json:
         doc = {"command": "show", "file": problem.path, "title": problem.name,
-               "report": report.as_dict()}
+               "report": report.as_dict(),
+               "start": {"position": start.tolist(), "yaw": start_yaw, "time": first.t0}}
         if flown is not None:
             doc["export"] = flown.as_dict()
         _print_json(doc)
     else:
         print(_header(problem))
         print(str(report))
+        # Crazyswarm2's startTrajectory is relative by default: say where the drone must stand
+        print(f"  start: x {start[0]:+.3f}  y {start[1]:+.3f}  z {start[2]:+.3f} m, yaw "
+              f"{start_yaw:+.4f} rad, hovering (take off there first, or add [fleet] takeoff_beats)")
         if flown is not None:
             # what the vehicle would fly: pieces, uploads, fit error, and its own verdict
             print(str(flown))
@@ -457,7 +475,7 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
             executor.shutdown()
     manifest = None
     if args.output:
-        manifest = fleet.export_fleet(report, args.output)
+        manifest = fleet.export_fleet(report, args.output, split=args.split, tolerance=args.tolerance)
     if args.json:
         doc = {"command": "show", "file": problem.path, "title": problem.name,
                "fleet": report.as_dict()}
@@ -472,6 +490,8 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
             for d in manifest["drones"]:
                 print(f"  {d['file']}: {d['n_pieces']} pieces, {d['uploads']} upload(s), as flown "
                       f"{'feasible' if d['flown_feasible'] else 'INFEASIBLE'}")
+                for step in d.get("how_to_fly", []):
+                    print(f"    {step}")
     flown_ok = manifest is None or all(d["flown_feasible"] for d in manifest["drones"])
     return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
 
@@ -652,6 +672,11 @@ def build_parser() -> argparse.ArgumentParser:
                                                           "polynomials (CSV), fitted and re-checked; "
                                                           "for a fleet ([[drones]]) a folder: one "
                                                           "file per drone and manifest.json")
+    p.add_argument("--tolerance", type=float, default=1e-3, metavar="M",
+                   help="largest position error of the Crazyflie fit, m (default 0.001)")
+    p.add_argument("--split", action="store_true",
+                   help="a show longer than one upload (31 pieces): write it as parts of 15 pieces "
+                        "with a plan (start times, upload order); without it such a show is refused")
     p.add_argument("--workers", type=int, default=0, metavar="N",
                    help="check a fleet's drones on N local processes (default: here, serially)")
 

@@ -90,6 +90,12 @@ class Drone:
         over this many beats (0: start and end hovering, as a plain show does).
     ground : float, m
         Height of the floor it stands on (z of the take-off and landing points).
+
+    Notes
+    -----
+    The take-off matches the show's first state through snap; straight into a moving segment
+    (no ``lead_in_beats``) that can swing the path far sideways over a long take-off, which the
+    separation check then sees. A lead-in (rest at the first point) makes the take-off a rise.
     """
 
     name: str
@@ -324,10 +330,15 @@ def merge_reports(reports: Sequence[FeasibilityReport], t0: float, t_end: float,
                              t_end=float(t_end), vehicle=vehicle)
 
 
-def _check_item(task: tuple[Any, Vehicle, Any]) -> FeasibilityReport:
-    """One item on a worker (a module-level function, so that process pools can pickle it)."""
-    trajectory, vehicle, yaw = task
-    return check(trajectory, vehicle, yaw)
+#: Items are sent to an executor in at most this many batches: one item is ~10 ms of checking, so
+#: one task per item would spend a fair share on pickling and scheduling (measured in
+#: benchmarks/bench_fleet.py), while a few hundred batches still keep any cluster busy.
+MAX_BATCHES = 256
+
+
+def _check_items(vehicle: Vehicle, batch: list[tuple[Any, Any]]) -> list[FeasibilityReport]:
+    """Items on a worker (a module-level function, so that process pools can pickle it)."""
+    return [check(trajectory, vehicle, yaw) for trajectory, yaw in batch]
 
 
 def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None = None,
@@ -355,12 +366,14 @@ def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise InvalidInput("run_fleet.executor", executor, "a concurrent.futures.Executor or None")
     items = [d.items() for d in fleet.drones]
-    tasks = [(it.trajectory, vehicle, it.yaw) for its in items for it in its]
+    tasks = [(it.trajectory, it.yaw) for its in items for it in its]
     if executor is None:
-        verdicts = [_check_item(t) for t in tasks]
+        verdicts = _check_items(vehicle, tasks)
     else:
-        futures = [executor.submit(_check_item, t) for t in tasks]
-        verdicts = [f.result() for f in futures]
+        size = max(1, -(-len(tasks) // MAX_BATCHES))
+        futures = [executor.submit(_check_items, vehicle, tasks[k:k + size])
+                   for k in range(0, len(tasks), size)]
+        verdicts = [v for f in futures for v in f.result()]
     reports, k = [], 0
     for d, its in zip(fleet.drones, items):
         rep = tuple(ItemReport(it, v) for it, v in zip(its, verdicts[k:k + len(its)]))
@@ -373,42 +386,71 @@ def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None
 
 
 # -- the export -------------------------------------------------------------------------------------
-def export_fleet(report: FleetReport, directory: str | Path, **fit: Any) -> dict[str, Any]:
-    """One Crazyflie file per drone, fitted, read back and checked, and a ``manifest.json``.
+def export_fleet(report: FleetReport, directory: str | Path, *, split: bool = False,
+                 **fit: Any) -> dict[str, Any]:
+    """One Crazyflie file per drone (or its uploads), fitted, read back and checked, and a
+    ``manifest.json``.
 
     Parameters
     ----------
     report : FleetReport
         From :func:`run_fleet`.
     directory : str or Path
-        Created if missing; holds ``<drone>.csv`` and ``manifest.json``.
+        Created if missing; holds ``<drone>.csv`` (or ``<drone>.part<k>.csv`` and
+        ``<drone>.uploads.json``) and ``manifest.json``.
+    split : bool
+        A drone's show longer than one upload is split into parts
+        (:func:`~quadopt.shows.uploads.export_uploads`); without it such a fleet is refused
+        before anything is written.
     **fit
-        ``tolerance``, ``yaw_tolerance`` for :func:`~quadopt.shows.export.export_crazyflie`.
+        ``tolerance``, ``yaw_tolerance`` for the fit.
 
     Returns
     -------
     dict
-        The manifest: per drone its file, start position and heading, start time, pieces, uploads,
-        fit errors and the verdict on the flown polynomials.
-    """
-    from quadopt.shows.export import CRAZYFLIE_MAX_PIECES, export_crazyflie
+        The manifest: per drone its file(s), start position and heading, start time, pieces,
+        uploads, fit errors and the verdict on the flown polynomials.
 
+    Raises
+    ------
+    InvalidInput
+        A drone's show needs more than one upload and ``split`` is False.
+    """
+    from quadopt.shows.export import CRAZYFLIE_MAX_PIECES, export_crazyflie, fit_crazyflie
+    from quadopt.shows.uploads import export_uploads, too_long
+
+    long = {}
+    for d in report.fleet.drones:
+        why = too_long(fit_crazyflie(d.trajectory(), d.yaw_trajectory(), **fit))
+        if why and not split:
+            raise InvalidInput(f"drone {d.name!r}", "export", why)
+        long[d.name] = bool(why)
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     entries = []
     for d, start in zip(report.fleet.drones, report.starts):
-        exp = export_crazyflie(d.trajectory(), out / f"{d.name}.csv", report.vehicle,
-                               yaw=d.yaw_trajectory(), **fit)
-        entries.append({"name": d.name, "file": f"{d.name}.csv", "start_position": list(start.position),
-                        "start_yaw": start.yaw, "start_time": start.time, "on_floor": start.on_floor,
-                        "n_pieces": exp.n_pieces, "uploads": exp.uploads,
-                        "max_error": exp.max_error, "max_yaw_error": exp.max_yaw_error,
-                        "flown_feasible": exp.feasible})
+        entry = {"name": d.name, "start_position": list(start.position), "start_yaw": start.yaw,
+                 "start_time": start.time, "on_floor": start.on_floor}
+        if long[d.name]:
+            plan = export_uploads(d.trajectory(), out / f"{d.name}.csv", report.vehicle,
+                                  yaw=d.yaw_trajectory(), **fit)
+            entry.update(file=plan.plan_path.name, parts=[p.path.name for p in plan.parts],
+                         n_pieces=plan.n_pieces, uploads=len(plan.parts),
+                         max_error=plan.max_error, max_yaw_error=plan.max_yaw_error,
+                         flown_feasible=plan.feasible, how_to_fly=plan.how_to_fly())
+        else:
+            exp = export_crazyflie(d.trajectory(), out / f"{d.name}.csv", report.vehicle,
+                                   yaw=d.yaw_trajectory(), **fit)
+            entry.update(file=f"{d.name}.csv", n_pieces=exp.n_pieces, uploads=exp.uploads,
+                         max_error=exp.max_error, max_yaw_error=exp.max_yaw_error,
+                         flown_feasible=exp.feasible)
+        entries.append(entry)
     manifest = {
         "fleet": report.fleet.name, "vehicle": report.vehicle.name, "feasible": report.feasible,
         "separation": report.separation.as_dict(), "max_pieces_per_upload": CRAZYFLIE_MAX_PIECES,
-        "how_to_fly": ("place each drone at start_position facing start_yaw; upload its file; at "
-                       "start_time start_trajectory(relative=False) on every drone together"),
+        "how_to_fly": ("place each drone at start_position facing start_yaw; upload its file (or "
+                       "its first two parts); at start_time start_trajectory(relative=False) on "
+                       "every drone together (a split drone follows its own how_to_fly)"),
         "drones": entries,
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
