@@ -53,7 +53,8 @@ KNOWN_CYCLES: dict[frozenset[str], str] = {
     # one strongly connected component: the upward import above closes it; the fleet tables'
     # parser (front) reads [drones.show] with shows' load_show and so joins it; it goes with that
     frozenset({"quadopt._problem_fleet", "quadopt.problem", "quadopt.shows._choreography",
-               "quadopt.shows.export", "quadopt.shows.fleet"}): "as the upward import above",
+               "quadopt.shows.export", "quadopt.shows.fleet", "quadopt.shows.uploads"}):
+        "as the upward import above",
 }
 
 
