@@ -34,6 +34,7 @@ LAYERS = {
     "quadopt._console": 6,
     "quadopt.demo": 6,
     "quadopt.cli": 6,
+    "quadopt._outputs": 6,
     "quadopt.__main__": 6,
     "quadopt": 6,  # the package itself: its lazy __getattr__ exposes every layer
 }

@@ -10,6 +10,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Callable
@@ -19,7 +20,7 @@ import numpy as np
 from quadopt._console import call_with_progress as _call_with_progress
 from quadopt._console import format_changes
 from quadopt._console import progress_bar as _progress
-from quadopt.errors import QuadoptError, SolverFailed
+from quadopt.errors import InvalidInput, QuadoptError, SolverFailed
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_ERROR = 0, 1, 2
 
@@ -177,15 +178,14 @@ def cmd_check(args: argparse.Namespace) -> int:
         ni = nominal_inputs(problem.primitive, problem.vehicle, t, problem.yaw)
         pos = problem.primitive.derivatives(t, 0)[0]
         rows = np.column_stack([t, pos, ni.thrust, ni.motor_forces])
-        p = _write_csv(args.csv, ["t_s", "x_m", "y_m", "z_m", "thrust_m_s2", "f1_m_s2", "f2_m_s2",
-                                  "f3_m_s2", "f4_m_s2"], rows)
-        _note(args, f"wrote {p}")
+        args.out.write(args.csv, lambda p: _write_csv(p, ["t_s", "x_m", "y_m", "z_m", "thrust_m_s2",
+                                                           "f1_m_s2", "f2_m_s2", "f3_m_s2", "f4_m_s2"],
+                                                      rows))
     if args.output:
         from quadopt.plot import plot_check
 
-        p = _save(plot_check(problem.primitive, problem.vehicle, problem.yaw, report,
-                             title=problem.name), args.output)
-        _note(args, f"wrote {p}")
+        fig = plot_check(problem.primitive, problem.vehicle, problem.yaw, report, title=problem.name)
+        args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK if report.feasible else EXIT_INFEASIBLE
 
 
@@ -222,14 +222,13 @@ def cmd_boundary(args: argparse.Namespace) -> int:
         print("largest feasible amplitude of the shape at each frequency:")
         print(format_boundary_table(b))
     if args.csv:
-        p = _write_csv(args.csv, ["omega_rad_s", "thrust_limit_m", "motor_limit_m"],
-                       zip(b.omegas, b.thrust_limit, b.motor_limit))
-        _note(args, f"wrote {p}")
+        args.out.write(args.csv, lambda p: _write_csv(p, ["omega_rad_s", "thrust_limit_m", "motor_limit_m"],
+                                                      zip(b.omegas, b.thrust_limit, b.motor_limit)))
     if args.output:
         from quadopt.plot import plot_boundary
 
-        p = _save(plot_boundary(b, title=problem.name).figure, args.output)
-        _note(args, f"wrote {p}")
+        fig = plot_boundary(b, title=problem.name).figure
+        args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
 
 
@@ -283,11 +282,10 @@ def cmd_map(args: argparse.Namespace) -> int:
     if args.csv:
         rows = ((a, w, int(fmap[i, j])) for i, a in enumerate(opts.amplitudes)
                 for j, w in enumerate(opts.omegas))
-        p = _write_csv(args.csv, ["amplitude_m", "omega_rad_s", "class"], rows)
-        _note(args, f"wrote {p}")
+        args.out.write(args.csv, lambda p: _write_csv(p, ["amplitude_m", "omega_rad_s", "class"], rows))
     if args.output:
-        p = _save(_map_figure(problem, fmap, b), args.output)
-        _note(args, f"wrote {p}")
+        fig = _map_figure(problem, fmap, b)
+        args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
 
 
@@ -341,17 +339,13 @@ def cmd_repair(args: argparse.Namespace) -> int:
                      f"{'FEASIBLE' if result.feasible else 'INFEASIBLE'} "
                      f"(margin {result.report.margin:+.4g} m/s^2).\nCheck it again with "
                      f"`quadopt check {out.name}`."))
-        if out.parent and not out.parent.exists():
-            out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
-        _note(args, f"wrote {out}")
+        args.out.write(out, lambda p: p.write_text(text, encoding="utf-8"))
     if args.figure:
         from quadopt.plot import plot_repair
 
-        p = _save(plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
-                              title=problem.name, intent_report=intent_report,
-                              repaired_report=result.report), args.figure)
-        _note(args, f"wrote {p}")
+        fig = plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
+                          title=problem.name, intent_report=intent_report, repaired_report=result.report)
+        args.out.write(args.figure, lambda p: _save(fig, p))
     if result.feasible:
         return EXIT_OK
     if result.status == "impossible":
@@ -372,10 +366,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from quadopt.problem import load_problem
 
     problem = load_problem(args.file)
-    out = args.output or f"{Path(args.file).stem}.png"
     fig = make_figure(problem, show_progress=_show_progress(args))
-    p = _save(fig, out)
-    print(f"wrote {p}")
+    args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
 
 
@@ -425,8 +417,9 @@ def cmd_show(args: argparse.Namespace) -> int:
             if too_long and not args.split:
                 raise _Fail(too_long)
         if args.csv:
-            p = export.write_samples_csv(report.choreography, problem.vehicle, args.csv)
-            _note(args, f"wrote {p} (samples of the nominal inputs)")
+            args.out.write(args.csv, lambda p: export.write_samples_csv(report.choreography,
+                                                                        problem.vehicle, p),
+                           "(samples of the nominal inputs)")
         if args.output and too_long:
             flown = uploads.export_uploads(report.choreography, args.output, problem.vehicle,
                                            tolerance=args.tolerance)
@@ -496,6 +489,20 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
 
 
+def _tempo_in_range(library: Any, bpm: float, beats_per_period: float) -> None:
+    """The tempo's omega must be one a primitive can have (quadopt.trajectories.fourier.OMEGA_RANGE)."""
+    from quadopt.trajectories.fourier import OMEGA_RANGE
+
+    if not (math.isfinite(beats_per_period) and beats_per_period > 0):
+        raise _Fail(f"--beats-per-period {beats_per_period:g}: expected a number of beats > 0")
+    omega = library.tempo_omega(bpm, beats_per_period)
+    if not OMEGA_RANGE[0] <= omega <= OMEGA_RANGE[1]:
+        lo, hi = (w * 60.0 * beats_per_period / (2.0 * math.pi) for w in OMEGA_RANGE)
+        raise _Fail(f"tempo {bpm:g} bpm: expected {lo:.3g} to {hi:.3g} bpm at {beats_per_period:g} beats "
+                    f"per period (omega {omega:.3g} rad/s is outside [{OMEGA_RANGE[0]:g}, "
+                    f"{OMEGA_RANGE[1]:g}] rad/s)")
+
+
 def _tempo_or_song(text: str) -> float | None:
     """The tempo if ``text`` is a number of beats per minute, None if it names a song."""
     try:
@@ -528,6 +535,7 @@ def cmd_tempo(args: argparse.Namespace) -> int:
     bpm = _tempo_or_song(args.tempo)
     if bpm is None:
         return _tempo_of_song(args, library, vehicle)
+    _tempo_in_range(library, bpm, args.beats_per_period)
     answers = library.what_at_tempo(vehicle, bpm, args.beats_per_period)
     if args.json:
         _print_json({"command": "tempo", "bpm": bpm, "beats_per_period": args.beats_per_period,
@@ -569,8 +577,8 @@ def cmd_beats(args: argparse.Namespace) -> int:
     if args.output:
         from quadopt.plot.music import plot_song
 
-        p = _save(plot_song(song, title=Path(song.path).name), args.output)
-        _note(args, f"wrote {p}")
+        fig = plot_song(song, title=Path(song.path).name)
+        args.out.write(args.output, lambda p: _save(fig, p))
     if args.json:
         _print_json({"command": "beats", **song.as_dict()})
         return EXIT_OK
@@ -713,17 +721,48 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     except SystemExit as e:  # argparse has printed the usage and its one-line reason
         return int(e.code) if isinstance(e.code, int) else EXIT_ERROR
+    from quadopt._outputs import Outputs
+
+    with Outputs([getattr(args, a, None) for a in ("file", "song")],
+                 note=lambda text: _note(args, text)) as out:
+        code = _run(args, out)
+        if code != EXIT_ERROR:  # a command that fails leaves no file behind
+            out.commit()
+        return code
+
+
+#: The output options of each command: (attribute, option, kind of file); validated before any work.
+_OUTPUT_OPTIONS = {
+    "check": (("csv", "--csv", "csv"), ("output", "-o", "figure")),
+    "boundary": (("csv", "--csv", "csv"), ("output", "-o", "figure")),
+    "map": (("csv", "--csv", "csv"), ("output", "-o", "figure")),
+    "repair": (("output", "-o", "toml"), ("figure", "--figure", "figure")),
+    "plot": (("output", "-o", "figure"),),
+    "show": (("csv", "--csv", "csv"),),  # -o is a Crazyflie file or, for a fleet, a folder
+    "beats": (("output", "-o", "figure"),),
+}
+
+
+def _run(args: argparse.Namespace, out: Any) -> int:
+    """Validate the output paths, run the command, and turn every failure into one line on stderr."""
     try:
+        if args.command == "plot" and args.output is None:
+            args.output = f"{Path(args.file).stem}.png"
+        for attr, option, kind in _OUTPUT_OPTIONS.get(args.command, ()):
+            setattr(args, attr, out.path(option, getattr(args, attr, None), kind))
+        args.out = out
         return args.func(args)
     except _Fail as e:
         print(f"quadopt: error: {e}", file=sys.stderr)
     except SolverFailed as e:
         print(f"quadopt: solver failed: {_one_line(e)}", file=sys.stderr)
     except QuadoptError as e:
-        print(f"quadopt: error: {_one_line(e)}", file=sys.stderr)
+        # a library error met while running a file names the file too (a file error already does)
+        where = getattr(args, "file", None)
+        named = where and isinstance(e, InvalidInput) and not str(e).startswith(where)
+        prefix = f"{where}: " if named else ""
+        print(f"quadopt: error: {prefix}{_one_line(e)}", file=sys.stderr)
     except BrokenPipeError:  # `quadopt ... | head`: the reader has gone, nothing to report
-        import os
-
         try:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         except (OSError, ValueError):  # stdout is not a real file (captured in tests)
@@ -731,6 +770,15 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     except OSError as e:
         print(f"quadopt: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
+    except (RecursionError, MemoryError) as e:
+        print(f"quadopt: error: {getattr(args, 'file', '') or args.command}: the input is too large or "
+              f"too deeply nested ({type(e).__name__})", file=sys.stderr)
+    except Exception as e:  # a bug: still one line and exit 2, with the traceback on request
+        if os.environ.get("QUADOPT_DEBUG"):
+            raise
+        print(f"quadopt: internal error in `quadopt {args.command}` on {getattr(args, 'file', '') or '-'}"
+              f": {type(e).__name__}: {_one_line(e)[:300]} (please report it; QUADOPT_DEBUG=1 shows the "
+              f"traceback)", file=sys.stderr)
     return EXIT_ERROR
 
 

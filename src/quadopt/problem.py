@@ -25,8 +25,10 @@ import numpy as np
 
 from quadopt.checking._feasibility import BASE_SAMPLES_PER_FEATURE
 from quadopt.errors import InvalidInput, ProblemFileError
-from quadopt.physics.vehicle import PRESETS, Vehicle
+from quadopt.physics.vehicle import PRESETS, G, Vehicle
 from quadopt.trajectories.fourier import (
+    COEFFICIENT_MAX,
+    OMEGA_RANGE,
     ConstantYaw,
     FourierPrimitive,
     FourierYaw,
@@ -341,10 +343,11 @@ def parse_yaw(value: Any, source: str, key: str = "yaw") -> float | FourierYaw:
     return _number(value, source, key, unit="rad")
 
 
-def parse_grid(value: Any, source: str, key: str, *, positive: bool = False) -> np.ndarray:
+def parse_grid(value: Any, source: str, key: str, *, positive: bool = False,
+               within: tuple[float, float] | None = None, unit: str = "") -> np.ndarray:
     """A sweep: ``{start, stop, num}`` (evenly spaced, both ends included) or a list of numbers.
 
-    Values must be increasing and >= 0 (> 0 with ``positive``).
+    Values must be increasing and >= 0 (> 0 with ``positive``), and in ``within`` when given.
     """
     if isinstance(value, list):
         grid = _vector(value, source, key, None)
@@ -365,6 +368,10 @@ def parse_grid(value: Any, source: str, key: str, *, positive: bool = False) -> 
     if not np.all(lo_ok):
         raise ProblemFileError(source, key, f"expected values {'> 0' if positive else '>= 0'}, "
                                f"got {grid.min():g}")
+    if within is not None and not (within[0] <= grid.min() and grid.max() <= within[1]):
+        bad = grid.max() if grid.max() > within[1] else grid.min()
+        raise ProblemFileError(source, key, f"expected values in [{within[0]:g}, {within[1]:g}] {unit}, "
+                               f"got {bad:g}")
     if np.any(np.diff(grid) <= 0):
         raise ProblemFileError(source, key, "expected strictly increasing values")
     return grid
@@ -521,10 +528,13 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
     if task == "check" and opt is not None:
         options = CheckOptions(opt.integer("samples_per_feature", BASE_SAMPLES_PER_FEATURE, minimum=4))
     elif task == "boundary" and opt is not None:
-        options = BoundaryOptions(parse_grid(opt.raw("omegas"), source, "boundary.omegas", positive=True))
+        options = BoundaryOptions(parse_grid(opt.raw("omegas"), source, "boundary.omegas", positive=True,
+                                             within=OMEGA_RANGE, unit="rad/s"))
     elif task == "map" and opt is not None:
-        amplitudes = parse_grid(opt.raw("amplitudes"), source, "map.amplitudes")
-        omegas = parse_grid(opt.raw("omegas"), source, "map.omegas", positive=True)
+        amplitudes = parse_grid(opt.raw("amplitudes"), source, "map.amplitudes",
+                                within=(0.0, COEFFICIENT_MAX), unit="m")
+        omegas = parse_grid(opt.raw("omegas"), source, "map.omegas", positive=True, within=OMEGA_RANGE,
+                            unit="rad/s")
         boundary = opt.raw("boundary", True)
         if not isinstance(boundary, bool):
             raise opt.error("boundary", f"expected true or false, got {_describe(boundary)}")
@@ -542,6 +552,12 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
                 raise opt.error(f"fixed[{i}]", f"{f!r}: expected one of "
                                                + ", ".join(repr(x) for x in REPAIR_FIXABLE))
         margin = opt.number("margin", 0.0, nonnegative=True, unit="m/s^2")
+        try:  # the shrunk vehicle must still hover (Vehicle checks 4 f_min < g < 4 f_max)
+            vehicle.shrunk(margin)
+        except InvalidInput as e:
+            hi = min(G / 4 - vehicle.f_min, vehicle.f_max - G / 4)
+            raise opt.error("margin", f"expected a margin < {hi:.4g} m/s^2 so that {vehicle.name} can "
+                                      f"still hover within the shrunk rotor limits, got {margin:g}") from e
         weights = None
         if opt.has("weights"):
             w = opt.sub("weights")
