@@ -9,9 +9,12 @@ import pytest
 
 import quadopt as q
 from quadopt.errors import InvalidInput
-from quadopt.optimisation._context import RTOL_CERTIFY, _Problem
+from quadopt.optimisation._context import _Problem
 from quadopt.optimisation._continuation import _Scaled
 from quadopt.optimisation._screen import screen
+
+#: The relative accuracy of every certified amplitude (the default of BoundarySettings).
+RTOL_CERTIFY = q.BoundarySettings().rtol_certify
 
 #: The issue's tolerance for boundary points against a brute-force bisection with the checker.
 RTOL_BOUNDARY = 1e-4

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from quadopt import FourierPrimitive, FourierYaw, InvalidInput, Vehicle, check, figure1, side_to_side
-from quadopt.optimisation import max_amplitude
+from quadopt.optimisation import RepairSettings, max_amplitude
 from quadopt.optimisation._repair import (
     OMEGA_BOUNDS,
     RepairResult,
@@ -24,7 +24,7 @@ from quadopt.optimisation._repair import (
 )
 from quadopt.trajectories.fourier import fourier_basis
 
-#: max_amplitude certifies its answer to a relative 1e-6 (RTOL_CERTIFY, optimisation/_context.py); the
+#: max_amplitude certifies its answer to a relative 1e-6 (BoundarySettings.rtol_certify); the
 #: repair's scale search is certified to 1e-10. They must agree to the looser of the two.
 RTOL_SCALE = 2e-6
 #: "Never farther than the best pure scaling": the scaling distance is known to RTOL_SCALE.
@@ -304,11 +304,8 @@ RTOL_ACTIVE_SET = 5e-3
 def test_active_set_reaches_the_distance_of_all_samples(intent, monkeypatch):
     """Dropping the rows of samples far from every limit changes the sampled problem only where it
     cannot bind: the certified distance is no worse than with the full sample set."""
-    import quadopt.optimisation._refinement as rp
-
     r = repair(intent, FMA)
-    monkeypatch.setattr(rp, "ACTIVE_FRACTION", math.inf)  # every sample active (slack < inf)
-    full = repair(intent, FMA)
+    full = repair(intent, FMA, settings=RepairSettings(active_fraction=math.inf))  # every sample active
     assert_certified(r, FMA)
     assert_certified(full, FMA)
     assert r.distance <= full.distance * (1 + RTOL_ACTIVE_SET)
@@ -318,18 +315,20 @@ def test_active_set_marks_only_samples_near_a_limit():
     """Hover is far from both rotor limits (f = g/4 each, eq. 12); the side-to-side peak of
     eq. (22) at A omega^2 = sqrt((4 f_max)^2 - g^2) puts the collective thrust on 4 f_max at phases
     0 and pi, so those two samples, and no sample a quarter period away, are near a limit."""
-    from quadopt.optimisation._refinement import ACTIVE_FRACTION, _grow_active
+    from quadopt.optimisation._refinement import _grow_active
     from quadopt.physics.vehicle import G
 
-    assert min(FMA.f_max - G / 4, G / 4 - FMA.f_min) > ACTIVE_FRACTION * (FMA.f_max - FMA.f_min)
+    fraction = RepairSettings().active_fraction
+
+    assert min(FMA.f_max - G / 4, G / 4 - FMA.f_min) > fraction * (FMA.f_max - FMA.f_min)
     omega = 6.0
     phases = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
     hover = FourierPrimitive(omega, [0.0, 0.0, 1.0], [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
     active = np.zeros(phases.size, dtype=bool)
-    assert not _grow_active(hover, FMA, 0.0, phases, active)
+    assert not _grow_active(hover, FMA, 0.0, phases, active, fraction)
     assert not active.any()
     amp = math.sqrt((4 * FMA.f_max) ** 2 - G**2) / omega**2
     peak = side_to_side(amp, omega)
-    assert _grow_active(peak, FMA, 0.0, phases, active)
+    assert _grow_active(peak, FMA, 0.0, phases, active, fraction)
     assert active[0] and active[12]
     assert not active[6] and not active[18]

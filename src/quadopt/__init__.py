@@ -35,6 +35,8 @@ _LAZY = {
     "max_amplitude": "optimisation", "trace_boundary": "optimisation", "feasibility_map": "optimisation",
     "Boundary": "optimisation", "thrust_limit_convex": "optimisation",
     "repair": "optimisation", "RepairResult": "optimisation", "thrust_projection": "optimisation",
+    "RepairStatus": "optimisation", "RepairSettings": "optimisation", "BoundarySettings": "optimisation",
+    "Limit": "optimisation",
     "Choreography": "shows", "Segment": "shows", "PolynomialPiece": "shows",
     "PiecewiseTrajectory": "shows", "run_show": "shows", "load_show": "shows",
     "ShowReport": "shows",

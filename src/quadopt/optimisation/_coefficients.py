@@ -8,14 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from quadopt.optimisation._settings import DEFAULT_REPAIR, RepairSettings
 from quadopt.trajectories.fourier import FourierPrimitive
-
-#: Base samples per period of the highest harmonic (and at least MIN_SAMPLES per period).
-#: With a constant yaw the limits depend on the phase only, so the optimiser may slide the whole
-#: pattern to put its peaks between samples: refinement therefore does two things, adds the
-#: checker's worst times and backs every sampled bound off by the violation the checker found.
-SAMPLES_PER_HARMONIC = 12
-MIN_SAMPLES = 24
 
 
 def parseval_distance(p: FourierPrimitive, q: FourierPrimitive) -> float:
@@ -33,10 +27,11 @@ def _with_coefficients(intent: FourierPrimitive, coef: np.ndarray,
     return p if omega is None or omega == intent.omega else p.with_omega(omega)
 
 
-def _base_phases(intent: FourierPrimitive, yaw: Any, omega_free: bool) -> np.ndarray:
+def _base_phases(intent: FourierPrimitive, yaw: Any, omega_free: bool,
+                 settings: RepairSettings = DEFAULT_REPAIR) -> np.ndarray:
     """Sample phases omega t: one period for a constant yaw (the limits depend on the phase
     only), the checked interval for a varying yaw (they depend on the time too)."""
-    n = max(MIN_SAMPLES, SAMPLES_PER_HARMONIC * intent.n_harmonics)
+    n = max(settings.min_samples, settings.samples_per_harmonic * intent.n_harmonics)
     if hasattr(yaw, "value") or omega_free:
         return np.linspace(0.0, 2 * np.pi, n, endpoint=False)
     periods = max(1, math.ceil(intent.duration / intent.period - 1e-9))

@@ -17,45 +17,21 @@ from quadopt.checking._feasibility import margin_signals as _margin_signals
 from quadopt.errors import InvalidInput
 from quadopt.optimisation._amplitude import _Bracket, _first_below, _first_boundary, _hover_ok, _Unbounded
 from quadopt.optimisation._context import (
-    NLP_EXTRA_SAMPLES,
-    NLP_SAMPLES_PER_FEATURE,
-    RTOL_CERTIFY,
+    _in_limit,
     _margin,
     _ok,
     _Problem,
     _scales_with_omega,
     _whole_periods,
 )
-from quadopt.optimisation._inputs import _sweep_inputs
+from quadopt.optimisation._inputs import Limit, _sweep_inputs
+from quadopt.optimisation._settings import BoundarySettings, boundary_settings
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = ["Boundary", "trace_boundary"]
 
-#: Corrector of the continuation in omega: Newton steps at most, on the amplitude and on the
-#: tracked times of the bounds' minima together (2-4 from the predictor on Figs. 4-6).
-TRACK_ITERATIONS = 12
-#: The corrector has converged when its amplitude step is below this fraction of A: far below
-#: RTOL_CERTIFY, so that A (1 -/+ 0.45 RTOL_CERTIFY) brackets the root of the tracked margins.
-TRACK_RTOL = 1e-11
-#: Relative step in A of the finite-difference slope of the tracked margins: the margins' second
-#: derivative in A is of order |m| / A^2, so the slope is off by ~1e-7 relative (roundoff ~1e-9),
-#: which only slows Newton's last step, never its answer.
-SLOPE_STEP = 1e-7
-#: Rounds of "correct, certify, add the checker's worst times" before the NLP takes over.
-TRACK_ROUNDS = 3
-#: Times tracked at most: the ten bounds' minima and the newest of those the checker added.
-TRACK_MAX_TIMES = 32
-#: Largest step of a tracked time per Newton step, in shortest time scales of the primitive: the
-#: spacing of the NLP's samples, within which the quadratic model of a margin in t is trusted.
-TRACK_MAX_STEP = 1.0 / NLP_SAMPLES_PER_FEATURE
-#: Two tracked times of one bound closer than this (fraction of the interval) are one minimum.
-TRACK_SAME = 1e-6
-#: Omegas whose certified answers the predictor extrapolates (quadratically in omega, on A W^2).
-PREDICTOR_POINTS = 3
 
-
-# -- boundaries over omega -----------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class Boundary:
     """Certified feasibility boundaries of "A times shape" over a range of tempi (Figs. 4-6).
@@ -68,11 +44,20 @@ class Boundary:
     motor_limit : (W,) array, m
         First amplitude at which a single-rotor limit, eq. (12), fails (the light gray edge);
         never above ``thrust_limit``.
+    checks : int
+        Checker calls spent on the curves (as scipy's ``OptimizeResult.nfev``).
+    solves : int
+        NLP solves (IPOPT) among them; the corrector gives most points without one.
+    iterations : int
+        IPOPT iterations plus Newton steps of the continuation's corrector (``nit``).
     """
 
     omegas: np.ndarray
     thrust_limit: np.ndarray
     motor_limit: np.ndarray
+    checks: int = 0
+    solves: int = 0
+    iterations: int = 0
 
     def __post_init__(self) -> None:
         for name in ("omegas", "thrust_limit", "motor_limit"):
@@ -84,7 +69,8 @@ class Boundary:
             object.__setattr__(self, name, arr)
 
     def as_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k).tolist() for k in ("omegas", "thrust_limit", "motor_limit")}
+        curves = {k: getattr(self, k).tolist() for k in ("omegas", "thrust_limit", "motor_limit")}
+        return curves | {"checks": self.checks, "solves": self.solves, "iterations": self.iterations}
 
 
 def _thrust_curve(pb: _Problem, shape: FourierPrimitive, omegas: np.ndarray) -> np.ndarray:
@@ -108,61 +94,65 @@ def _thrust_curve(pb: _Problem, shape: FourierPrimitive, omegas: np.ndarray) -> 
 
 def _continuation_seeds(br: _Bracket, prim: FourierPrimitive, frac_prev: np.ndarray | None,
                         w_prev: float | None, w: float, omegas: np.ndarray, order: np.ndarray,
-                        done: int) -> tuple[list[float], np.ndarray | None]:
-    """Sample times for the next omega: where each of the ten bounds was tightest here, and where
-    it will be, extrapolated linearly from the last two omegas (bounds matched by index)."""
+                        done: int, keep: int) -> tuple[list[float], np.ndarray | None]:
+    """Sample times for the next omega (``keep`` at most): where each bound was tightest here, and
+    where it will be, extrapolated linearly from the last two omegas (bounds matched by index)."""
     if br.report is None:
-        return list(br.times[-NLP_EXTRA_SAMPLES:]), None
+        return list(br.times[-keep:]), None
     frac = np.array([(b.time - prim.t0) / prim.duration for b in br.report.bounds])
     seeds = list(frac)
     if frac_prev is not None and w_prev is not None and done < omegas.size and w != w_prev:
         w_next = float(omegas[order[done]])
         step = (frac - frac_prev + 0.5) % 1.0 - 0.5  # shortest way round the period
         seeds += list((frac + step * (w_next - w) / (w - w_prev)) % 1.0)
-    return seeds[:NLP_EXTRA_SAMPLES], frac
+    return seeds[:keep], frac
 
 
 # -- continuation in omega: predictor, Newton corrector on the checker's margins, certification -------
-_ROWS = {"motors": np.arange(10), "thrust": np.arange(2)}  # rows of the checker's bounds per limit
+def _bound_rows(rep: FeasibilityReport, limit: Any) -> np.ndarray:
+    """Which of the checker's bounds belong to ``limit``, chosen by their names; an index is also
+    the row of that bound in :func:`quadopt.checking._feasibility.margin_signals`."""
+    return np.array([i for i, b in enumerate(rep.bounds) if _in_limit(b, limit)], dtype=int)
 
 
 @dataclasses.dataclass
 class _Tracked:
     """What the continuation carries from one omega to the next."""
 
-    rows: np.ndarray  # (J,) int: which of the checker's ten bounds each tracked time belongs to
+    rows: np.ndarray  # (J,) int: which of the checker's bounds each tracked time belongs to
     frac: np.ndarray  # (J,) float: the tracked times, as fractions of the interval
     history: list[tuple[float, float]]  # (omega, certified A) of the last omegas
 
-    def predict(self, w: float) -> float:
-        """A at ``w`` from A W^2 extrapolated over the last PREDICTOR_POINTS omegas."""
-        pts = self.history[-PREDICTOR_POINTS:]
+    def predict(self, w: float, points: int) -> float:
+        """A at ``w`` from A W^2 extrapolated over the last ``points`` omegas."""
+        pts = self.history[-points:]
         ws = np.array([p[0] for p in pts])
         us = np.array([p[1] * p[0] ** 2 for p in pts])
         u = float(np.polyval(np.polyfit(ws, us, len(pts) - 1), w)) if len(pts) > 1 else us[0]
         return u / w**2 if u > 0 else pts[-1][1] * (pts[-1][0] / w) ** 2
 
-    def add(self, base: int, rows: Sequence[int], frac: Sequence[float]) -> None:
-        """Track more times; the ``base`` first (one per bound) stay, the oldest others go."""
-        keep = TRACK_MAX_TIMES - base
+    def add(self, base: int, rows: Sequence[int], frac: Sequence[float], max_times: int) -> None:
+        """Track more times, ``max_times`` at most; the ``base`` first (one per bound) stay, the
+        oldest others go."""
+        keep = max_times - base
         self.rows = np.concatenate([self.rows[:base], np.concatenate(
             [self.rows[base:], np.asarray(rows, dtype=int)])[-keep:]])
         self.frac = np.concatenate([self.frac[:base], np.concatenate(
             [self.frac[base:], np.asarray(frac, dtype=float)])[-keep:]])
 
 
-def _tracked_from(rep: FeasibilityReport, prim: FourierPrimitive, limit: str,
+def _tracked_from(rep: FeasibilityReport, prim: FourierPrimitive, limit: Any, cfg: BoundarySettings,
                   extra: _Tracked | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The checker's minima of the limit's bounds first, then the extra tracked times (deduplicated
     against them), as (rows, fractions)."""
-    rows = _ROWS[limit]
+    rows = _bound_rows(rep, limit)
     frac = np.array([(rep.bounds[r].time - prim.t0) / prim.duration for r in rows])
     if extra is not None:  # the times the checker added, less those that joined a bound's minimum
         seen = list(zip(rows.tolist(), frac.tolist(), strict=True))
         for r, f in zip(extra.rows[rows.size:].tolist(), extra.frac[rows.size:].tolist(), strict=True):
-            if all(r != r2 or abs(f - f2) > TRACK_SAME for r2, f2 in seen):
+            if all(r != r2 or abs(f - f2) > cfg.track_same for r2, f2 in seen):
                 seen.append((r, f))
-        seen = seen[:TRACK_MAX_TIMES]
+        seen = seen[:cfg.track_max_times]
         rows = np.array([r for r, _ in seen], dtype=int)
         frac = np.array([f for _, f in seen])
     return rows, frac
@@ -207,15 +197,17 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
     The values are true values of the margins at real times, so the root is never below the
     first boundary of the tracked bounds; the checker then decides (see :func:`_track`).
     """
+    cfg = pb.settings
     t0, dur = prim.t0, prim.duration
     wrap = _whole_periods(prim)
-    max_dt = TRACK_MAX_STEP * prim.time_scale
+    max_dt = cfg.track_max_step * prim.time_scale
     t = t0 + dur * frac
     cols = np.arange(rows.size)
-    for _ in range(TRACK_ITERATIONS):
+    for _ in range(cfg.track_iterations):
+        pb.iterations += 1
         m, m1, m2 = (s[rows, cols] for s in _margin_signals(_Scaled(prim, amp), pb.vehicle, t, pb.yaw, 4))
-        m_up = _tracked_margins(pb, prim, amp * (1 + SLOPE_STEP), t, rows)
-        slope = (m_up - m) / (amp * SLOPE_STEP)
+        m_up = _tracked_margins(pb, prim, amp * (1 + cfg.slope_step), t, rows)
+        slope = (m_up - m) / (amp * cfg.slope_step)
         with np.errstate(divide="ignore", invalid="ignore"):
             dt = np.where(m2 > 0, -m1 / m2, 0.0)
         # a flat margin (the circle's constant thrust) has no minimum to step to
@@ -233,7 +225,7 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
         t = t + dt
         if wrap:
             t = t0 + np.mod(t - t0, dur)
-        if abs(a_new - amp) <= TRACK_RTOL * amp:
+        if abs(a_new - amp) <= cfg.track_rtol * amp:
             return a_new, (t - t0) / dur
         amp = a_new
     return None
@@ -242,21 +234,24 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
 def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bracket | None:
     """The certified first boundary at ``w`` by predictor and corrector, or None (the NLP decides).
 
-    The corrector's root A is certified by the checker: it must accept A (1 - 0.45 RTOL_CERTIFY)
-    and reject A (1 + 0.45 RTOL_CERTIFY). When it accepts neither, its worst times join the tracked
+    The corrector's root A is certified by the checker: it must accept A (1 - 0.45 rtol_certify)
+    and reject A (1 + 0.45 rtol_certify). When it accepts neither, its worst times join the tracked
     ones and the corrector runs again.
     """
-    amp = tr.predict(w)
-    for _ in range(TRACK_ROUNDS):
+    cfg = pb.settings
+    amp = tr.predict(w, cfg.predictor_points)
+    for _ in range(cfg.track_rounds):
         res = _correct(pb, prim, amp, tr.rows, tr.frac)
         if res is None:
             return None
         amp, tr.frac = res
-        lo, hi = amp * (1 - 0.45 * RTOL_CERTIFY), amp * (1 + 0.45 * RTOL_CERTIFY)
+        lo, hi = amp * (1 - 0.45 * cfg.rtol_certify), amp * (1 + 0.45 * cfg.rtol_certify)
         rep = pb.check(prim, lo)
         if not _ok(rep, pb.limit):
-            bad = [r for r in _ROWS[pb.limit] if rep.bounds[r].margin < 0]
-            tr.add(_ROWS[pb.limit].size, bad, [(rep.bounds[r].time - prim.t0) / prim.duration for r in bad])
+            rows = _bound_rows(rep, pb.limit)
+            bad = [r for r in rows if rep.bounds[r].margin < 0]
+            tr.add(rows.size, bad, [(rep.bounds[r].time - prim.t0) / prim.duration for r in bad],
+                   cfg.track_max_times)
             amp = lo
             continue
         # a negative margin at a real time is a certain violation: hi needs no search
@@ -266,12 +261,13 @@ def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bra
             if _ok(rep_hi, pb.limit):
                 return None  # the tracked margins missed the root
             m_hi = _margin(rep_hi, pb.limit)
-        return _Bracket(lo, hi, _margin(rep, pb.limit), m_hi, [], rep)
+        return _Bracket(lo, hi, _margin(rep, pb.limit), m_hi, rep)
     return None
 
 
 def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any, yaw: Any = 0.0,
-                   progress: Callable[[int, int], None] | None = None) -> Boundary:
+                   progress: Callable[[int, int], None] | None = None, *,
+                   settings: BoundarySettings | None = None) -> Boundary:
     """Thrust and single-rotor boundaries of "A times ``shape``" at each omega, by continuation.
 
     Parameters
@@ -282,17 +278,20 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     yaw : float or FourierYaw
     progress : callable, optional
         ``progress(done, total)`` after each omega.
+    settings : BoundarySettings, optional
+        Tuning knobs (defaults: ``BoundarySettings()``).
 
     Returns
     -------
     Boundary
+        With the effort spent (checker calls, NLP solves, iterations).
 
     Notes
     -----
     Predictor and corrector in omega: the predictor extrapolates A W^2 over the last omegas; the
     corrector is Newton's method on the checker's own margin functions at the tracked times of
     each bound's minimum (the times move to the minima with the exact time derivatives, A to the
-    first root). Each point is certified: the checker accepts A, and A (1 + RTOL_CERTIFY) has a
+    first root). Each point is certified: the checker accepts A, and A (1 + rtol_certify) has a
     negative margin at a real time (a certain violation; the checker is asked when the tracked
     times do not show one). When the checker finds a violation the tracked times missed, its
     time joins them; the NLP of :func:`max_amplitude` starts the curve and takes over wherever
@@ -301,9 +300,11 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     or spans whole periods.
     """
     omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
-    motors = _Problem(v, yaw, "motors")
+    cfg = boundary_settings(settings)
+    motors = _Problem(v, yaw, Limit.MOTORS, cfg)
     _hover_ok(motors, shape)
-    thrust = _thrust_curve(_Problem(v, yaw, "thrust"), shape, omegas)
+    thrust_pb = _Problem(v, yaw, Limit.THRUST, cfg)
+    thrust = _thrust_curve(thrust_pb, shape, omegas)
     order = np.argsort(omegas)
     motor = np.empty(omegas.size)
     guess: float | None = None
@@ -326,15 +327,18 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
                 g0 = None if guess is None else guess * (w_prev / w) ** 2
                 br = _first_boundary(motors, prim, g0, seeds, cap)
             motor[i] = min(br.lo, thrust[i])
-            seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done)
+            seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done,
+                                                   cfg.nlp_extra_samples)
             guess, w_prev = br.lo, w
             rep = br.report if br.report is not None else motors.check(prim, br.lo)
-            rows, frac = _tracked_from(rep, prim, motors.limit, tracked)
-            history = ([] if tracked is None else tracked.history)[-PREDICTOR_POINTS + 1:] + [(w, br.lo)]
+            rows, frac = _tracked_from(rep, prim, motors.limit, cfg, tracked)
+            history = ([] if tracked is None else tracked.history)[-cfg.predictor_points + 1:] + [(w, br.lo)]
             tracked = _Tracked(rows, frac, history)
         except _Unbounded:
             motor[i] = np.inf
         if progress is not None:
             progress(done, omegas.size)
-    return Boundary(omegas=omegas, thrust_limit=thrust, motor_limit=motor)
+    return Boundary(omegas=omegas, thrust_limit=thrust, motor_limit=motor,
+                    checks=motors.checks + thrust_pb.checks, solves=motors.solves + thrust_pb.solves,
+                    iterations=motors.iterations + thrust_pb.iterations)
 

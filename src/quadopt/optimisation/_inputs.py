@@ -3,6 +3,7 @@ field, the value and what was expected."""
 
 from __future__ import annotations
 
+import enum
 from typing import Any, Callable
 
 import numpy as np
@@ -12,7 +13,16 @@ from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
-_LIMITS = ("motors", "thrust")
+
+class Limit(enum.StrEnum):
+    """Which limits an amplitude search respects (a ``str``: ``Limit.MOTORS == "motors"``)."""
+
+    MOTORS = "motors"  #: the single-rotor limits, eq. (12) (they include the thrust)
+    THRUST = "thrust"  #: the collective-thrust test, eq. (18), alone
+    THRUST_MAX = "thrust_max"  #: its upper bound alone: the cone program's question (not public)
+
+
+_LIMITS = (Limit.MOTORS, Limit.THRUST)
 #: What :func:`quadopt.repair` can keep fixed.
 FIXABLE = ("omega", "a0", "shape")
 
@@ -41,10 +51,10 @@ def _vehicle(vehicle: Any) -> Vehicle:
     return vehicle
 
 
-def _limit(limit: Any) -> str:
-    if limit not in _LIMITS:
+def _limit(limit: Any) -> Limit:
+    if not isinstance(limit, str) or limit not in _LIMITS:
         raise InvalidInput("limit", limit, "'motors' (eq. 12, includes the thrust) or 'thrust' (eq. 18)")
-    return limit
+    return Limit(limit)
 
 
 def _grid(field: str, values: Any, *, positive: bool) -> np.ndarray:

@@ -11,10 +11,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-from quadopt.optimisation._context import RTOL_CERTIFY, _Problem, _sample_times, _scales_with_omega
+from quadopt.optimisation._context import _Problem, _sample_times, _scales_with_omega
 from quadopt.optimisation._convex import thrust_limit_convex
-from quadopt.optimisation._inputs import _grid, _sweep_inputs
-from quadopt.optimisation._screen import SCREEN_REFINE, SCREEN_SAMPLES_PER_FEATURE, screen
+from quadopt.optimisation._inputs import Limit, _grid, _sweep_inputs
+from quadopt.optimisation._screen import screen
+from quadopt.optimisation._settings import BoundarySettings, boundary_settings
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
@@ -22,7 +23,8 @@ __all__ = ["feasibility_map"]
 
 
 def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes: Any, omegas: Any,
-                    yaw: Any = 0.0, progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+                    yaw: Any = 0.0, progress: Callable[[int, int], None] | None = None, *,
+                    settings: BoundarySettings | None = None) -> np.ndarray:
     """Feasibility of "A times ``shape``" on a grid: what Figs. 4-6 shade.
 
     Parameters
@@ -34,6 +36,8 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     yaw : float or FourierYaw
     progress : callable, optional
         ``progress(done, total)`` after each omega column.
+    settings : BoundarySettings, optional
+        Tuning knobs (defaults: ``BoundarySettings()``).
 
     Returns
     -------
@@ -53,31 +57,35 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     """
     amps = _grid("amplitudes", amplitudes, positive=False)
     omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
-    pb = _Problem(v, yaw, "motors")
+    cfg = boundary_settings(settings)
+    pb = _Problem(v, yaw, Limit.MOTORS, cfg)
     out = np.empty((amps.size, omegas.size), dtype=int)
     u_max = math.inf
     if _scales_with_omega(shape):
         # above this A W^2 the thrust exceeds 4 f_max for sure (convex in A, checker-rejected)
-        u_max = thrust_limit_convex(shape, v) * shape.omega**2 * (1 + 2 * RTOL_CERTIFY)
-    def dense(prim: FourierPrimitive) -> np.ndarray:
-        per_feature = SCREEN_SAMPLES_PER_FEATURE * SCREEN_REFINE
-        return _sample_times(prim, per_feature, 2 * per_feature, True)
-
+        u_max = thrust_limit_convex(shape, v, settings=cfg) * shape.omega**2 * (1 + 2 * cfg.rtol_certify)
     for j, w in enumerate(omegas):
-        prim = shape.with_omega(float(w))
         col = np.full(amps.size, 2)
         live = np.flatnonzero(amps * w**2 <= u_max)
         if live.size:
-            tc, mc = screen(pb, prim, amps[live])
-            unsure = np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0)))
-            if unsure.size:  # a denser screen of the few cells near a limit, before the checker
-                tc[unsure], mc[unsure] = screen(pb, prim, amps[live[unsure]], t=dense(prim))
-            cls = np.where(tc == -1, 2, np.where(mc == -1, 1, 0))
-            for k in np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0))):
-                rep = pb.check(prim, float(amps[live[k]]))
-                cls[k] = 2 if not rep.thrust_feasible else (0 if rep.feasible else 1)
-            col[live] = cls
+            col[live] = _column(pb, shape.with_omega(float(w)), amps[live])
         out[:, j] = col
         if progress is not None:
             progress(j + 1, omegas.size)
     return out
+
+
+def _column(pb: _Problem, prim: FourierPrimitive, amps: np.ndarray) -> np.ndarray:
+    """The classes of the amplitudes ``amps`` of one column: screened, the unsure ones screened
+    again on a denser grid, and the rest checked."""
+    tc, mc = screen(pb, prim, amps)
+    unsure = np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0)))
+    if unsure.size:  # a denser screen of the few cells near a limit, before the checker
+        per_feature = pb.settings.screen_samples_per_feature * pb.settings.screen_refine
+        dense = _sample_times(prim, per_feature, 2 * per_feature, True)
+        tc[unsure], mc[unsure] = screen(pb, prim, amps[unsure], t=dense)
+    cls = np.where(tc == -1, 2, np.where(mc == -1, 1, 0))
+    for k in np.flatnonzero((tc == 0) | ((tc == 1) & (mc == 0))):
+        rep = pb.check(prim, float(amps[k]))
+        cls[k] = 2 if not rep.thrust_feasible else (0 if rep.feasible else 1)
+    return cls

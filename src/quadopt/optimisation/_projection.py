@@ -17,6 +17,7 @@ from quadopt.errors import InvalidInput
 from quadopt.optimisation._coefficients import _base_phases, _with_coefficients
 from quadopt.optimisation._inputs import _certification_vehicle, _weights
 from quadopt.optimisation._repair_result import ThrustProjection
+from quadopt.optimisation._settings import RepairSettings, repair_settings
 from quadopt.optimisation._solvers import Status, cvxpy_status, make_ipopt, solve_ipopt
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, fourier_basis
@@ -93,7 +94,8 @@ def _ipopt_thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, phases:
 
 def thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, *, margin: float = 0.0,
                       weights: dict | None = None, backend: str = "clarabel",
-                      phases: np.ndarray | None = None) -> ThrustProjection:
+                      phases: np.ndarray | None = None,
+                      settings: RepairSettings | None = None) -> ThrustProjection:
     """Stage 1 of :func:`repair`: the nearest primitive whose sampled collective thrust is within
     the limits (omega fixed).
 
@@ -109,7 +111,9 @@ def thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, *, margin: flo
         Clarabel through cvxpy solves the SOCP; IPOPT solves the same sampled problem through
         :func:`quadopt.dynamics.casadi_rigid_body` (a cross-check of the conic form).
     phases : (S,) array, optional
-        Sample phases omega t, rad; by default :data:`SAMPLES_PER_HARMONIC` N evenly over a period.
+        Sample phases omega t, rad; by default ``settings.samples_per_harmonic`` N (at least
+        ``settings.min_samples``) evenly over a period.
+    settings : RepairSettings, optional
 
     Notes
     -----
@@ -122,7 +126,7 @@ def thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, *, margin: flo
     veh = _certification_vehicle(vehicle, margin)
     w = _weights(weights, intent.n_harmonics)
     if phases is None:
-        phases = _base_phases(intent, 0.0, omega_free=True)
+        phases = _base_phases(intent, 0.0, omega_free=True, settings=repair_settings(settings))
     phases = np.asarray(phases, dtype=float)
     if backend == "clarabel":
         coef, status, obj, iters, elapsed, _ = _clarabel_projection(intent, veh, phases, w)

@@ -32,31 +32,34 @@ from typing import Any, Iterable
 import numpy as np
 
 from quadopt._validate import finite_float
-from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.checking._feasibility import FeasibilityReport
 from quadopt.errors import InvalidInput
 from quadopt.limits import within_limit
+from quadopt.optimisation._bracket import Checker
 from quadopt.optimisation._coefficients import _base_phases, parseval_distance
 from quadopt.optimisation._inputs import FIXABLE, _certification_vehicle, _fixed, _weights
 from quadopt.optimisation._projection import ThrustProjection, _clarabel_projection, thrust_projection
-from quadopt.optimisation._refinement import BACKOFF, _Outcome, _solve_refined
-from quadopt.optimisation._repair_result import STATUSES, RepairResult
+from quadopt.optimisation._refinement import _Outcome, _solve_refined
+from quadopt.optimisation._repair_result import STATUSES, RepairResult, RepairStatus
 from quadopt.optimisation._rotor_nlp import _NlpFamily
-from quadopt.optimisation._scaling import SCALE_SCAN, _best_scale, _largest_feasible, _scaling_guard
+from quadopt.optimisation._scaling import _best_scale, _largest_feasible, _scaling_guard
+from quadopt.optimisation._settings import RepairSettings, repair_settings
 from quadopt.optimisation._solvers import Status
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, as_yaw
 
-__all__ = ["FIXABLE", "OMEGA_BOUNDS", "STATUSES", "RepairResult", "ThrustProjection", "parseval_distance",
-           "repair", "thrust_projection"]
+__all__ = ["FIXABLE", "OMEGA_BOUNDS", "STATUSES", "RepairResult", "RepairStatus", "ThrustProjection",
+           "parseval_distance", "repair", "thrust_projection"]
 
 #: When omega is free it moves within these factors of the intent's omega: at most twice as slow
 #: or twice as fast (a tempo change a choreographer can still set to the music, half/double time).
 OMEGA_BOUNDS = (0.5, 2.0)
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
+@dataclasses.dataclass(eq=False)
 class _Request:
-    """One repair question, validated: what is asked, against what, and what may move."""
+    """One repair question, validated: what is asked, against what, and what may move; and the
+    effort spent on it so far (the checker counts its own calls)."""
 
     intent: FourierPrimitive
     vehicle: Vehicle  # as given: the solvers are built for its geometry
@@ -68,20 +71,20 @@ class _Request:
     omega_range: tuple[float, float]  # rad/s
     omega_free: bool
     shape: bool  # one common scale of the oscillation only
+    settings: RepairSettings
+    checker: Checker
     start: float  # perf_counter at the call
+    iterations: int = 0  # optimiser iterations (Clarabel, IPOPT)
+    solves: int = 0  # optimiser solves
 
-    def result(self, prim: FourierPrimitive, rep: FeasibilityReport, status: str, reason: str,
-               iterations: int = 0, refinements: int = 0, scale: float | None = None) -> RepairResult:
+    def result(self, prim: FourierPrimitive, rep: FeasibilityReport, status: RepairStatus, reason: str,
+               refinements: int = 0, scale: float | None = None) -> RepairResult:
         return RepairResult(self.intent, prim, rep, parseval_distance(self.intent, prim), status, reason,
-                            iterations, refinements, time.perf_counter() - self.start, self.veh,
-                            self.fixed, self.margin, scale)
+                            self.iterations, refinements, time.perf_counter() - self.start, self.veh,
+                            self.fixed, self.margin, scale, self.checker.calls, self.solves)
 
-    def scaled(self, c: float | None) -> tuple[FourierPrimitive | None, FeasibilityReport | None]:
-        """The intent with its oscillation scaled by ``c`` and the checker's report (None, None)."""
-        if c is None:
-            return None, None
-        prim = self.intent.scaled(c)
-        return prim, check(prim, self.veh, self.yaw)
+    def hover(self) -> FeasibilityReport:
+        return self.checker(self.intent.scaled(0.0))
 
 
 def _omega_factors(omega_bounds: Any) -> tuple[float, float]:
@@ -98,7 +101,7 @@ def _omega_factors(omega_bounds: Any) -> tuple[float, float]:
 
 
 def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weights: Any,
-             omega_bounds: Any, start: float) -> _Request:
+             omega_bounds: Any, settings: Any, start: float) -> _Request:
     """Validate the arguments of :func:`repair`."""
     if not isinstance(intent, FourierPrimitive):
         raise InvalidInput("intent", intent, "a FourierPrimitive")
@@ -110,6 +113,7 @@ def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weigh
     yaw = as_yaw(yaw)
     w = _weights(weights, intent.n_harmonics)
     within_limit("intent.a", intent.n_harmonics, "repair_harmonics")
+    cfg = repair_settings(settings)
     bounds_given = omega_bounds is not None
     lo_f, hi_f = _omega_factors(OMEGA_BOUNDS if omega_bounds is None else omega_bounds)
     # "shape": only one common scale changes, so the tempo stays too, unless the caller says how
@@ -118,12 +122,13 @@ def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weigh
     if omega_free and not hasattr(yaw, "value"):
         raise InvalidInput("yaw", yaw, 'a constant yaw when omega is free (fix "omega" for a varying yaw)')
     return _Request(intent, vehicle, veh, fx, margin, yaw, w, (lo_f * intent.omega, hi_f * intent.omega),
-                    omega_free, "shape" in fx, start)
+                    omega_free, "shape" in fx, cfg, Checker(veh, yaw), start)
 
 
 def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("omega",),
            margin: float = 0.0, yaw: Any = 0.0, weights: dict | None = None, *,
-           omega_bounds: tuple[float, float] | None = None) -> RepairResult:
+           omega_bounds: tuple[float, float] | None = None,
+           settings: RepairSettings | None = None) -> RepairResult:
     """The nearest primitive to ``intent`` that ``vehicle`` can fly, keeping what is ``fixed``.
 
     Parameters
@@ -150,6 +155,8 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     omega_bounds : (float, float), optional
         Factors of the intent's omega between which a free omega moves (default
         :data:`OMEGA_BOUNDS`, 0.5 and 2). Given with ``fixed=("shape",)``, it frees the tempo.
+    settings : RepairSettings, optional
+        Tuning knobs (defaults: ``RepairSettings()``); none of them changes what is certified.
 
     Returns
     -------
@@ -162,88 +169,88 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     Stage 1 (omega fixed, coefficients free): :func:`thrust_projection` with Clarabel. Stage 2:
     IPOPT with eqs. (12)-(13) at sample phases through :func:`quadopt.dynamics.casadi_rigid_body`,
     refined with the checker's worst times until :func:`quadopt.check` certifies. With
-    ``"shape"`` and ``"omega"`` fixed, the scale is the largest the checker accepts
-    (a scan, then Brent's method on the certified margin), which is the shape's maximum amplitude.
+    ``"shape"`` and ``"omega"`` fixed, the scale is the largest the checker accepts (a scan, then
+    the bracketing search on the certified margin), which is the shape's maximum amplitude.
     With the coefficients free the best pure scaling is computed too and returned if it is nearer.
     """
-    req = _request(intent, vehicle, fixed, margin, yaw, weights, omega_bounds, time.perf_counter())
-    first = check(req.intent, req.veh, req.yaw)
+    req = _request(intent, vehicle, fixed, margin, yaw, weights, omega_bounds, settings, time.perf_counter())
+    first = req.checker(req.intent)
     if first.feasible:
-        return req.result(req.intent, first, "already_feasible",
+        return req.result(req.intent, first, RepairStatus.ALREADY_FEASIBLE,
                           "the checker accepts the intent as it is: nothing to repair")
     if req.intent.n_harmonics == 0:
         # nothing oscillates, so no coefficient and no tempo can change what the vehicle does
-        return req.result(req.intent, first, "impossible",
+        return req.result(req.intent, first, RepairStatus.IMPOSSIBLE,
                           "the intent has no harmonics (N = 0, a hover): there is nothing to repair, "
                           f"and it fails: {first.singular or first.binding.describe()}")
     if req.shape and not req.omega_free:
         return _scale_at_tempo(req, first)
     # The best pure scaling: the start when only the scale and the tempo move, else a guard,
     # searched after IPOPT (see _scaling_guard).
-    c_best, iterations = _best_scale(req.intent, req.veh, req.yaw, scan=False) if req.shape else (None, 0)
+    best = _best_scale(req.intent, req.checker, False, req.settings) if req.shape else (None, None)
     if req.omega_free:
-        slow, iterations = _slower_tempo(req, iterations)
+        slow = _slower_tempo(req)
         if slow is not None:
             return slow
-    nlp, x0, stage1, calls = _rotor_start(req, c_best)
-    out = _solve_refined(req.intent, req.veh, req.yaw, nlp, x0, req.weights, req.omega_range)
-    return _conclude(req, first, out, _describe(out, stage1), iterations + calls + out.iterations, c_best)
+    nlp, x0, stage1 = _rotor_start(req, best[0])
+    out = _solve_refined(req.intent, req.checker, nlp, x0, req.weights, req.omega_range, req.settings)
+    req.iterations += out.iterations
+    req.solves += out.solves
+    return _conclude(req, first, out, _describe(out, stage1, req.settings), best)
 
 
 def _scale_at_tempo(req: _Request, first: FeasibilityReport) -> RepairResult:
     """Shape and tempo fixed: the largest scale the checker accepts (the shape's max amplitude)."""
-    c_best, calls = _best_scale(req.intent, req.veh, req.yaw, scan=True)
-    scaled, scaled_rep = req.scaled(c_best)
-    if scaled is None:
-        hover = check(req.intent.scaled(0.0), req.veh, req.yaw)
-        return req.result(req.intent, first, "impossible",
-                          f"no scale of the oscillation in [0, 1] passes the checker ({calls} "
-                          f"scales tried, omega and shape fixed); even hover (scale 0) fails: "
-                          f"{hover.singular or hover.binding.describe()}", iterations=calls)
-    return req.result(scaled, scaled_rep, "repaired",
+    c_best, scaled_rep = _best_scale(req.intent, req.checker, True, req.settings)
+    if c_best is None:
+        hover = req.hover()
+        return req.result(req.intent, first, RepairStatus.IMPOSSIBLE,
+                          f"no scale of the oscillation in [0, 1] passes the checker ("
+                          f"{req.checker.calls - 1} scales tried, omega and shape fixed); even hover "
+                          f"(scale 0) fails: {hover.singular or hover.binding.describe()}")
+    return req.result(req.intent.scaled(c_best), scaled_rep, RepairStatus.REPAIRED,
                       f"largest certified scale of the oscillation at omega = {req.intent.omega:g} rad/s",
-                      iterations=calls, scale=c_best)
+                      scale=c_best)
 
 
-def _slower_tempo(req: _Request, iterations: int) -> tuple[RepairResult | None, int]:
+def _slower_tempo(req: _Request) -> RepairResult | None:
     """Distance 0 if the unchanged shape flies at some tempo in range: the fastest such tempo up to
-    the intent's (the nearest in tempo, since the intent itself fails). Returns it (or None) and
-    ``iterations`` plus the checker calls of the search."""
+    the intent's (the nearest in tempo, since the intent itself fails); None if none does."""
     intent, lo = req.intent, req.omega_range[0]
-    w_best, calls = _largest_feasible(intent.with_omega, lo, intent.omega, req.veh, req.yaw, SCALE_SCAN)
-    iterations += calls
+    w_best, rep = _largest_feasible(intent.with_omega, lo, intent.omega, req.checker,
+                                    req.settings.scale_scan, req.settings.scale_xtol)
     if w_best is None:
-        return None, iterations
-    slow = intent.with_omega(w_best)
-    return req.result(slow, check(slow, req.veh, req.yaw), "repaired",
+        return None
+    return req.result(intent.with_omega(w_best), rep, RepairStatus.REPAIRED,
                       f"the unchanged shape flies at omega = {w_best:.6g} rad/s (intent "
                       f"{intent.omega:g} rad/s; the fastest certified tempo in "
-                      f"[{lo:.4g}, {intent.omega:g}] rad/s)", iterations), iterations
+                      f"[{lo:.4g}, {intent.omega:g}] rad/s)")
 
 
 def _rotor_start(req: _Request, c_best: float | None):
     """The rotor stage's solver family and start: one common scale (from the best pure scaling), or
-    the coefficients from the convex thrust-only projection. Returns (family, x0, stage-1 words,
-    iterations of stage 1)."""
+    the coefficients from the convex thrust-only projection. Returns (family, x0, stage-1 words)."""
     intent = req.intent
     yaw_value = float(req.yaw.value) if hasattr(req.yaw, "value") else None
     if req.shape:  # omega free, one common scale
-        nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "scale", True, yaw_value)
-        return nlp, np.array([1.0 if c_best is None else c_best, intent.omega]), "", 0
+        nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "scale", True, yaw_value, req.settings)
+        return nlp, np.array([1.0 if c_best is None else c_best, intent.omega]), ""
     coef0 = np.vstack([intent.a, intent.b])
-    base = _base_phases(intent, req.yaw, req.omega_free)
+    base = _base_phases(intent, req.yaw, req.omega_free, req.settings)
     proj, st1, _, it1, _, native1 = _clarabel_projection(intent, req.veh, base, req.weights)
+    req.iterations += it1
+    req.solves += 1
     warm = proj if (proj is not None and st1 in (Status.SOLVED, Status.ALMOST_SOLVED)) else coef0
-    nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "coef", req.omega_free, yaw_value)
+    nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "coef", req.omega_free, yaw_value, req.settings)
     x0 = warm.T.ravel()
     if req.omega_free:
         x0 = np.concatenate([x0, [intent.omega]])
-    return nlp, x0, f"Clarabel thrust-only projection: {native1}", it1
+    return nlp, x0, f"Clarabel thrust-only projection: {native1}"
 
 
-def _describe(out: _Outcome, stage1: str) -> str:
+def _describe(out: _Outcome, stage1: str, settings: RepairSettings) -> str:
     """What the optimisers did, in words."""
-    backed_off = out.backoff > 2 * BACKOFF
+    backed_off = out.backoff > 2 * settings.backoff
     return (f"IPOPT: {out.native} after {out.refinements} refinement(s) of the samples"
             + (f" (bounds backed off {out.backoff:.3g} m/s^2" if backed_off else "")
             + ("; then moved back towards the intent as far as the checker allows)" if out.polished
@@ -251,40 +258,36 @@ def _describe(out: _Outcome, stage1: str) -> str:
             + (f"; {stage1}" if stage1 else ""))
 
 
-def _conclude(req: _Request, first: FeasibilityReport, out: _Outcome, what: str, iterations: int,
-              c_best: float | None) -> RepairResult:
+def _conclude(req: _Request, first: FeasibilityReport, out: _Outcome, what: str,
+              best: tuple[float | None, FeasibilityReport | None]) -> RepairResult:
     """The answer from the rotor stage's outcome: certified, else the best pure scaling, else why not.
     A repair is never farther from the intent than the best certified pure scaling found."""
-    intent, veh, yaw = req.intent, req.veh, req.yaw
-    scaled, scaled_rep = req.scaled(c_best)
+    intent = req.intent
+    c_best, scaled_rep = best
     if out.report is not None and out.report.feasible:
         d_opt = parseval_distance(intent, out.primitive)
         if not req.shape:
-            c_best, calls = _scaling_guard(intent, veh, yaw, d_opt)
-            iterations += calls
-            scaled, scaled_rep = req.scaled(c_best)
-        if scaled is not None and parseval_distance(intent, scaled) < d_opt:
-            return req.result(scaled, scaled_rep, "repaired_suboptimal",
+            c_best, scaled_rep = _scaling_guard(intent, req.checker, d_opt, req.settings)
+        if c_best is not None and parseval_distance(intent, intent.scaled(c_best)) < d_opt:
+            return req.result(intent.scaled(c_best), scaled_rep, RepairStatus.REPAIRED_SUBOPTIMAL,
                               f"the best pure scaling (c = {c_best:.6g}) is nearer than IPOPT's "
-                              f"certified answer ({what})", iterations, out.refinements, c_best)
-        status = "repaired" if out.status.ok else "repaired_suboptimal"
+                              f"certified answer ({what})", out.refinements, c_best)
+        status = RepairStatus.REPAIRED if out.status.ok else RepairStatus.REPAIRED_SUBOPTIMAL
         return req.result(out.primitive, out.report, status,
                           f"certified by the checker over the whole interval; {what}",
-                          iterations, out.refinements, out.scale)
+                          out.refinements, out.scale)
     if not req.shape:
-        c_best, calls = _best_scale(intent, veh, yaw, scan=False)
-        iterations += calls
-        scaled, scaled_rep = req.scaled(c_best)
-    if scaled is not None:
-        return req.result(scaled, scaled_rep, "repaired_suboptimal",
+        c_best, scaled_rep = _best_scale(intent, req.checker, False, req.settings)
+    if c_best is not None:
+        return req.result(intent.scaled(c_best), scaled_rep, RepairStatus.REPAIRED_SUBOPTIMAL,
                           f"IPOPT found no certified answer ({what}); returned the best pure scaling "
-                          f"c = {c_best:.6g}", iterations, out.refinements, c_best)
-    hover = check(intent.scaled(0.0), veh, yaw)
+                          f"c = {c_best:.6g}", out.refinements, c_best)
+    hover = req.hover()
     if out.status is Status.INFEASIBLE and not hover.feasible:
-        return req.result(intent, first, "impossible",
+        return req.result(intent, first, RepairStatus.IMPOSSIBLE,
                           f"IPOPT finds the sampled limits locally infeasible and even hover fails: "
-                          f"{hover.singular or hover.binding.describe()}", iterations, out.refinements)
+                          f"{hover.singular or hover.binding.describe()}", out.refinements)
     prim = out.primitive if out.primitive is not None else intent
     rep = out.report if out.report is not None else first
-    return req.result(prim, rep, "not_certified", f"no certified answer: {what}", iterations,
+    return req.result(prim, rep, RepairStatus.NOT_CERTIFIED, f"no certified answer: {what}",
                       out.refinements, out.scale)

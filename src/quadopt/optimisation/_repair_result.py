@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from typing import Any
 
@@ -13,10 +14,28 @@ from quadopt.optimisation._solvers import Status
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
-__all__ = ["STATUSES", "RepairResult", "ThrustProjection"]
+__all__ = ["STATUSES", "RepairResult", "RepairStatus", "ThrustProjection"]
 
-#: The repair's own outcomes (see :class:`RepairResult`).
-STATUSES = ("already_feasible", "repaired", "repaired_suboptimal", "impossible", "not_certified")
+
+
+class RepairStatus(enum.StrEnum):
+    """The repair's own outcomes (a ``str``: ``RepairStatus.REPAIRED == "repaired"``)."""
+
+    ALREADY_FEASIBLE = "already_feasible"  #: unchanged, distance 0
+    REPAIRED = "repaired"  #: the optimiser converged and the checker certifies it
+    REPAIRED_SUBOPTIMAL = "repaired_suboptimal"  #: certified; optimality not confirmed
+    IMPOSSIBLE = "impossible"  #: nothing within what is fixed passes the checker
+    NOT_CERTIFIED = "not_certified"  #: no certified answer was found
+
+    @property
+    def certified(self) -> bool:
+        """The result is flyable: the checker accepts it."""
+        return self in (RepairStatus.ALREADY_FEASIBLE, RepairStatus.REPAIRED,
+                        RepairStatus.REPAIRED_SUBOPTIMAL)
+
+
+#: The statuses' values, in order (as strings, as before the enum).
+STATUSES = tuple(s.value for s in RepairStatus)
 #: Coefficient changes smaller than this (m) are not listed as "changed" in the summary.
 SHOW_TOL = 5e-5
 
@@ -37,17 +56,17 @@ class RepairResult:
     distance : float, m
         RMS position difference from the intent over one period (Parseval on the coefficients,
         unweighted; on the time-normalised paths when omega moved).
-    status : str
-        One of :data:`STATUSES`: "already_feasible" (unchanged, distance 0); "repaired" (the
-        optimiser converged and the checker certifies it); "repaired_suboptimal" (certified, but the
-        optimiser did not confirm optimality: e.g. IPOPT stopped at an "acceptable" level, or the
-        best pure scaling was returned instead); "impossible" (nothing within what is fixed passes
-        the checker: see ``reason``); "not_certified" (no certified answer was found).
+    status : RepairStatus
+        A ``str`` enum (compares equal to its value): "already_feasible" (unchanged, distance 0);
+        "repaired" (the optimiser converged and the checker certifies it); "repaired_suboptimal"
+        (certified, but the optimiser did not confirm optimality: e.g. IPOPT stopped at an
+        "acceptable" level, or the best pure scaling was returned instead); "impossible" (nothing
+        within what is fixed passes the checker: see ``reason``); "not_certified" (no certified
+        answer was found).
     reason : str
         Why, in words.
     iterations : int
-        Optimiser iterations over all solves (Clarabel and IPOPT), plus checker calls of the scale
-        search.
+        Optimiser iterations over all solves, Clarabel and IPOPT (scipy's ``nit``).
     refinements : int
         Re-solves of IPOPT with sample times added from the checker.
     solve_time : float, s
@@ -60,13 +79,17 @@ class RepairResult:
     scale : float or None
         The common scale of the oscillation, when the repair is a pure scaling (``fixed`` has
         "shape", or the scaling was the best answer).
+    checks : int
+        Checker calls over the whole repair (scipy's ``nfev``: the checker is what is evaluated).
+    solves : int
+        Optimiser solves (Clarabel and IPOPT).
     """
 
     intent: FourierPrimitive
     primitive: FourierPrimitive
     report: FeasibilityReport
     distance: float
-    status: str
+    status: RepairStatus
     reason: str
     iterations: int
     refinements: int
@@ -75,12 +98,14 @@ class RepairResult:
     fixed: tuple[str, ...]
     margin: float
     scale: float | None = None
+    checks: int = 0
+    solves: int = 0
 
     def __post_init__(self) -> None:
-        if self.status not in STATUSES:
+        if not isinstance(self.status, str) or self.status not in STATUSES:
             raise InvalidInput("RepairResult.status", self.status, "one of " + ", ".join(STATUSES))
-        if self.status in ("already_feasible", "repaired", "repaired_suboptimal") \
-                and not self.report.feasible:
+        object.__setattr__(self, "status", RepairStatus(self.status))
+        if self.status.certified and not self.report.feasible:
             raise InvalidInput("RepairResult.status", self.status,
                                "a status that is not feasible: the checker rejects the primitive")
 
@@ -108,8 +133,9 @@ class RepairResult:
             return {"omega": p.omega, "a0": p.a0.tolist(), "a": p.a.tolist(), "b": p.b.tolist(),
                     "t0": p.t0, "duration": p.duration}
         return {
-            "status": self.status, "reason": self.reason, "feasible": self.feasible,
-            "distance": self.distance, "iterations": self.iterations,
+            "status": self.status.value, "reason": self.reason, "feasible": self.feasible,
+            "distance": self.distance, "iterations": self.iterations, "checks": self.checks,
+            "solves": self.solves,
             "refinements": self.refinements, "solve_time": self.solve_time,
             "fixed": list(self.fixed), "margin": self.margin, "scale": self.scale,
             "vehicle": self.vehicle.name, "intent": prim(self.intent),

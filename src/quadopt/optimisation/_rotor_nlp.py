@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from quadopt.optimisation._solvers import make_ipopt
+from quadopt.optimisation._settings import DEFAULT_REPAIR, RepairSettings
+from quadopt.optimisation._solvers import SOLVERS, make_ipopt, vehicle_key
 from quadopt.physics.vehicle import Vehicle
 
 
@@ -39,44 +40,22 @@ class _Nlp:
     varying_yaw: bool
 
 
-#: IPOPT for the rotor stage. A quasi-Newton Hessian: the exact one costs ~50 us per sample per
-#: iteration in CasADi's virtual machine (about 5000 instructions of the rigid body), and the
-#: limited-memory one reaches the same optima in about as many iterations (benchmarks/bench_repair.py).
-#: The tolerances are looser than IPOPT_DEFAULTS: the checker, not IPOPT, decides feasibility, and
-#: the sampled bounds are backed off by BACKOFF > constr_viol_tol. tol 1e-6 (was 1e-8) saves ~7 %
-#: of the iterations on benchmarks/bench_repair.py's intents at the same distances (4 digits);
-#: IPOPT's "acceptable" levels saved a little more but report Solved_To_Acceptable_Level, which is
-#: "repaired_suboptimal", so they stay off.
-#: "expand" turns the MX graph into SX, whose virtual machine evaluates the rigid body about a third
-#: faster here (Fig. 1 at T = 4 s: 0.56 -> 0.39 s).
-NLP_OPTIONS = {"expand": True, "ipopt.mu_strategy": "adaptive",
-               "ipopt.hessian_approximation": "limited-memory",
-               "ipopt.tol": 1e-6, "ipopt.constr_viol_tol": 1e-9}
-WARM_START = True
-#: Re-solves after a refinement start from the last primal-dual point.
-WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
-                "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6}
-
-
-def _geometry_key(v: Vehicle) -> tuple:
-    return (v.mass, v.arm_length, tuple(v.inertia.tolist()), v.k, v.configuration)
-
-
-_NLP_CACHE: dict[tuple, _Nlp] = {}
-
-
 def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool,
-               yaw_value: float | None, warm: bool = False) -> _Nlp:
+               yaw_value: float | None, warm: bool = False,
+               settings: RepairSettings = DEFAULT_REPAIR) -> _Nlp:
     """IPOPT on the sampled limits (12)-(13), built once per vehicle geometry, N, slot count, mode
     and constant yaw (the limits themselves are bounds, passed per solve).
 
     Parameters p: phases (slots), target coefficients (2N x 3), weights (2N x 3), the intent's
     omega, the tie weight, and for a varying yaw its (alpha, alpha', alpha'') per slot.
     """
-    key = (_geometry_key(vehicle), n, slots, mode, omega_free, yaw_value, warm)
-    hit = _NLP_CACHE.get(key)
-    if hit is not None:
-        return hit
+    options = settings.nlp_options + (settings.warm_options if warm else ())
+    key = ("rotor", vehicle_key(vehicle, limits=False), n, slots, mode, omega_free, yaw_value, options)
+    return SOLVERS.get(key, lambda: _build(vehicle, n, slots, mode, omega_free, yaw_value, dict(options)))
+
+
+def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw_value: float | None,
+           options: dict[str, Any]) -> _Nlp:
     import casadi as ca
 
     from quadopt.physics.dynamics import casadi_rigid_body
@@ -116,10 +95,8 @@ def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool
     # the thrust rows would only make every IPOPT iteration dearer (its cost grows with the rows).
     g = ca.vec(out[1])
     solver = make_ipopt(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params),
-                        options={**NLP_OPTIONS, **(WARM_OPTIONS if warm else {})})
-    nlp = _Nlp(solver, slots, n, mode, omega_free, yaw_value is None)
-    _NLP_CACHE[key] = nlp
-    return nlp
+                        options=options)
+    return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -131,10 +108,11 @@ class _NlpFamily:
     mode: str
     omega_free: bool
     yaw_value: float | None
+    settings: RepairSettings = DEFAULT_REPAIR
 
     def __call__(self, slots: int, warm: bool = False) -> _Nlp:
         return _rotor_nlp(self.vehicle, self.n, slots, self.mode, self.omega_free, self.yaw_value,
-                          warm)
+                          warm, self.settings)
 
 
 def _bounds(vehicle: Vehicle, active: np.ndarray, backoff: float):

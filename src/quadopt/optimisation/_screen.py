@@ -18,21 +18,6 @@ from quadopt.physics.dynamics import SINGULAR_EPS, rigid_body
 from quadopt.physics.jet import Jet
 from quadopt.trajectories.fourier import FourierPrimitive
 
-#: Samples per shortest time scale of the screening grid used by the maps and the first-boundary
-#: scan: a sample value is a true value, so a negative sampled margin is a certain violation.
-SCREEN_SAMPLES_PER_FEATURE = 64
-#: A sampled minimum can overestimate the true one by at most max|m''| h^2 / 8 (h the spacing);
-#: m'' is estimated from second differences of the samples, and this factor covers the estimate's
-#: own error (the fourth-order Taylor term) with room to spare. Cells closer than this to a limit
-#: are decided by the checker.
-SCREEN_SAFETY = 4.0
-#: The map screens the cells its first screen left unsure again on a grid this many times denser
-#: (the sampling-error bound shrinks with its square) before the checker decides the rest.
-SCREEN_REFINE = 8
-#: Below this thrust (m/s^2) or cos(roll) on a screening sample, the cell goes to the checker: the
-#: attitude is nearly undefined and second differences mean nothing there.
-SCREEN_SINGULAR = 1e-2
-
 
 def screen(pb: _Problem, prim: FourierPrimitive, amplitudes: np.ndarray, t: np.ndarray | None = None):
     """Classify each amplitude of "A times ``prim``" by sampled margins against ``pb``'s vehicle and
@@ -40,14 +25,15 @@ def screen(pb: _Problem, prim: FourierPrimitive, amplitudes: np.ndarray, t: np.n
 
     Returns ``(thrust_class, motor_class)``, each (len(amplitudes),) int arrays.
     """
+    cfg = pb.settings
     if t is None:
-        t = _sample_times(prim, SCREEN_SAMPLES_PER_FEATURE, 2 * SCREEN_SAMPLES_PER_FEATURE, True)
+        t = _sample_times(prim, cfg.screen_samples_per_feature, 2 * cfg.screen_samples_per_feature, True)
     amps = np.asarray(amplitudes, dtype=float)
     vals = _values(pb, prim, amps, t)  # (n, S, 6): thrust, f1..f4, cos(roll)
     v = pb.vehicle
     low = vals.min(axis=1)  # (n, 6)
     high = vals[:, :, :5].max(axis=1)
-    unsure = (low[:, 0] < SCREEN_SINGULAR) | (low[:, 5] < SCREEN_SINGULAR)
+    unsure = (low[:, 0] < cfg.screen_singular) | (low[:, 5] < cfg.screen_singular)
     upper = np.array([v.thrust_max] + [v.f_max] * 4)
     lower = np.array([v.thrust_min] + [v.f_min] * 4)
     lowest = np.minimum(upper - high, low[:, :5] - lower)  # (n, 5): smallest slack of each
@@ -60,7 +46,7 @@ def screen(pb: _Problem, prim: FourierPrimitive, amplitudes: np.ndarray, t: np.n
         if t.size > 2 and need.size:
             q = vals[need, :, cols]
             curvature[need] = np.abs(q[:, 2:] - 2.0 * q[:, 1:-1] + q[:, :-2]).max(axis=1)
-        classes.append(_classify(lowest[:, cols], curvature, unsure))
+        classes.append(_classify(lowest[:, cols], curvature, unsure, cfg.screen_safety))
     return classes[0], classes[1]
 
 
@@ -88,10 +74,11 @@ def _values(pb: _Problem, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarra
                      for x in (rb.thrust, *rb.motors, rb.cos_roll)], axis=2)
 
 
-def _classify(lowest: np.ndarray, curvature: np.ndarray, unsure: np.ndarray) -> np.ndarray:
+def _classify(lowest: np.ndarray, curvature: np.ndarray, unsure: np.ndarray, safety: float) -> np.ndarray:
     """``lowest``: (n, Q) smallest sampled slack of each quantity; ``curvature``: (n, Q) largest
-    second difference of it; +1 surely inside, -1 surely violated, 0 unsure."""
-    lower = lowest - SCREEN_SAFETY * curvature / 8.0
+    second difference of it; +1 surely inside, -1 surely violated, 0 unsure (the sampling error
+    of a minimum is at most curvature / 8, times ``safety``: :class:`BoundarySettings`)."""
+    lower = lowest - safety * curvature / 8.0
     out = np.zeros(lowest.shape[0], dtype=int)
     out[np.all(lower > 0, axis=1)] = 1
     out[np.any(lowest < 0, axis=1)] = -1  # a sample value is a true value: certain

@@ -6,10 +6,11 @@ statuses onto one shared set. An "almost solved" is never reported as solved.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import enum
 import time
-from typing import Any
+from typing import Any, Callable, Hashable
 
 import numpy as np
 
@@ -123,3 +124,56 @@ def solve_ipopt(solver: Any, x0: Any, lbx: Any = -np.inf, ubx: Any = np.inf, lbg
         status=ipopt_status(native), native_status=native,
         iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
         lam_g=np.asarray(sol["lam_g"], dtype=float).ravel())
+
+
+class SolverCache:
+    """Built solvers by key, at most ``maxsize`` of them: the least recently used is dropped first.
+
+    Building an IPOPT solver costs 0.1-5 s (CasADi's graph, its expansion, IPOPT's set-up), a solve
+    about a millisecond, so every optimiser keeps what it built here; the bound keeps a long
+    session (a show of many tempi and harmonic counts) from holding every solver it ever built.
+    """
+
+    def __init__(self, maxsize: int):
+        if not isinstance(maxsize, int) or maxsize < 1:
+            raise ValueError(f"maxsize = {maxsize!r}: expected an integer >= 1")
+        self.maxsize = maxsize
+        self.hits = 0
+        self.misses = 0
+        self._items: collections.OrderedDict[Hashable, Any] = collections.OrderedDict()
+
+    def get(self, key: Hashable, build: Callable[[], Any]) -> Any:
+        """The solver of ``key``, built by ``build()`` on a miss."""
+        if key in self._items:
+            self.hits += 1
+            self._items.move_to_end(key)
+            return self._items[key]
+        self.misses += 1
+        value = build()
+        self._items[key] = value
+        if len(self._items) > self.maxsize:
+            self._items.popitem(last=False)
+        return value
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __contains__(self, key: Hashable) -> bool:
+        return key in self._items
+
+    def clear(self) -> None:
+        self._items.clear()
+
+
+#: The one cache of built NLP solvers (amplitude searches and repair alike). 64 covers the sizes
+#: of a boundary sweep (a few), a repair's slot tiers (up to 9 per problem family) and several
+#: families; a CasADi solver of the rotor stage holds a few MB at N = 12.
+SOLVERS = SolverCache(maxsize=64)
+
+
+def vehicle_key(vehicle: Any, limits: bool = True) -> tuple:
+    """What of a vehicle a built solver depends on: its geometry, and the rotor limits if they are
+    built into the solver's bounds (``limits``) rather than passed per solve."""
+    geometry = (vehicle.mass, vehicle.arm_length, tuple(float(i) for i in vehicle.inertia), vehicle.k,
+                vehicle.configuration)
+    return geometry + ((vehicle.f_min, vehicle.f_max) if limits else ())

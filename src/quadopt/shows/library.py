@@ -416,7 +416,7 @@ def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period:
     """Largest size of a library primitive at a tempo, certified, cached on disk.
 
     Computed with :func:`quadopt.boundary.max_amplitude` (the checker accepts the size and
-    rejects it enlarged by that module's ``RTOL_CERTIFY``); cached under :func:`cache_dir` by
+    rejects it enlarged by ``BoundarySettings.rtol_certify``); cached under :func:`cache_dir` by
     name, shape parameters, vehicle values, omega and yaw.
     """
     vehicle = as_vehicle(vehicle)
