@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import stat
 import tomllib
 from collections.abc import Mapping
@@ -707,7 +708,7 @@ def problem_to_toml(primitive: FourierPrimitive, vehicle: Vehicle, yaw: Any = 0.
     doc["primitive"] = primitive_to_table(primitive)
     if options:
         doc[task] = dict(options)
-    header = "".join(f"# {line}\n" for line in comment.splitlines()) if comment else ""
+    header = _comment(comment) if comment else ""
     return header + dump_toml(doc)
 
 
@@ -736,12 +737,27 @@ def _dump_table(lines: list[str], name: str, table: Mapping[str, Any]) -> None:
         _dump_table(lines, f"{name}.{_key(k)}", v)
 
 
+#: TOML bare keys: ASCII letters, digits, "_" and "-" only (str.isalnum would also pass "é").
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+#: Characters a TOML basic string must escape: the quote, the backslash and every control
+#: character (U+0000-U+001F, U+007F); a title with a carriage return made unreadable files.
+_MUST_ESCAPE = re.compile(r'["\\\x00-\x1f\x7f]')
+_SHORT_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f",
+                  "\r": "\\r"}
+
+
 def _key(k: str) -> str:
-    return k if k.replace("_", "").replace("-", "").isalnum() else '"' + _escape(k) + '"'
+    return k if _BARE_KEY.fullmatch(k) else '"' + _escape(k) + '"'
 
 
 def _escape(s: str) -> str:
-    return s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+    return _MUST_ESCAPE.sub(lambda m: _SHORT_ESCAPES.get(m.group(), f"\\u{ord(m.group()):04x}"), s)
+
+
+def _comment(text: str) -> str:
+    """``text`` as TOML comment lines: a comment may hold no control character but the tab."""
+    return "".join("# " + re.sub(r"[\x00-\x08\x0a-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", line)
+                   + "\n" for line in text.splitlines())
 
 
 def _value(v: Any) -> str:
