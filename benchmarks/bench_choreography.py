@@ -28,9 +28,9 @@ from _common import machine  # noqa: E402
 
 from quadopt import check  # noqa: E402
 from quadopt.problem import load_problem  # noqa: E402
-from quadopt.shows import library  # noqa: E402
-from quadopt.shows._choreography import PiecewiseTrajectory, hermite_piece, run_show  # noqa: E402
+from quadopt.shows import library, run_show  # noqa: E402
 from quadopt.shows.export import export_crazyflie, fit_crazyflie  # noqa: E402
+from quadopt.trajectories.piecewise import PiecewiseTrajectory, hermite_piece  # noqa: E402
 
 REPEATS = 5
 
@@ -73,7 +73,7 @@ def main() -> None:
     rows.append(("run_show (every item + whole show)", f"{t_run * 1e3:.1f} ms", "-",
                  "FEASIBLE" if srep.feasible else "INFEASIBLE"))
 
-    from quadopt.shows._choreography import Choreography, Segment
+    from quadopt.shows import Choreography, Segment
 
     wild = Choreography([Segment(library.build("side_to_side", amplitude=2.5, omega=1.0, centre=(0, 0, 2)),
                                  4, periods=2, name="sway")] + list(show.segments[1:]), show.bpm,

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from _common import machine  # noqa: E402
 
 from quadopt import Vehicle  # noqa: E402
-from quadopt.shows._choreography import Choreography, Segment  # noqa: E402
+from quadopt.shows import Choreography, Segment  # noqa: E402
 from quadopt.shows._separation import Track, certify_separation  # noqa: E402
 from quadopt.shows.fleet import Drone, Fleet, run_fleet  # noqa: E402
 from quadopt.shows.library import build  # noqa: E402

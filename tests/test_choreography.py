@@ -15,21 +15,19 @@ import quadopt
 from quadopt import FourierYaw, Vehicle, check, hover, nominal_inputs, side_to_side
 from quadopt.errors import InvalidInput, ProblemFileError
 from quadopt.physics.vehicle import G
-from quadopt.shows._choreography import (
+from quadopt.problem import load_show
+from quadopt.shows import Choreography, Segment, run_show
+from quadopt.shows.library import build
+from quadopt.trajectories.piecewise import (
     YAW_TRANSITION_ORDER,
-    Choreography,
     PiecewiseTrajectory,
     PiecewiseYaw,
     PolynomialPiece,
-    Segment,
     hermite_piece,
-    load_show,
-    run_show,
     transition,
     yaw_jumps,
     yaw_transition,
 )
-from quadopt.shows.library import build
 
 ROOT = Path(__file__).resolve().parents[1]
 FMA = Vehicle.preset("fma2011")
@@ -324,7 +322,7 @@ def test_show_figure_marks_every_boundary(tmp_path):
 
 
 def test_short_transitions_are_lengthened_until_certified():
-    from quadopt.shows._choreography import lengthen_transitions
+    from quadopt.shows import lengthen_transitions
 
     show = _show(transition_beats=1)
     before = run_show(show, FMA)

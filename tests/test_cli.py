@@ -45,7 +45,7 @@ def expected_code(path: Path) -> int:
     if p.task == "check":
         return 0 if q.check(p.primitive, p.vehicle, p.yaw).feasible else 1
     if p.task == "show":
-        from quadopt.shows._choreography import run_show
+        from quadopt.shows import run_show
 
         return 0 if run_show(p.show, p.vehicle).feasible else 1
     return 0  # boundary, map: done; repair: the shipped repairs all succeed

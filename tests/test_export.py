@@ -14,7 +14,7 @@ import quadopt
 from quadopt import FourierYaw, Vehicle, check, hover, side_to_side
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import G
-from quadopt.shows._choreography import Choreography, PiecewiseTrajectory, PolynomialPiece, Segment
+from quadopt.shows import Choreography, Segment
 from quadopt.shows.export import (
     CRAZYFLIE_HEADER,
     CRAZYFLIE_MAX_PIECES,
@@ -27,6 +27,7 @@ from quadopt.shows.export import (
     write_samples_csv,
 )
 from quadopt.shows.library import build
+from quadopt.trajectories.piecewise import PiecewiseTrajectory, PolynomialPiece
 
 FMA = Vehicle.preset("fma2011")
 #: The fit's position tolerance asked for in these tests, m.

@@ -229,7 +229,7 @@ def test_top_level_names_stay_functions_after_their_modules_are_imported():
             "first = q.repair\n"
             "importlib.import_module('quadopt.optimisation._repair')\n"
             "importlib.import_module('quadopt.checking._feasibility')\n"
-            "import quadopt.shows._choreography\n"
+            "import quadopt.shows._operations\n"
             "assert callable(q.repair) and q.repair is first, q.repair\n"
             "assert callable(q.check) and q.check.__module__ == 'quadopt.checking._feasibility'\n"
             "assert callable(q.max_amplitude) and callable(q.run_show)\n")

@@ -14,10 +14,11 @@ from quadopt import Vehicle, check
 from quadopt.cli import main
 from quadopt.errors import ProblemFileError
 from quadopt.problem import load_problem, loads_problem
-from quadopt.shows._choreography import TRANSITION_ORDER, Choreography, Segment, run_show
+from quadopt.shows import Choreography, Segment, run_show
 from quadopt.shows.export import read_crazyflie_csv
 from quadopt.shows.fleet import Drone, Fleet, merge_reports, run_fleet
 from quadopt.shows.library import build
+from quadopt.trajectories.piecewise import TRANSITION_ORDER
 
 ROOT = Path(__file__).resolve().parents[1]
 FMA = Vehicle.preset("fma2011")

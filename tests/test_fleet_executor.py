@@ -8,7 +8,7 @@ from concurrent.futures import ProcessPoolExecutor
 import pytest
 
 from quadopt import Vehicle
-from quadopt.shows._choreography import Choreography, Segment
+from quadopt.shows import Choreography, Segment
 from quadopt.shows.fleet import Drone, Fleet, run_fleet
 from quadopt.shows.library import build
 

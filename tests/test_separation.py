@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quadopt.errors import InvalidInput
-from quadopt.shows._choreography import PolynomialPiece, hermite_piece
 from quadopt.shows._separation import (
     DOWNWASH_RADII,
     LOCATE_TOL,
@@ -19,7 +18,9 @@ from quadopt.shows._separation import (
     certify_separation,
     derivative_bound,
 )
-from quadopt.trajectories.fourier import FourierPrimitive, circle
+from quadopt.trajectories.builders import circle
+from quadopt.trajectories.fourier import FourierPrimitive
+from quadopt.trajectories.piecewise import PolynomialPiece, hermite_piece
 
 #: The brute force samples a million points: its minimum lies above the true one by at most
 #: v_rel^2 dt^2 / (8 d) (a smooth minimum, sampled every dt); with v_rel ~ 3 m/s, dt ~ 4e-6 s and

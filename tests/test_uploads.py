@@ -12,7 +12,7 @@ import pytest
 from quadopt import Vehicle
 from quadopt.cli import main
 from quadopt.problem import load_problem
-from quadopt.shows._choreography import Choreography, Segment
+from quadopt.shows import Choreography, Segment
 from quadopt.shows.export import CRAZYFLIE_MAX_PIECES, fit_crazyflie, read_crazyflie_csv
 from quadopt.shows.library import build
 from quadopt.shows.uploads import PIECES_PER_PART, export_uploads, split_fit

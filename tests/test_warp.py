@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 import quadopt as q
 from quadopt.errors import InvalidInput
 from quadopt.physics.jet import Jet
-from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw, Trajectory
+from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw
+from quadopt.trajectories.protocols import Trajectory
 from quadopt.trajectories.warp import PolynomialWarp, WarpedTrajectory, WarpedYaw, compose_derivatives
 
 #: Two exact routes (series composition, trig of a jet) agree to round-off of ~10 terms of size

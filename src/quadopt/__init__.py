@@ -9,23 +9,15 @@ from quadopt.errors import InvalidInput, ProblemFileError, QuadoptError, SolverF
 from quadopt.limits import LimitExceeded, Limits, get_limits, set_limits
 from quadopt.physics.dynamics import NominalInputs, nominal_inputs
 from quadopt.physics.vehicle import G, Vehicle
-from quadopt.trajectories.fourier import (
-    ConstantYaw,
-    FourierPrimitive,
-    FourierYaw,
-    Trajectory,
-    circle,
-    figure1,
-    hover,
-    side_to_side,
-)
+from quadopt.trajectories.builders import circle, figure1, hover, side_to_side
+from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw
+from quadopt.trajectories.protocols import Trajectory, Yaw
 
 __all__ = [
     "BoundMargin", "ConstantYaw", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
     "InvalidInput", "LimitExceeded", "Limits", "NominalInputs", "ProblemFileError", "QuadoptError",
-    "SolverFailed", "Trajectory",
-    "Vehicle", "check", "circle", "figure1", "get_limits", "hover", "nominal_inputs", "set_limits",
-    "side_to_side",
+    "SolverFailed", "Trajectory", "Vehicle", "Yaw", "check", "circle", "figure1", "get_limits", "hover",
+    "nominal_inputs", "set_limits", "side_to_side",
 ]
 __version__ = "0.1.0"
 
@@ -38,7 +30,7 @@ _LAZY = {
     "RepairStatus": "optimisation", "RepairSettings": "optimisation", "BoundarySettings": "optimisation",
     "Limit": "optimisation",
     "Choreography": "shows", "Segment": "shows", "PolynomialPiece": "shows",
-    "PiecewiseTrajectory": "shows", "run_show": "shows", "load_show": "shows",
+    "PiecewiseTrajectory": "shows", "run_show": "shows", "load_show": "problem",
     "ShowReport": "shows",
     "Drone": "shows.fleet", "Fleet": "shows.fleet", "FleetReport": "shows.fleet",
     "run_fleet": "shows.fleet", "export_fleet": "shows.fleet",

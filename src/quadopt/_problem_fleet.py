@@ -72,7 +72,7 @@ def parse_fleet(fleet_table: Any, drones: Any, shared: Any, source: str, top_yaw
     """
     import dataclasses
 
-    from quadopt.shows._choreography import load_show
+    from quadopt.problem._show import load_show
     from quadopt.shows.fleet import Drone, Fleet
 
     def fail(path: str, message: str) -> ProblemFileError:

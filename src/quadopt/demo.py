@@ -25,7 +25,7 @@ from quadopt._console import call_with_progress, format_changes, progress_bar
 from quadopt.checking._feasibility import check
 from quadopt.errors import QuadoptError
 from quadopt.physics.vehicle import G, Vehicle
-from quadopt.trajectories.fourier import circle, figure1, side_to_side
+from quadopt.trajectories.builders import circle, figure1, side_to_side
 
 __all__ = ["DemoResult", "FIGURE_CASES", "run_demo"]
 

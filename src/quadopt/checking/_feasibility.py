@@ -22,7 +22,8 @@ from quadopt.limits import Limits, get_limits, within_limit
 from quadopt.physics import _kernel
 from quadopt.physics.dynamics import evaluate
 from quadopt.physics.vehicle import Vehicle, as_vehicle
-from quadopt.trajectories.fourier import Trajectory, as_yaw
+from quadopt.trajectories.fourier import as_yaw
+from quadopt.trajectories.protocols import Trajectory
 
 #: Minimum number of grid cells per smooth piece of a path (before adaptive splitting).
 MIN_CELLS = 32
@@ -357,8 +358,9 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
 
 
 def _pieces(trajectory: Trajectory) -> Iterable[tuple[Trajectory, float, float]]:
-    if hasattr(trajectory, "pieces"):
-        for piece in trajectory.pieces():  # type: ignore[attr-defined]
+    pieces = trajectory.pieces()
+    if len(pieces) > 1 or pieces[0] is not trajectory:
+        for piece in pieces:
             yield piece, piece.t0, piece.t0 + piece.duration
         return
     cuts = [trajectory.t0, *sorted(trajectory.breakpoints), trajectory.t0 + trajectory.duration]
@@ -421,8 +423,7 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     unresolved: str | None = None
     for piece, a, b in _pieces(trajectory):
         # a piecewise yaw (a show) may say how fast it changes on this piece alone
-        yaw_scale = (yaw.time_scale_between(a, b) if hasattr(yaw, "time_scale_between")
-                     else yaw.time_scale)
+        yaw_scale = yaw.time_scale_between(a, b)
         scale = min(piece.time_scale, yaw_scale)
         cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
         v, t, resolved = _piece_extrema(piece, vehicle, a, b, yaw, cells)

@@ -32,7 +32,7 @@ def _base_phases(intent: FourierPrimitive, yaw: Any, omega_free: bool,
     """Sample phases omega t: one period for a constant yaw (the limits depend on the phase
     only), the checked interval for a varying yaw (they depend on the time too)."""
     n = max(settings.min_samples, settings.samples_per_harmonic * intent.n_harmonics)
-    if hasattr(yaw, "value") or omega_free:
+    if omega_free or yaw.constant is not None:
         return np.linspace(0.0, 2 * np.pi, n, endpoint=False)
     periods = max(1, math.ceil(intent.duration / intent.period - 1e-9))
     t = intent.t0 + np.linspace(0.0, intent.duration, n * periods + 1)

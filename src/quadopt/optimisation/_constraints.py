@@ -84,8 +84,8 @@ def sampled_limits(vehicle: Vehicle, coefficients: Any, omega: Any, phases: np.n
     acc, jerk, snap = (fourier_derivatives(coefficients, omega, phases, n_harmonics, r)
                        for r in (2, 3, 4))
     yaw = as_yaw(yaw)
-    if hasattr(yaw, "value"):
-        return limits_at(vehicle, acc, jerk, snap, float(yaw.value))
+    if yaw.constant is not None:
+        return limits_at(vehicle, acc, jerk, snap, float(yaw.constant))
     if not isinstance(omega, (int, float)):
         raise ValueError("a varying yaw needs a fixed omega in the sampled constraints")
     d = yaw.derivatives(np.asarray(phases) / float(omega), 2)  # (3, S)

@@ -58,7 +58,7 @@ class _Problem:
         self.yaw = as_yaw(yaw)
         self.limit = Limit(limit)
         self.settings = settings
-        self.const_yaw = float(self.yaw.value) if hasattr(self.yaw, "value") else None
+        self.const_yaw = self.yaw.constant
         self.checks = 0
         self.solves = 0
         self.iterations = 0

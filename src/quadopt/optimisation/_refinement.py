@@ -175,7 +175,7 @@ def _solve_refined(intent: FourierPrimitive, checker: Checker, nlp_for, x0: np.n
         last_bad = x
         start = samples.used
         added = samples.add_checker_times(cand, _refinement_times(cand, veh, yaw, rep, cfg),
-                                          nlp_for.omega_free or hasattr(yaw, "value"), cfg)
+                                          nlp_for.omega_free or yaw.constant is not None, cfg)
         # samples that the new optimum brought near a limit join the active set
         added |= _grow_active(cand, veh, yaw, samples.pool[:start], samples.active[:start],
                               cfg.active_fraction)

@@ -119,7 +119,7 @@ def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weigh
     # "shape": only one common scale changes, so the tempo stays too, unless the caller says how
     # far it may move (omega_bounds): then the scale and the tempo within those bounds
     omega_free = "omega" not in fx and ("shape" not in fx or bounds_given)
-    if omega_free and not hasattr(yaw, "value"):
+    if omega_free and yaw.constant is None:
         raise InvalidInput("yaw", yaw, 'a constant yaw when omega is free (fix "omega" for a varying yaw)')
     return _Request(intent, vehicle, veh, fx, margin, yaw, w, (lo_f * intent.omega, hi_f * intent.omega),
                     omega_free, "shape" in fx, cfg, Checker(veh, yaw), start)
@@ -231,7 +231,7 @@ def _rotor_start(req: _Request, c_best: float | None):
     """The rotor stage's solver family and start: one common scale (from the best pure scaling), or
     the coefficients from the convex thrust-only projection. Returns (family, x0, stage-1 words)."""
     intent = req.intent
-    yaw_value = float(req.yaw.value) if hasattr(req.yaw, "value") else None
+    yaw_value = req.yaw.constant
     if req.shape:  # omega free, one common scale
         nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "scale", True, yaw_value, req.settings)
         return nlp, np.array([1.0 if c_best is None else c_best, intent.omega]), ""

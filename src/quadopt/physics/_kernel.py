@@ -176,7 +176,4 @@ def vehicle_params(vehicle) -> np.ndarray:
 
 def acceleration_derivatives(trajectory, t: np.ndarray, order: int) -> np.ndarray:
     """Derivatives 2..order+2 of the position, (T, 3 (order + 1)), in the kernel's input layout."""
-    if hasattr(trajectory, "derivatives_flat"):
-        return trajectory.derivatives_flat(t, 2, order + 2)
-    d = trajectory.derivatives(t, order + 2)[2:]
-    return d.transpose(1, 0, 2).reshape(t.size, -1)
+    return trajectory.derivatives_flat(t, 2, order + 2)

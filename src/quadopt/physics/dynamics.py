@@ -29,7 +29,8 @@ from quadopt._validate import finite_array, finite_float
 from quadopt.errors import InvalidInput
 from quadopt.physics.jet import Jet, Vec, cross, dot, scale, vdt
 from quadopt.physics.vehicle import G, Vehicle, as_vehicle
-from quadopt.trajectories.fourier import Trajectory, as_yaw
+from quadopt.trajectories.fourier import as_yaw
+from quadopt.trajectories.protocols import Trajectory
 
 #: Below this thrust (m/s^2) or this cos(roll), the attitude is taken as undefined: the numeric
 #: path guards its divisions with it and the checker reports such points as infeasible.
@@ -148,8 +149,8 @@ def evaluate(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0,
     d = trajectory.derivatives(t, order + 2)
     acc = tuple(Jet.from_derivatives([d[2 + k][:, i] for k in range(order + 1)]) for i in range(3))
     yaw = as_yaw(yaw)
-    if hasattr(yaw, "value"):
-        yaw_jet: Jet | float = float(yaw.value)
+    if yaw.constant is not None:
+        yaw_jet: Jet | float = float(yaw.constant)
     else:
         yaw_jet = Jet.from_derivatives(list(yaw.derivatives(t, order)))
     return rigid_body(acc, yaw_jet, vehicle, guard=_np_guard)  # type: ignore[arg-type]

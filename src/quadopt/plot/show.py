@@ -15,7 +15,7 @@ from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
 from quadopt.plot.figures import _mark, new_figure, plot_path, plot_rotor_forces
 from quadopt.plot.style import BINDING_COLOR, INTENT_COLOR, style_context
-from quadopt.shows._choreography import Choreography, ShowReport, run_show
+from quadopt.shows import Choreography, ShowReport, run_show
 
 __all__ = ["plot_show", "plot_show_path", "plot_show_report"]
 

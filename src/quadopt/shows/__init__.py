@@ -1,17 +1,16 @@
-"""Shows: primitives in sequence on a beat grid, their reports, the named library and the exports."""
+"""Shows: primitives in sequence on a beat grid (the model), their reports, the operations that check
+and repair them, the named library and the exports.
 
-from quadopt.shows._choreography import (
-                                         Choreography,
-                                         PiecewiseTrajectory,
-                                         PiecewiseYaw,
-                                         PolynomialPiece,
-                                         Segment,
-                                         ShowReport,
-                                         lengthen_transitions,
-                                         load_show,
-                                         repair_segments,
-                                         run_show,
-)
+The piecewise path and yaw types a show is made of live one layer down, in
+:mod:`quadopt.trajectories.piecewise`, and are re-exported here; the ``[show]`` table of a problem
+file is read by the front, :func:`quadopt.problem.load_show`.
+"""
 
-__all__ = ["Choreography", "PiecewiseTrajectory", "PiecewiseYaw", "PolynomialPiece", "Segment", "ShowReport",
-           "lengthen_transitions", "load_show", "repair_segments", "run_show"]
+from quadopt.shows._model import Choreography, Segment, ShowItem, ShowItemKind
+from quadopt.shows._operations import lengthen_transitions, repair_segments, run_show
+from quadopt.shows._report import ItemReport, SegmentRepair, ShowReport
+from quadopt.trajectories.piecewise import PiecewiseTrajectory, PiecewiseYaw, PolynomialPiece
+
+__all__ = ["Choreography", "ItemReport", "PiecewiseTrajectory", "PiecewiseYaw", "PolynomialPiece", "Segment",
+           "SegmentRepair", "ShowItem", "ShowItemKind", "ShowReport", "lengthen_transitions",
+           "repair_segments", "run_show"]

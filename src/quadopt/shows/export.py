@@ -29,8 +29,9 @@ from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.dynamics import nominal_inputs
 from quadopt.physics.vehicle import Vehicle
-from quadopt.shows._choreography import (
-    Choreography,
+from quadopt.shows._model import Choreography
+from quadopt.trajectories.fourier import as_yaw
+from quadopt.trajectories.piecewise import (
     PiecewiseTrajectory,
     PiecewiseYaw,
     PolynomialPiece,
@@ -38,7 +39,7 @@ from quadopt.shows._choreography import (
     hermite_piece,
     yaw_transition,
 )
-from quadopt.trajectories.fourier import as_yaw
+from quadopt.trajectories.protocols import Trajectory
 
 __all__ = [
     "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",
@@ -76,21 +77,19 @@ def _as_path(obj: Any, yaw: Any) -> tuple[Any, Any]:
     """The path and its yaw object (a show's own yaw unless ``yaw`` is given; else 0)."""
     if isinstance(obj, Choreography):
         return obj.trajectory(), as_yaw(obj.yaw_trajectory() if yaw is None else yaw)
-    if not hasattr(obj, "derivatives"):
-        raise InvalidInput("trajectory", obj, "a Choreography or a trajectory (t0, duration, derivatives)")
+    if not isinstance(obj, Trajectory):
+        raise InvalidInput("trajectory", obj, "a Choreography or a quadopt.trajectories.Trajectory")
     return obj, as_yaw(0.0 if yaw is None else yaw)
 
 
-def _smooth_pieces(trajectory: Any) -> tuple[Any, ...]:
-    if hasattr(trajectory, "pieces"):
-        return tuple(trajectory.pieces())
-    return (trajectory,)
+def _smooth_pieces(trajectory: Trajectory) -> tuple[Any, ...]:
+    return tuple(trajectory.pieces())
 
 
 def _yaw_pieces(yaw: Any, pieces: tuple[Any, ...]) -> list[Any]:
     """The yaw to fit on each smooth piece: a piecewise yaw's own piece where its pieces are the
     path's (so each side of a join is fitted from its own piece), else the yaw itself."""
-    if hasattr(yaw, "pieces"):
+    if isinstance(yaw, PiecewiseYaw):
         ys = tuple(yaw.pieces())
         if len(ys) == len(pieces) and all(
                 abs(float(y.t0) - float(p.t0)) <= 1e-9 * max(1.0, abs(float(p.t0)))
@@ -110,7 +109,7 @@ class CrazyflieFit:
         The pieces (each a degree-7 :class:`PolynomialPiece` with its degree-7 yaw polynomial).
     yaw : yaw object
         The Euler yaw that was fitted (a constant, a :class:`~quadopt.FourierYaw`, a show's
-        :class:`~quadopt.choreography.PiecewiseYaw`), rad.
+        :class:`~quadopt.trajectories.PiecewiseYaw`), rad.
     tolerance : float
         Requested largest position error, m.
     max_error : float
@@ -188,7 +187,7 @@ def fit_crazyflie(trajectory: Any, yaw: Any = None, tolerance: float = DEFAULT_T
         A show, a primitive, or any path with ``derivatives``.
     yaw : float or yaw object, optional
         Euler yaw, rad: a constant, a :class:`~quadopt.FourierYaw`, a
-        :class:`~quadopt.choreography.PiecewiseYaw` (default: the show's own yaw, else 0).
+        :class:`~quadopt.trajectories.PiecewiseYaw` (default: the show's own yaw, else 0).
     tolerance : float
         Largest position error allowed, m, > 0.
     yaw_tolerance : float
@@ -268,7 +267,7 @@ def read_crazyflie_csv(path: str | Path, t0: float = 0.0) -> PiecewiseTrajectory
 def flown_yaw(trajectory: PiecewiseTrajectory) -> PiecewiseYaw:
     """The yaw polynomials of a file read back (:func:`read_crazyflie_csv`), as the checker's yaw.
 
-    One :class:`~quadopt.choreography.PolynomialYaw` per row, on the same pieces as the path, so
+    One :class:`~quadopt.trajectories.PolynomialYaw` per row, on the same pieces as the path, so
     ``check(flown, vehicle, flown_yaw(flown))`` certifies what the vehicle would fly, yaw included.
     """
     pieces = []

@@ -32,20 +32,18 @@ from quadopt._validate import finite_array, finite_float
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
-from quadopt.shows._choreography import (
+from quadopt.shows._model import Choreography, ShowItem
+from quadopt.shows._report import ItemReport, ShowReport
+from quadopt.shows._separation import DOWNWASH_RADII, SeparationReport, Track, certify_separation
+from quadopt.trajectories.fourier import FourierPrimitive
+from quadopt.trajectories.piecewise import (
     TRANSITION_ORDER,
     YAW_TRANSITION_ORDER,
-    Choreography,
-    ItemReport,
     PiecewiseTrajectory,
     PiecewiseYaw,
-    ShowItem,
-    ShowReport,
     transition,
     yaw_transition,
 )
-from quadopt.shows._separation import DOWNWASH_RADII, SeparationReport, Track, certify_separation
-from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = ["Drone", "Fleet", "FleetReport", "DroneStart", "run_fleet", "export_fleet"]
 

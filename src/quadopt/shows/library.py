@@ -1,10 +1,11 @@
 """A library of named primitives, each with its feasible region in (size, tempo) for a vehicle.
 
 The paper's conclusion plans "a library of these adjustable motion elements, together with their
-associated sets of feasible parameters". Each entry here is a Fourier primitive (eq. 2) with
-named parameters: a size (m), the tempo (omega, rad/s), a direction and a centre. For a chosen
+associated sets of feasible parameters". Each entry here is a named Fourier primitive (eq. 2) of
+the one registry, :data:`quadopt.trajectories.builders.BUILDERS` (which problem files use too),
+with named parameters: a size (m), the tempo (omega, rad/s), a direction and a centre. For a chosen
 vehicle its feasible region, the largest size at each tempo, is traced with the boundary
-machinery (:func:`quadopt.boundary.trace_boundary`, certified by the checker) and cached on disk,
+machinery (:func:`quadopt.trace_boundary`, certified by the checker) and cached on disk,
 so that "what may I do at 120 bpm?" costs one file read after the first time.
 
 Cache: ``$QUADOPT_CACHE`` if set, else ``$XDG_CACHE_HOME/quadopt``, else ``~/.cache/quadopt``;
@@ -20,17 +21,30 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from quadopt._validate import finite_array, finite_float
+from quadopt._validate import finite_float
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.trajectories.builders import (  # noqa: F401  (re-exported: quadopt.library.circle, ...)
+    BUILDERS,
+    Builder,
+    circle,
+    figure1,
+    figure_eight,
+    helix,
+    hover,
+    side_to_side,
+    vertical_bounce,
+)
+from quadopt.trajectories.builders import build as _build
 from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = [
-    "LIBRARY", "LibraryEntry", "FeasibleRegion", "TempoAnswer", "build", "feasible_region",
+    "BUILDERS", "LIBRARY", "LibraryEntry", "circle", "figure1", "figure_eight", "helix", "hover",
+    "side_to_side", "vertical_bounce", "FeasibleRegion", "TempoAnswer", "build", "feasible_region",
     "what_at_tempo", "max_size_at_tempo", "cache_dir", "tempo_omega",
 ]
 
@@ -49,170 +63,21 @@ def tempo_omega(bpm: float, beats_per_period: float) -> float:
     return 2.0 * math.pi * (bpm / 60.0) / beats_per_period
 
 
-# -- geometry helpers ---------------------------------------------------------------------------------
-def _frame(field: str, direction: Any, normal: Any) -> np.ndarray:
-    """Columns (u, v, n): u the direction projected into the plane normal to n, v = n x u."""
-    n = finite_array(f"{field}.normal", normal, (3,))
-    d = finite_array(f"{field}.direction", direction, (3,))
-    if np.linalg.norm(n) == 0:
-        raise InvalidInput(f"{field}.normal", normal, "a non-zero 3-vector")
-    n = n / np.linalg.norm(n)
-    u = d - (d @ n) * n
-    if np.linalg.norm(u) < 1e-9 * max(1.0, float(np.linalg.norm(d))):
-        raise InvalidInput(f"{field}.direction", direction,
-                           f"a 3-vector not parallel to the normal {n.tolist()}")
-    u = u / np.linalg.norm(u)
-    return np.column_stack([u, np.cross(n, u), n])
+# -- the named primitives: the one registry lives in quadopt.trajectories.builders -------------------
+#: A registry entry (the library's name for :class:`quadopt.trajectories.builders.Builder`).
+LibraryEntry = Builder
 
-
-def _unit(field: str, direction: Any) -> np.ndarray:
-    d = finite_array(field, direction, (3,))
-    norm = float(np.linalg.norm(d))
-    if norm == 0:
-        raise InvalidInput(field, direction, "a non-zero 3-vector")
-    return d / norm
-
-
-def _prim(omega: float, centre: Any, a: np.ndarray, b: np.ndarray, field: str) -> FourierPrimitive:
-    return FourierPrimitive(finite_float(f"{field}.omega", omega, positive=True),
-                            finite_array(f"{field}.centre", centre, (3,)), a, b)
-
-
-# -- the builders: canonical frame (u, v, n), then rotated --------------------------------------------
-def side_to_side(amplitude: float, omega: float, direction=(1.0, 0.0, 0.0),
-                 centre=(0.0, 0.0, 0.0)) -> FourierPrimitive:
-    """``s = centre + A d cos(W t)`` along the unit direction d (eq. 19 for d = x)."""
-    a_ = finite_float("side_to_side.amplitude", amplitude, nonnegative=True)
-    d = _unit("side_to_side.direction", direction)
-    return _prim(omega, centre, (a_ * d)[None, :], np.zeros((1, 3)), "side_to_side")
-
-
-def circle(radius: float, omega: float, direction=(1.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0),
-           centre=(0.0, 0.0, 0.0)) -> FourierPrimitive:
-    """``s = centre + R (u cos W t + v sin W t)``: starts at ``centre + R u``, turns positively
-    about the normal (Sec. V-B for u = x, n = z)."""
-    r = finite_float("circle.radius", radius, nonnegative=True)
-    f = _frame("circle", direction, normal)
-    return _prim(omega, centre, (r * f[:, 0])[None, :], (r * f[:, 1])[None, :], "circle")
-
-
-def figure_eight(size: float, omega: float, direction=(1.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0),
-                 centre=(0.0, 0.0, 0.0)) -> FourierPrimitive:
-    """A lemniscate-like figure eight: ``s = centre + S (u sin W t + (v / 2) sin 2 W t)``; two
-    lobes along u, each S wide, S / 2 high."""
-    s = finite_float("figure_eight.size", size, nonnegative=True)
-    f = _frame("figure_eight", direction, normal)
-    b = np.vstack([s * f[:, 0], 0.5 * s * f[:, 1]])
-    return _prim(omega, centre, np.zeros((2, 3)), b, "figure_eight")
-
-
-def vertical_bounce(amplitude: float, omega: float, centre=(0.0, 0.0, 0.0)) -> FourierPrimitive:
-    """``z = centre_z + A cos(W t)``. Closed form: thrust ``g - A W^2 cos(W t)`` within
-    ``[4 f_min, 4 f_max]`` (eq. 13) iff ``A W^2 <= min(g - 4 f_min, 4 f_max - g)``."""
-    a_ = finite_float("vertical_bounce.amplitude", amplitude, nonnegative=True)
-    return _prim(omega, centre, np.array([[0.0, 0.0, a_]]), np.zeros((1, 3)), "vertical_bounce")
-
-
-def helix(radius: float, omega: float, height_ratio: float = 0.5, turns: int = 2,
-          direction=(1.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0),
-          centre=(0.0, 0.0, 0.0)) -> FourierPrimitive:
-    """Up and down a helix: ``turns`` circles of radius R per period while the height along the
-    normal goes ``-H/2 .. +H/2 .. -H/2`` once (H = height_ratio R).
-
-    ``s = centre + R (u cos(n W t) + v sin(n W t)) - (H / 2) n_axis cos(W t)``: harmonic n of
-    the fundamental W, so one period T = 2 pi / W holds n turns (n = ``turns``).
-    """
-    r = finite_float("helix.radius", radius, nonnegative=True)
-    h = finite_float("helix.height_ratio", height_ratio, nonnegative=True) * r
-    if isinstance(turns, bool) or int(turns) != turns or turns < 1:
-        raise InvalidInput("helix.turns", turns, "an integer >= 1")
-    n = int(turns)
-    f = _frame("helix", direction, normal)
-    a = np.zeros((n, 3))
-    b = np.zeros((n, 3))
-    a[0] += -0.5 * h * f[:, 2]
-    a[n - 1] += r * f[:, 0]
-    b[n - 1] += r * f[:, 1]
-    return _prim(omega, centre, a, b, "helix")
-
-
-def figure1(scale: float = 1.0, omega: float = 2 * math.pi / 10.0, direction=(1.0, 0.0, 0.0),
-            centre=(0.0, 0.0, 3.0)) -> FourierPrimitive:
-    """The motion of the paper's Fig. 1 (N = 3, T = 10 s at the defaults): a1 = (0, 0, 1),
-    a2 = (1, 0, 0), b3 = (0, 1, 0), times ``scale``, turned so that x points along the
-    horizontal ``direction``."""
-    s = finite_float("figure1.scale", scale, nonnegative=True)
-    f = _frame("figure1", direction, (0.0, 0.0, 1.0))
-    a = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]) * s
-    b = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) * s
-    return _prim(omega, centre, a @ f.T, b @ f.T, "figure1")
-
-
-@dataclasses.dataclass(frozen=True)
-class LibraryEntry:
-    """A named primitive.
-
-    Attributes
-    ----------
-    name : str
-    builder : callable
-        ``builder(size, omega, **shape) -> FourierPrimitive``.
-    size : str
-        Name of the size parameter (m): the primitive is ``size * shape`` about its centre.
-    parameters : tuple of str
-        Every named parameter, size and omega included.
-    description : str
-    """
-
-    name: str
-    builder: Callable[..., FourierPrimitive]
-    size: str
-    parameters: tuple[str, ...]
-    description: str
-
-    def build(self, **params: Any) -> FourierPrimitive:
-        """The primitive for these named parameters (defaults for the rest)."""
-        for k in params:
-            if k not in self.parameters:
-                raise InvalidInput(f"{self.name}.{k}", params[k],
-                                   f"one of the parameters {', '.join(self.parameters)}")
-        import inspect
-
-        for k, p in inspect.signature(self.builder).parameters.items():
-            if p.default is inspect.Parameter.empty and k not in params:
-                what = "the tempo, rad/s" if k == "omega" else f"the size of the {self.name}, m"
-                raise InvalidInput(f"{self.name}.{k}", None, what)
-        return self.builder(**params)
-
-    def shape(self, omega: float, **shape: Any) -> FourierPrimitive:
-        """Unit size: ``max_amplitude(shape)`` is then the largest size, m."""
-        return self.build(omega=omega, **{self.size: 1.0}, **shape)
-
-
-def _entry(name: str, fn: Callable[..., FourierPrimitive], size: str) -> LibraryEntry:
-    import inspect
-
-    params = tuple(inspect.signature(fn).parameters)
-    return LibraryEntry(name, fn, size, params, (fn.__doc__ or "").strip().splitlines()[0])
-
-
-#: The library, by name.
-LIBRARY: dict[str, LibraryEntry] = {
-    "side_to_side": _entry("side_to_side", side_to_side, "amplitude"),
-    "circle": _entry("circle", circle, "radius"),
-    "figure_eight": _entry("figure_eight", figure_eight, "size"),
-    "vertical_bounce": _entry("vertical_bounce", vertical_bounce, "amplitude"),
-    "helix": _entry("helix", helix, "radius"),
-    "figure1": _entry("figure1", figure1, "scale"),
-}
+#: The library: every named primitive that has a size, so a feasible region (hover has none). A
+#: view of :data:`quadopt.trajectories.builders.BUILDERS`, the one registry problem files use too.
+LIBRARY: dict[str, Builder] = {name: b for name, b in BUILDERS.items() if b.size is not None}
 
 
 def build(name: str, **params: Any) -> FourierPrimitive:
-    """``build("circle", radius=0.5, omega=3.0)``: a library primitive by name."""
-    return _get(name).build(**params)
+    """``build("circle", radius=0.5, omega=3.0)``: a named primitive (hover included)."""
+    return _build(name, **params)
 
 
-def _get(name: str) -> LibraryEntry:
+def _get(name: str) -> Builder:
     try:
         return LIBRARY[name]
     except KeyError:
@@ -329,7 +194,7 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
 
     Notes
     -----
-    Computed with :func:`quadopt.boundary.trace_boundary`, whose every point is certified by
+    Computed with :func:`quadopt.trace_boundary`, whose every point is certified by
     the checker. The key hashes the name, the shape parameters, every vehicle value, the grid and
     :data:`CACHE_VERSION` and a fingerprint of the code that decides the answer (checker, physics,
     boundary); the centre does not change feasibility and is left out.
@@ -415,7 +280,7 @@ def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period:
                       yaw: float = 0.0, *, use_cache: bool = True, **shape: Any) -> TempoAnswer:
     """Largest size of a library primitive at a tempo, certified, cached on disk.
 
-    Computed with :func:`quadopt.boundary.max_amplitude` (the checker accepts the size and
+    Computed with :func:`quadopt.max_amplitude` (the checker accepts the size and
     rejects it enlarged by ``BoundarySettings.rtol_certify``); cached under :func:`cache_dir` by
     name, shape parameters, vehicle values, omega and yaw.
     """

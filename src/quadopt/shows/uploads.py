@@ -26,7 +26,6 @@ import numpy as np
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
-from quadopt.shows._choreography import PiecewiseTrajectory
 from quadopt.shows.export import (
     CRAZYFLIE_MAX_PIECES,
     DEFAULT_TOLERANCE,
@@ -37,6 +36,7 @@ from quadopt.shows.export import (
     read_crazyflie_csv,
     write_crazyflie_csv,
 )
+from quadopt.trajectories.piecewise import PiecewiseTrajectory
 
 __all__ = ["PIECES_PER_PART", "Upload", "UploadPlan", "split_fit", "export_uploads", "too_long"]
 

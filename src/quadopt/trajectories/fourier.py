@@ -1,20 +1,22 @@
 """Motion primitives: truncated Fourier series of the position, eq. (2) of the paper.
 
 A trajectory, for quadopt, is anything that gives the position and its time derivatives of any
-order over a finite interval (:class:`Trajectory`). :class:`FourierPrimitive` is the paper's
-primitive; the choreography module adds polynomial pieces and sequences of pieces.
+order over a finite interval (the :class:`~quadopt.trajectories.Trajectory` protocol).
+:class:`FourierPrimitive` is the paper's primitive; :mod:`quadopt.trajectories.piecewise` adds
+polynomial pieces and sequences of pieces.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 from quadopt._validate import finite_array, finite_float, finite_range
 from quadopt.errors import InvalidInput
+from quadopt.trajectories.protocols import TrajectoryBase, Yaw, YawBase
 
 #: Samples per shortest time scale that a plain dense evaluation of a path uses (plots, exports).
 SAMPLES_PER_FEATURE = 64
@@ -40,39 +42,6 @@ def _coefficients(field: str, coef: np.ndarray, largest: float = COEFFICIENT_MAX
         raise InvalidInput(field, coef, f"coefficients of magnitude <= {largest:g}")
 
 
-@runtime_checkable
-class Trajectory(Protocol):
-    """What the checker, the plots and the exporters need of a path.
-
-    Attributes
-    ----------
-    t0 : float
-        Start time, s.
-    duration : float
-        Length of the interval, s; the path is defined on ``[t0, t0 + duration]``.
-    time_scale : float
-        Shortest time over which the path changes character, s (for a Fourier series the period
-        of its highest harmonic). The checker's dense grid takes
-        its base density per ``time_scale`` (see :mod:`quadopt.feasibility`).
-    breakpoints : tuple of float
-        Interior times where a piecewise path joins two pieces (derivatives above the path's
-        continuity may jump there); the checker never refines across them.
-    """
-
-    t0: float
-    duration: float
-
-    @property
-    def time_scale(self) -> float: ...
-
-    @property
-    def breakpoints(self) -> tuple[float, ...]: ...
-
-    def derivatives(self, t: np.ndarray, max_order: int) -> np.ndarray:
-        """Position derivatives 0..max_order at times ``t``: array (max_order + 1, T, 3), SI."""
-        ...
-
-
 def fourier_basis(phase: Any, n_harmonics: int, order: int) -> np.ndarray:
     """d^order/dphase^order of [cos(k phase), sin(k phase)], k = 1..n_harmonics.
 
@@ -88,7 +57,7 @@ def fourier_basis(phase: Any, n_harmonics: int, order: int) -> np.ndarray:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class FourierPrimitive:
+class FourierPrimitive(TrajectoryBase):
     """A periodic motion primitive, eq. (2): ``s(t) = a0 + sum_k a_k cos(k W t) + b_k sin(k W t)``.
 
     Parameters
@@ -237,39 +206,9 @@ class FourierPrimitive:
                 f"a0={self.a0.tolist()}, t0={self.t0:g}, duration={self.duration:g})")
 
 
-# -- builders: the paper's primitives ---------------------------------------------------------------
-def side_to_side(amplitude: float, omega: float) -> FourierPrimitive:
-    """Side-to-side motion, eq. (19): ``x = A cos(W t)``, y = z = 0."""
-    amplitude = finite_float("side_to_side.amplitude", amplitude, nonnegative=True)
-    return FourierPrimitive(omega, np.zeros(3), [[amplitude, 0.0, 0.0]], [[0.0, 0.0, 0.0]])
-
-
-def circle(radius: float, omega: float) -> FourierPrimitive:
-    """Horizontal circle of radius A (Sec. V-B): ``x = A cos(W t)``, ``y = A sin(W t)``."""
-    radius = finite_float("circle.radius", radius, nonnegative=True)
-    return FourierPrimitive(omega, np.zeros(3), [[radius, 0.0, 0.0]], [[0.0, radius, 0.0]])
-
-
-def figure1() -> FourierPrimitive:
-    """The primitive of the paper's Fig. 1: N = 3, T = 10 s, a0 = (0,0,3), a1 = (0,0,1),
-    a2 = (1,0,0), b3 = (0,1,0), the rest zero."""
-    a = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    b = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    return FourierPrimitive(2 * math.pi / 10.0, [0.0, 0.0, 3.0], a, b)
-
-
-def hover(position=(0.0, 0.0, 0.0), duration: float = 1.0) -> FourierPrimitive:
-    """Hover at ``position`` (N = 0) for ``duration`` seconds."""
-    duration = finite_float("hover.duration", duration, positive=True)
-    # N = 0: omega only names the period, so a very long or short hover keeps the nearest
-    # allowed omega (the duration is what is checked)
-    omega = min(max(2 * math.pi / duration, OMEGA_RANGE[0]), OMEGA_RANGE[1])
-    return FourierPrimitive(omega, position, np.zeros((0, 3)), np.zeros((0, 3)), duration=duration)
-
-
 # -- yaw: the fourth flat output --------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True, eq=False)
-class FourierYaw:
+class FourierYaw(YawBase):
     """A scalar Fourier series of the Euler yaw angle alpha (rad):
     ``alpha(t) = a0 + sum_k a_k cos(k W t) + b_k sin(k W t)``."""
 
@@ -314,7 +253,7 @@ class FourierYaw:
 
 
 @dataclasses.dataclass(frozen=True)
-class ConstantYaw:
+class ConstantYaw(YawBase):
     """A constant Euler yaw angle alpha, rad (the paper's choice is alpha = 0)."""
 
     value: float = 0.0
@@ -325,6 +264,11 @@ class ConstantYaw:
     @property
     def time_scale(self) -> float:
         return math.inf
+
+    @property
+    def constant(self) -> float:
+        """The angle, rad (the :class:`~quadopt.trajectories.Yaw` contract)."""
+        return self.value
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -337,6 +281,6 @@ def as_yaw(yaw: Any) -> "FourierYaw | ConstantYaw":
     """Accept a number (constant Euler yaw, rad), a :class:`FourierYaw` or a :class:`ConstantYaw`."""
     if isinstance(yaw, (FourierYaw, ConstantYaw)):
         return yaw
-    if hasattr(yaw, "derivatives") and hasattr(yaw, "time_scale"):
+    if isinstance(yaw, Yaw):
         return yaw
     return ConstantYaw(finite_float("yaw", yaw))
