@@ -41,21 +41,12 @@ LAYERS = {
 
 #: Upward imports left today, each with why and whose it is. The test fails when one disappears
 #: (then remove it here) as much as when a new one appears.
-KNOWN_UPWARD: dict[tuple[str, str], str] = {
-    ("quadopt.shows._choreography", "quadopt.problem"):
-        "the [show] parser lives in shows and borrows the problem reader's builders; the `shows` "
-        "helper moves the parser up to the front (issue 9, item 1)",
-}
+KNOWN_UPWARD: dict[tuple[str, str], str] = {}
 #: Import cycles left today (the modules of each), each with why and whose it is.
 KNOWN_CYCLES: dict[frozenset[str], str] = {
     frozenset({"quadopt.physics.dynamics", "quadopt.physics._kernel"}):
         "the kernel generates its C from dynamics.rigid_body and dynamics picks the kernel as its "
         "back-end; the `physics` helper puts the back-end choice behind one function (issue 9)",
-    # one strongly connected component: the upward import above closes it; the fleet tables'
-    # parser (front) reads [drones.show] with shows' load_show and so joins it; it goes with that
-    frozenset({"quadopt._problem_fleet", "quadopt.problem", "quadopt.shows._choreography",
-               "quadopt.shows.export", "quadopt.shows.fleet", "quadopt.shows.uploads"}):
-        "as the upward import above",
 }
 
 
