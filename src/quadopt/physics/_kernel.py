@@ -11,19 +11,18 @@ numpy jets. The shared libraries are cached in ``$QUADOPT_CACHE`` (default
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import logging
 import math
 import os
 import shutil
 import subprocess
-import tempfile
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
+from quadopt.physics._kernel_cache import KernelUnavailable, compiled_library
 from quadopt.physics.jet import Jet
 
 log = logging.getLogger(__name__)
@@ -126,25 +125,34 @@ def _cache_dir() -> Path:
 def _build(orders: tuple[int, ...]) -> ctypes.CDLL | None:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
-        log.info("quadopt: no C compiler found; the checker uses numpy")
+        log.warning("quadopt: no C compiler found (set CC); the checker uses numpy")
         return None
     src = _source(orders)
-    key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
-    cache = _cache_dir()
-    lib_path = cache / f"quadopt_rb_{key}.so"
-    if not lib_path.exists():
-        cache.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=cache) as tmp:
-            c_file = Path(tmp) / "rb.c"
-            c_file.write_text(src)
-            tmp_lib = Path(tmp) / "rb.so"
-            cmd = [cc, "-O2", "-shared", "-fPIC", "-fno-math-errno", str(c_file), "-o", str(tmp_lib), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            if proc.returncode != 0:
-                log.info("quadopt: compiling the evaluator failed (%s); using numpy", proc.stderr[:500])
-                return None
-            os.replace(tmp_lib, lib_path)  # atomic: concurrent builders agree
-    return ctypes.CDLL(str(lib_path))
+    symbols = [f"quadopt_eval_{k}" for k in orders]
+    return compiled_library(src, cc, _cache_dir(), symbols, _known_answer)
+
+
+#: A constant acceleration a e1 with no jerk, snap or yaw needs no torque: the thrust is
+#: sqrt(a^2 + g^2) and each rotor carries a quarter of it (eqs. 8, 11). The cached evaluator must
+#: give this to rounding before it is trusted.
+_KNOWN_ACCELERATION = 3.0
+RTOL_KNOWN_ANSWER = 1e-12
+
+
+def _known_answer(lib: ctypes.CDLL) -> bool:
+    from quadopt.physics.vehicle import G
+
+    kern = _Kernel(2, lib)
+    d = np.zeros((1, kern.n_in))
+    d[0, 0] = _KNOWN_ACCELERATION  # rigid_body adds g e3 itself
+    params = np.zeros(_N_PARAMS)
+    params[:3] = 1.0  # inertia / mass
+    params[3:] = np.array([[0.25, 0.0, -2.94, 15.6], [0.25, 2.94, 0.0, -15.6],
+                           [0.25, 0.0, 2.94, 15.6], [0.25, -2.94, 0.0, -15.6]]).ravel()
+    out = kern(d, np.zeros((1, kern.n_yaw)), params, parallel=False)[0]
+    thrust = np.hypot(_KNOWN_ACCELERATION, G)
+    want = np.array([thrust] + [thrust / 4] * 4)
+    return bool(np.all(np.isfinite(out)) and np.allclose(out[:5], want, rtol=RTOL_KNOWN_ANSWER, atol=0))
 
 
 _LOCK = threading.Lock()
@@ -162,8 +170,10 @@ def kernel(order: int) -> _Kernel | None:
             if _KERNELS is None:
                 try:
                     lib = _build(_ORDERS)
-                except (OSError, subprocess.SubprocessError) as e:
-                    log.info("quadopt: compiled evaluator unavailable (%s); using numpy", e)
+                except (OSError, subprocess.SubprocessError, KernelUnavailable) as e:
+                    # said once per process (the result is kept): the numpy path is slower, not wrong
+                    log.warning("quadopt: the compiled evaluator is unavailable (%s); the checker "
+                                "uses numpy", e)
                     lib = None
                 _KERNELS = {} if lib is None else {k: _Kernel(k, lib) for k in _ORDERS}
     return _KERNELS.get(order)

@@ -1,0 +1,156 @@
+"""The compiled evaluator's cache: build once, verify before every use, rebuild what is damaged.
+
+A shared library is only as good as the file on disk. A truncated ``.so`` killed every later run
+with SIGBUS (the loader maps pages that are not there), one without quadopt's symbols raised
+AttributeError on every run, an empty or garbage one made every run fall back to numpy silently,
+a compiler that never returned hung quadopt, and a process killed mid-compile left its temporary
+folder behind. Here:
+
+- the file name carries the SHA-256 of the library's own bytes (``quadopt_rb_<source>_<bytes>.so``),
+  written by one atomic rename, and the bytes are hashed again before ``dlopen``: a damaged file
+  is never mapped;
+- after loading, every expected symbol must exist and a known answer must come out (the caller's
+  ``known_answer``), else the file is removed and rebuilt;
+- the compiler runs in its own process group with a time limit (:data:`COMPILE_TIMEOUT_S`,
+  ``$QUADOPT_CC_TIMEOUT``) and is killed with its children when it overruns;
+- build folders are named after the building process, and a folder whose process is gone is
+  removed by the next build.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Callable, Sequence
+
+log = logging.getLogger("quadopt.physics._kernel")
+
+#: Seconds the C compiler may take (a normal build takes 2-10 s on the reference machine).
+COMPILE_TIMEOUT_S = 120.0
+_BUILD_PREFIX = "quadopt-build-"
+
+
+class KernelUnavailable(Exception):
+    """Why the compiled evaluator cannot be used (the caller falls back to numpy and says so once)."""
+
+
+def _digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]
+
+
+def _timeout() -> float:
+    text = os.environ.get("QUADOPT_CC_TIMEOUT")
+    if text is None:
+        return COMPILE_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        return COMPILE_TIMEOUT_S
+    return value if value > 0 else COMPILE_TIMEOUT_S
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def clean_stale_builds(cache: Path) -> list[Path]:
+    """Remove build folders whose building process no longer exists; returns what was removed."""
+    removed = []
+    for d in cache.glob(_BUILD_PREFIX + "*"):
+        try:
+            pid = int(d.name[len(_BUILD_PREFIX):].split("-", 1)[0])
+        except ValueError:
+            continue
+        if pid != os.getpid() and not _alive(pid) and d.is_dir():
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d)
+    return removed
+
+
+def _compile(cc: str, src: str, workdir: Path) -> Path:
+    c_file = workdir / "rb.c"
+    c_file.write_text(src)
+    out = workdir / "rb.so"
+    cmd = [cc, "-O2", "-shared", "-fPIC", "-fno-math-errno", str(c_file), "-o", str(out), "-lm"]
+    limit = _timeout()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # its own group: the children die with it
+    try:
+        _, err = proc.communicate(timeout=limit)
+    except subprocess.TimeoutExpired as e:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise KernelUnavailable(f"the C compiler {cc} did not finish within {limit:g} s "
+                                f"(QUADOPT_CC_TIMEOUT)") from e
+    if proc.returncode != 0:
+        raise KernelUnavailable(f"compiling the evaluator failed: {' '.join(err.split())[:300]}")
+    return out
+
+
+def _load(path: Path, symbols: Sequence[str], known_answer: Callable[[ctypes.CDLL], bool]) -> ctypes.CDLL:
+    """dlopen ``path`` (its bytes already verified) and check its symbols and its known answer."""
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as e:
+        raise KernelUnavailable(f"{path.name} does not load ({e})") from e
+    missing = [s for s in symbols if not hasattr(lib, s)]
+    if missing:
+        raise KernelUnavailable(f"{path.name} lacks the symbol {missing[0]}")
+    if not known_answer(lib):
+        raise KernelUnavailable(f"{path.name} gives a wrong answer on its known case")
+    return lib
+
+
+def _cached(cache: Path, key: str) -> list[Path]:
+    return sorted(cache.glob(f"quadopt_rb_{key}*.so"))
+
+
+def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
+                     known_answer: Callable[[ctypes.CDLL], bool]) -> ctypes.CDLL:
+    """The verified shared library compiled from ``src`` with ``cc``, from the cache or built now.
+
+    Raises
+    ------
+    KernelUnavailable
+        The compiler failed, timed out, or built a library that fails its checks.
+    """
+    key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
+    if cache.is_dir():
+        for path in _cached(cache, key):
+            want = path.stem[len(f"quadopt_rb_{key}_"):]
+            try:
+                if path.stat().st_size > 0 and want and _digest(path) == want:
+                    return _load(path, symbols, known_answer)
+                reason = "its bytes do not match the checksum in its name (truncated or overwritten)"
+            except (OSError, KernelUnavailable) as e:
+                reason = str(e)
+            log.warning("quadopt: the cached evaluator %s is damaged (%s); rebuilding it", path, reason)
+            path.unlink(missing_ok=True)
+    cache.mkdir(parents=True, exist_ok=True)
+    clean_stale_builds(cache)
+    workdir = Path(tempfile.mkdtemp(prefix=f"{_BUILD_PREFIX}{os.getpid()}-", dir=cache))
+    try:
+        built = _compile(cc, src, workdir)
+        final = cache / f"quadopt_rb_{key}_{_digest(built)}.so"
+        lib = _load(built, symbols, known_answer)  # verified before anyone else can see it
+        os.replace(built, final)  # atomic: concurrent builders agree, readers see whole files
+        return lib
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
