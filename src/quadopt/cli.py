@@ -392,6 +392,11 @@ def make_figure(problem: Any, show_progress: bool = False):
         result = _repair_of(problem)
         return plot.plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
                                 title=problem.name, repaired_report=result.report)
+    grid = getattr(problem.show, "grid", None)
+    if grid is not None and grid.song is not None:
+        # a show set to a song: the song's onsets and beats with the segments and their margins
+        report = _module("shows").run_show(problem, problem.vehicle)
+        return plot.plot_song(grid.song, report, title=problem.name)
     show_plot = getattr(plot, "plot_show_report", None)
     if show_plot is None:
         raise _Fail("figures of a show need quadopt.plot.show, which is not available")

@@ -92,5 +92,7 @@ def _lay_show(ax: Any, show: Any) -> None:
         color = SEGMENT_COLORS[k % len(SEGMENT_COLORS)] if r.feasible else BINDING_COLOR
         k += 1
         ax.axvspan(it.t0, it.t_end, ymin=0.76, ymax=0.98, color=color, alpha=0.35, lw=0)
-        ax.text(0.5 * (it.t0 + it.t_end), 1.16, f"{it.name}\nbeat {it.beat}, {r.report.margin:+.2f}",
+        beat = it.song_beat if getattr(it, "song_beat", None) is not None else it.beat
+        label = f"{it.name}\nbeat {beat}, margin {r.report.margin:+.2f} m/s$^2$"
+        ax.text(0.5 * (it.t0 + it.t_end), 1.16, label,
                 ha="center", va="center", fontsize=7.5, color="black" if r.feasible else BINDING_COLOR)

@@ -8,19 +8,21 @@ the rest are errors naming their key path (``show.segments[1].primitive.omega``)
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, Mapping
 
-from quadopt.errors import InvalidInput, ProblemFileError
+from quadopt.errors import AudioError, InvalidInput, ProblemFileError
 from quadopt.problem._parts import parse_primitive, parse_yaw
 from quadopt.problem._reader import _number, _Table, _vector
+from quadopt.shows._grid import BeatGrid
 from quadopt.shows._model import Choreography, Segment
 from quadopt.trajectories.builders import BUILDERS, UNITS
 from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = ["load_show"]
 
-_SHOW_KEYS = ("name", "bpm", "transition_beats", "yaw", "lead_in_beats", "lead_out_beats", "t0",
-              "segments")
+_SHOW_KEYS = ("name", "bpm", "music", "offset", "transition_beats", "yaw", "lead_in_beats",
+              "lead_out_beats", "t0", "segments")
 _SEGMENT_KEYS = ("name", "beats_per_period", "periods", "beats", "seconds", "primitive", "yaw")
 _LENGTHS = {"periods": "periods of the primitive", "beats": "beats", "seconds": "s"}
 #: Relative tolerance for a primitive table's omega against the tempo's (both are floats computed
@@ -46,7 +48,13 @@ def load_show(table: Any, source: str, key: str = "show") -> Choreography:
         Naming the file and the key path, e.g. ``show.segments[1].primitive.omega``.
     """
     t = _Table(table, source, key)
-    bpm = t.number("bpm", positive=True, unit="beats per minute")
+    grid = _song_grid(t) if t.has("music") else None
+    if grid is None:
+        if t.has("offset"):
+            raise t.error("offset", "only with music = \"song.wav\": where in the song the show starts")
+        bpm = t.number("bpm", positive=True, unit="beats per minute")
+    else:
+        bpm = grid.mean_bpm
     name = t.string("name", "show")
     raw_segments = t.raw("segments")
     if not isinstance(raw_segments, list) or not raw_segments:
@@ -66,15 +74,43 @@ def load_show(table: Any, source: str, key: str = "show") -> Choreography:
     if t.has("yaw"):
         kwargs["yaw"] = t.number("yaw", unit="rad")
     if t.has("t0"):
+        if grid is not None:
+            raise t.error("t0", "not with music: the show starts on the song's first beat at or "
+                                "after offset")
         kwargs["t0"] = t.number("t0", unit="s")
     t.done(_SHOW_KEYS)
     try:
-        chor = Choreography(tuple(segments), bpm, name=name, **kwargs)
+        chor = Choreography(tuple(segments), bpm, name=name, grid=grid, **kwargs)
         chor.items()  # build the transitions now: a join that cannot be made is a file error
         return chor
     except InvalidInput as e:
         field = e.field.split(".", 1)[-1].split("[", 1)[0]
         raise ProblemFileError(source, t.path(field) if field in t.table else key, str(e)) from e
+
+
+def _song_grid(t: _Table) -> BeatGrid:
+    """``music = "song.wav"`` (a path relative to the problem file) and ``offset`` (s): the song's
+    beats from the first at or after ``offset`` (:func:`quadopt.music.analyse`)."""
+    if t.has("bpm"):
+        raise t.error("bpm", "give bpm or music, not both: the song sets the tempo")
+    raw = t.string("music")
+    path = Path(raw)
+    if not path.is_absolute() and Path(t.source).exists():
+        path = Path(t.source).parent / path
+    offset = t.number("offset", 0.0, nonnegative=True, unit="s")
+    from quadopt.music import analyse  # the music extra: imported only for a show set to a song
+
+    try:
+        song = analyse(path)
+    except AudioError as e:
+        raise t.error("music", str(e)) from e
+    try:
+        first = song.beat_after(offset)
+    except InvalidInput as e:
+        raise t.error("offset", str(e)) from e
+    if song.n_beats - first < 2:
+        raise t.error("offset", f"{offset:g} s leaves {song.n_beats - first} beat(s) of the song")
+    return BeatGrid(song.beats[first:], first, str(path), song)
 
 
 def _segment(s: _Table, bpm: float) -> Segment:

@@ -38,6 +38,7 @@ import numpy as np
 
 from quadopt._validate import finite_float
 from quadopt.errors import InvalidInput
+from quadopt.shows._grid import BeatGrid, fit_segment
 from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw
 from quadopt.trajectories.piecewise import (
     TRANSITION_ORDER,
@@ -48,6 +49,7 @@ from quadopt.trajectories.piecewise import (
     transition,
     yaw_transition,
 )
+from quadopt.trajectories.warp import WarpedTrajectory, WarpedYaw
 
 __all__ = ["BEAT_RTOL", "DIRECT_JOIN_RTOL", "Choreography", "Segment", "ShowItem", "ShowItemKind"]
 
@@ -208,6 +210,14 @@ class ShowItem:
     yaw : SegmentYaw or PolynomialYaw
         The Euler yaw over the same interval, in global time (what the checker takes with
         ``trajectory``).
+    song_beat : int or None
+        On a song's grid: the song's beat it starts on (its index among the song's beats).
+    drift : float or None
+        On a song's grid, for a segment: the largest distance, s, between a beat of the primitive
+        (its phase at a whole beat) and the song's beat (see :mod:`quadopt.shows._grid`).
+    tempo : (float, float) or None
+        On a song's grid, for a segment: the least and greatest tempo it is played at, bpm (equal
+        unless the segment is warped: its omega follows the song).
     """
 
     kind: ShowItemKind
@@ -217,6 +227,9 @@ class ShowItem:
     beat: int
     beats: int
     yaw: Any = None
+    song_beat: int | None = None
+    drift: float | None = None
+    tempo: tuple[float, float] | None = None
 
     @property
     def t0(self) -> float:
@@ -225,6 +238,28 @@ class ShowItem:
     @property
     def t_end(self) -> float:
         return float(self.trajectory.t0 + self.trajectory.duration)
+
+
+def _direct_join(i: int, end_state: np.ndarray, next_state: np.ndarray, end_yaw: np.ndarray,
+                 next_yaw: np.ndarray) -> None:
+    """A join without a transition: the states must already agree through snap (and the yaws)."""
+    ky = YAW_TRANSITION_ORDER
+    scale = np.maximum(1.0, np.abs(end_state))
+    jump = np.abs(end_state - next_state) / scale
+    if np.any(jump > DIRECT_JOIN_RTOL):
+        k = int(np.argmax(np.max(jump, axis=1)))
+        raise InvalidInput(
+            f"Choreography.transition_beats[{i}]", 0,
+            f">= 1: segments {i} and {i + 1} do not meet through snap (derivative "
+            f"{k} jumps by {np.max(np.abs(end_state - next_state)[k]):.3g})")
+    yaw_jump = np.abs(end_yaw - next_yaw) / np.maximum(1.0, np.abs(end_yaw))
+    if np.any(yaw_jump > DIRECT_JOIN_RTOL):
+        k = int(np.argmax(yaw_jump))
+        raise InvalidInput(
+            f"Choreography.transition_beats[{i}]", 0,
+            f">= 1: the yaws of segments {i} and {i + 1} do not meet through "
+            f"derivative {ky} (yaw derivative {k} jumps by "
+            f"{abs(end_yaw[k] - next_yaw[k]):.3g} rad/s^{k})")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -249,18 +284,24 @@ class Choreography:
         Optional transitions from rest (hover at the first segment's start point) and back to
         rest at the end, so that the exported show starts and ends hovering. 0: none.
     t0 : float
-        Show start time, s.
+        Show start time, s (with a ``grid``: the grid's first beat, and t0 must be left 0).
     name : str
+    grid : BeatGrid, optional
+        A song's beats (:class:`~quadopt.shows.BeatGrid`): beat k of the show falls on the
+        grid's beat k, each segment is fitted to the song's beats over its length (its own mean
+        tempo, and a time warp where the tempo changes, :func:`~quadopt.shows._grid.fit_segment`),
+        and ``bpm`` may be None (then the grid's mean tempo; it converts seconds to beats).
     """
 
     segments: tuple[Segment, ...]
-    bpm: float
+    bpm: float | None
     transition_beats: Any = 2
     yaw: float = 0.0
     lead_in_beats: int = 0
     lead_out_beats: int = 0
     t0: float = 0.0
     name: str = "show"
+    grid: BeatGrid | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -271,6 +312,15 @@ class Choreography:
             if not isinstance(s, Segment):
                 raise InvalidInput(f"Choreography.segments[{i}]", s, "a Segment")
         set_(self, "segments", segments)
+        if self.grid is not None:
+            if not isinstance(self.grid, BeatGrid):
+                raise InvalidInput("Choreography.grid", self.grid, "a BeatGrid (a song's beats) or None")
+            if self.t0 not in (0.0, self.grid.t0):  # dataclasses.replace passes the grid's back
+                raise InvalidInput("Choreography.t0", self.t0, "0 with a grid: the show starts on "
+                                                               "the grid's first beat")
+            set_(self, "t0", self.grid.t0)
+            if self.bpm is None:
+                set_(self, "bpm", self.grid.mean_bpm)
         set_(self, "bpm", finite_float("Choreography.bpm", self.bpm, positive=True))
         joins = len(segments) - 1
         tb = self.transition_beats
@@ -299,8 +349,55 @@ class Choreography:
         return 60.0 / self.bpm
 
     def beat_time(self, beat: Any) -> Any:
-        """Global time of a beat number (0 = show start), s."""
+        """Global time of a beat number (0 = show start), s: on the grid if there is one."""
+        if self.grid is not None:
+            return self.grid.time(beat)
         return self.t0 + np.asarray(beat, dtype=float) * self.beat
+
+    def _span(self, beat: int, n: int) -> float:
+        """Seconds from beat ``beat`` to beat ``beat + n``."""
+        return n * self.beat if self.grid is None else self.grid.span(beat, n)
+
+    def _song_beat(self, beat: int) -> int | None:
+        return None if self.grid is None else self.grid.first_beat + beat
+
+    def _place(self, i: int, beat: int) -> tuple[Any, Any, Any, Any, float | None, Any]:
+        """Segment i on ``beat``: (path, yaw, start state, start yaw state, drift, tempo range).
+
+        Without a grid: the primitive at the show's tempo, shifted to its start. On a grid: at the
+        segment's own mean tempo, warped where the song's tempo changes under it.
+        """
+        seg = self.segments[i]
+        n = seg.n_beats(self.bpm)
+        start = float(self.beat_time(beat))
+        if self.grid is None:
+            loc, yaw = seg.local_primitive(self.bpm), seg.local_yaw(self.bpm, self.yaw)
+            placed = _shift(loc, start)
+            return (placed, SegmentYaw(yaw, start, placed.duration),
+                    loc.derivatives(0.0, TRANSITION_ORDER)[:, 0],
+                    yaw.derivatives(0.0, YAW_TRANSITION_ORDER)[:, 0], None, None)
+        fit = fit_segment(self.grid, beat, n)
+        span = self._span(beat, n)
+        p = seg.primitive
+        loc = FourierPrimitive(seg.omega(fit.bpm), p.a0, p.a, p.b, t0=0.0, duration=span)
+        yaw = seg.local_yaw(fit.bpm, self.yaw)
+        if fit.warp is None:
+            placed, placed_yaw = _shift(loc, start), SegmentYaw(yaw, start, span)
+            tempo = (fit.bpm, fit.bpm)
+        else:
+            placed, placed_yaw = WarpedTrajectory(loc, fit.warp), WarpedYaw(yaw, fit.warp)
+            lo, hi = fit.warp.rate_range
+            tempo = (fit.bpm * lo, fit.bpm * hi)
+        return (placed, placed_yaw, placed.derivatives(start, TRANSITION_ORDER)[:, 0],
+                placed_yaw.derivatives(start, YAW_TRANSITION_ORDER)[:, 0], fit.drift, tempo)
+
+    def _segment_beats(self) -> list[int]:
+        """The beat each segment starts on."""
+        starts, beat = [], self.lead_in_beats
+        for i, seg in enumerate(self.segments):
+            starts.append(beat)
+            beat += seg.n_beats(self.bpm) + (self.transition_beats[i] if i < len(self.segments) - 1 else 0)
+        return starts
 
     def items(self) -> tuple[ShowItem, ...]:
         """Segments and transitions in time order, placed on the beat grid."""
@@ -309,58 +406,40 @@ class Choreography:
             return cached
         out: list[ShowItem] = []
         beat = 0
-        locals_ = [s.local_primitive(self.bpm) for s in self.segments]
-        yaws = [s.local_yaw(self.bpm, self.yaw) for s in self.segments]
+        placed = [self._place(i, b) for i, b in enumerate(self._segment_beats())]
         ky = YAW_TRANSITION_ORDER
         if self.lead_in_beats:
-            first = locals_[0].derivatives(0.0, TRANSITION_ORDER)[:, 0]
+            first, first_yaw = placed[0][2], placed[0][3]
             rest = np.zeros_like(first)
             rest[0] = first[0]
-            first_yaw = yaws[0].derivatives(0.0, ky)[:, 0]
-            d = self.lead_in_beats * self.beat
+            d = self._span(beat, self.lead_in_beats)
             out.append(ShowItem(ShowItemKind.LEAD_IN, -1, "lead-in", transition(rest, first, self.t0, d),
                                 beat, self.lead_in_beats,
-                                yaw_transition(_rest_yaw(first_yaw), first_yaw, self.t0, d)))
+                                yaw_transition(_rest_yaw(first_yaw), first_yaw, self.t0, d),
+                                song_beat=self._song_beat(beat)))
             beat += self.lead_in_beats
-        for i, (seg, loc) in enumerate(zip(self.segments, locals_)):
+        for i, seg in enumerate(self.segments):
             n = seg.n_beats(self.bpm)
-            start = float(self.beat_time(beat))
-            placed = _shift(loc, start)
-            placed_yaw = SegmentYaw(yaws[i], start, placed.duration)
-            out.append(ShowItem(ShowItemKind.SEGMENT, i, seg.name or f"segment {i}", placed, beat, n,
-                                placed_yaw))
+            path, path_yaw, _, _, drift, tempo = placed[i]
+            out.append(ShowItem(ShowItemKind.SEGMENT, i, seg.name or f"segment {i}", path, beat, n,
+                                path_yaw, song_beat=self._song_beat(beat), drift=drift, tempo=tempo))
             beat += n
             if i == len(self.segments) - 1:
                 break
             tb = self.transition_beats[i]
-            t_end = placed.t0 + placed.duration
-            end_state = placed.derivatives(t_end, TRANSITION_ORDER)[:, 0]
-            next_state = locals_[i + 1].derivatives(0.0, TRANSITION_ORDER)[:, 0]
-            end_yaw = placed_yaw.derivatives(t_end, ky)[:, 0]
-            next_yaw = yaws[i + 1].derivatives(0.0, ky)[:, 0]
+            t_end = path.t0 + path.duration
+            end_state = path.derivatives(t_end, TRANSITION_ORDER)[:, 0]
+            next_state, next_yaw = placed[i + 1][2], placed[i + 1][3]
+            end_yaw = path_yaw.derivatives(t_end, ky)[:, 0]
             if tb == 0:
-                scale = np.maximum(1.0, np.abs(end_state))
-                jump = np.abs(end_state - next_state) / scale
-                if np.any(jump > DIRECT_JOIN_RTOL):
-                    k = int(np.argmax(np.max(jump, axis=1)))
-                    raise InvalidInput(
-                        f"Choreography.transition_beats[{i}]", 0,
-                        f">= 1: segments {i} and {i + 1} do not meet through snap (derivative "
-                        f"{k} jumps by {np.max(np.abs(end_state - next_state)[k]):.3g})")
-                yaw_jump = np.abs(end_yaw - next_yaw) / np.maximum(1.0, np.abs(end_yaw))
-                if np.any(yaw_jump > DIRECT_JOIN_RTOL):
-                    k = int(np.argmax(yaw_jump))
-                    raise InvalidInput(
-                        f"Choreography.transition_beats[{i}]", 0,
-                        f">= 1: the yaws of segments {i} and {i + 1} do not meet through "
-                        f"derivative {ky} (yaw derivative {k} jumps by "
-                        f"{abs(end_yaw[k] - next_yaw[k]):.3g} rad/s^{k})")
+                _direct_join(i, end_state, next_state, end_yaw, next_yaw)
                 continue
-            d = tb * self.beat
+            d = self._span(beat, tb)
             t_join = float(self.beat_time(beat))
             piece = transition(end_state, next_state, t_join, d)
             out.append(ShowItem(ShowItemKind.TRANSITION, i, f"transition {i}->{i + 1}", piece, beat, tb,
-                                yaw_transition(end_yaw, next_yaw, t_join, d)))
+                                yaw_transition(end_yaw, next_yaw, t_join, d),
+                                song_beat=self._song_beat(beat)))
             beat += tb
         if self.lead_out_beats:
             last, last_yaw = out[-1].trajectory, out[-1].yaw
@@ -369,11 +448,12 @@ class Choreography:
             rest = np.zeros_like(end_state)
             rest[0] = end_state[0]
             end_yaw = last_yaw.derivatives(t_end, ky)[:, 0]
-            d = self.lead_out_beats * self.beat
+            d = self._span(beat, self.lead_out_beats)
             t_out = float(self.beat_time(beat))
             out.append(ShowItem(ShowItemKind.LEAD_OUT, len(self.segments), "lead-out",
                                 transition(end_state, rest, t_out, d), beat, self.lead_out_beats,
-                                yaw_transition(end_yaw, _rest_yaw(end_yaw), t_out, d)))
+                                yaw_transition(end_yaw, _rest_yaw(end_yaw), t_out, d),
+                                song_beat=self._song_beat(beat)))
         items = tuple(out)
         object.__setattr__(self, "_items", items)
         return items
@@ -394,6 +474,8 @@ class Choreography:
 
     @property
     def duration(self) -> float:
+        if self.grid is not None:
+            return self.grid.span(0, self.n_beats)
         return self.n_beats * self.beat
 
     def segment_boundaries(self) -> tuple[float, ...]:

@@ -33,7 +33,8 @@ class ItemReport:
     def as_dict(self) -> dict[str, Any]:
         it = self.item
         return {"kind": it.kind, "index": it.index, "name": it.name, "beat": it.beat,
-                "beats": it.beats, "t0": it.t0, "t_end": it.t_end, **self.report.as_dict()}
+                "beats": it.beats, "t0": it.t0, "t_end": it.t_end, "song_beat": it.song_beat,
+                "drift_s": it.drift, "tempo_bpm": it.tempo, **self.report.as_dict()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,6 +106,9 @@ class ShowReport:
         c = self.choreography
         return {
             "name": c.name, "bpm": c.bpm, "beats": c.n_beats, "duration": c.duration,
+            "music": None if c.grid is None else {
+                "song": c.grid.source, "first_beat": c.grid.first_beat, "t0": c.t0,
+                "max_drift_s": max((it.drift for it in c.items() if it.drift is not None), default=0.0)},
             "vehicle": self.vehicle.name, "feasible": self.feasible, "margin": self.margin,
             "show": self.show.as_dict(), "items": [r.as_dict() for r in self.items],
             "repairs": [{"segment": r.index, **r.result.as_dict()} for r in self.repairs],
@@ -128,14 +132,29 @@ class ShowReport:
             lines.append(f"  repaired segment {r.index} ({c.segments[r.index].name or r.index}): "
                          f"status {res.status}, moved {res.distance:.4g} m, "
                          f"{'feasible' if r.feasible else 'STILL INFEASIBLE'}")
-        lines.append(f"  {'kind':<10} {'name':<22} {'beats':>11} {'t [s]':>17}  verdict     "
+        song = c.grid is not None
+        if song:
+            drifts = [it.drift for it in c.items() if it.drift is not None]
+            lines.append(f"  on the song {c.grid.source}: the show starts on its beat {c.grid.first_beat} "
+                         f"(t = {c.t0:.3f} s); beats are the song's, mean tempo {c.bpm:.2f} bpm; "
+                         f"largest drift of a segment's beats from the song's {1e3 * max(drifts):.1f} ms")
+        extra = f" {'song beat':>9} {'drift':>8} {'tempo [bpm]':>13}" if song else ""
+        lines.append(f"  {'kind':<10} {'name':<22} {'beats':>11} {'t [s]':>17}{extra}  verdict     "
                      f"{'thrust':>9} {'rotors':>9}  binding")
         for r in self.items:
             it, rep = r.item, r.report
             verdict = "ok" if rep.feasible else "INFEASIBLE"
             b = rep.binding
+            cols = ""
+            if song:
+                drift = f"{1e3 * it.drift:>5.1f} ms" if it.drift is not None else " " * 8
+                tempo = " " * 13
+                if it.tempo is not None:
+                    lo, hi = it.tempo
+                    tempo = f"{lo:>13.2f}" if hi - lo < 5e-3 else f"{lo:>6.2f}-{hi:<6.2f}"
+                cols = f" {it.song_beat:>9} {drift} {tempo}"
             lines.append(f"  {it.kind:<10} {it.name[:22]:<22} {it.beat:>4}..{it.beat + it.beats:<5}"
-                         f" {it.t0:>7.3f}..{it.t_end:<8.3f} {verdict:<10} {rep.thrust_margin:>+9.3f} "
+                         f" {it.t0:>7.3f}..{it.t_end:<8.3f}{cols} {verdict:<10} {rep.thrust_margin:>+9.3f} "
                          f"{rep.motor_margin:>+9.3f}  {b.quantity} {b.bound} at t = {b.time:.3f} s")
         if any(seg.yaw is not None for seg in c.segments):
             lines.append("  yaw: " + "; ".join(
