@@ -216,3 +216,21 @@ def test_a_turning_segment_on_a_ramp_keeps_its_yaw_smooth():
     item = next(r for r in report.items if r.item.name == "turn")
     sampled = min(float(np.min(forces)) - report.vehicle.f_min, report.vehicle.f_max - float(np.max(forces)))
     assert item.report.motor_margin == pytest.approx(sampled, abs=1e-5)
+
+
+def test_repair_on_a_song_is_rechecked_as_flown():
+    # a sway too large at the song's tempo: repaired at the fastest tempo it is played at, then the
+    # show (warp and all) is certified again; the verdict is the checker's on the flown path
+    chor, _ = _ramp_show()
+    too_big = build("side_to_side", amplitude=3.2, omega=1.0)
+    big = chor.with_segments((chor.segments[0].with_primitive(too_big), chor.segments[1]))
+    v = q.Vehicle.preset("fma2011")
+    report = run_show(big, v, repair=True)
+    assert report.original is not None and not report.original.feasible
+    assert report.repairs and report.repairs[0].index == 0
+    flown = report.choreography
+    assert flown.grid is big.grid
+    again = q.check(flown.trajectory(), v, flown.yaw_trajectory())
+    assert again.feasible == report.feasible and again.margin == pytest.approx(report.margin, abs=1e-9)
+    sway = next(r for r in report.items if r.item.name == "sway")
+    assert sway.report.margin > -0.05  # repaired at the fastest tempo: close to the boundary, either side

@@ -13,8 +13,7 @@ from hypothesis import strategies as st
 import quadopt as q
 from quadopt.errors import InvalidInput
 from quadopt.physics.jet import Jet
-from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw
-from quadopt.trajectories.protocols import Trajectory
+from quadopt.trajectories import ConstantYaw, FourierPrimitive, FourierYaw, Trajectory, Yaw
 from quadopt.trajectories.warp import PolynomialWarp, WarpedTrajectory, WarpedYaw, compose_derivatives
 
 #: Two exact routes (series composition, trig of a jet) agree to round-off of ~10 terms of size
@@ -111,7 +110,7 @@ def test_the_checker_certifies_the_warped_path_like_the_plain_one():
     p, rate = q.circle(0.5, 3.0), 1.4
     w = PolynomialWarp([0.0, rate], 0.0, 2 * math.pi / (3.0 * rate))
     warped = WarpedTrajectory(p, w)
-    assert isinstance(warped, Trajectory)
+    assert isinstance(warped, Trajectory) and isinstance(WarpedYaw(ConstantYaw(0.0), w), Yaw)
     turning = (FourierYaw(3.0, 0.0, [0.2], [0.1]), FourierYaw(3.0 * rate, 0.0, [0.2], [0.1]))
     for yaw_base, yaw_plain in ((ConstantYaw(0.3), ConstantYaw(0.3)), turning):
         a = q.check(warped, "fma2011", WarpedYaw(yaw_base, w))

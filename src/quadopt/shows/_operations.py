@@ -50,9 +50,17 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
         if it.kind != ShowItemKind.SEGMENT or r.feasible or (wanted is not None and it.index not in wanted):
             continue
         seg = segments[it.index]
-        intent = seg.local_primitive(choreography.bpm)
-        result = repair(intent, vehicle, fixed=("omega",), margin=margin,
-                        yaw=seg.local_yaw(choreography.bpm, choreography.yaw))
+        if it.tempo is None:
+            intent = seg.local_primitive(choreography.bpm)
+            yaw = seg.local_yaw(choreography.bpm, choreography.yaw)
+        else:
+            # on a song's grid: repaired at the fastest tempo the segment is played at (one
+            # period), then re-checked as flown, warp and all, by run_show
+            fastest = it.tempo[1]
+            p0 = seg.primitive
+            intent = FourierPrimitive(seg.omega(fastest), p0.a0, p0.a, p0.b)
+            yaw = seg.local_yaw(fastest, choreography.yaw)
+        result = repair(intent, vehicle, fixed=("omega",), margin=margin, yaw=yaw)
         done.append(SegmentRepair(it.index, result))
         if result.feasible:
             p = result.primitive
