@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import quadopt as q
@@ -63,6 +63,7 @@ def test_derivatives_match_the_jets():
 
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0.3, 3.0), st.floats(-0.2, 0.2), st.floats(-0.02, 0.02), st.floats(0.5, 4.0))
+@example(1.0, 0.125, 2.2250738585e-313, 1.0)  # a subnormal cubic term: no root at 1e300
 def test_derivatives_match_the_jets_for_any_increasing_warp(rate, curve, cubic, duration):
     c = [0.0, rate, curve / duration, cubic / duration**2]
     try:

@@ -35,6 +35,9 @@ __all__ = ["PolynomialWarp", "WarpedTrajectory", "WarpedYaw", "compose_derivativ
 #: The warp's rate phi' must stay above this on its interval (local seconds per show second): a
 #: rate near 0 would stop the dance, and a negative one would play it backwards.
 MIN_RATE = 1e-6
+#: Terms of the rate's derivative below this fraction of the largest (in the unit variable) are
+#: dropped before its roots are taken: they move no turning point inside the interval.
+RATE_TRIM = 1e-13
 #: Tolerance on the ends of a fitted warp (local time), s.
 END_ATOL = 1e-9
 
@@ -134,9 +137,14 @@ class PolynomialWarp:
             return cached
         rate = np.polynomial.Polynomial(self.coefficients).deriv()
         cand = [0.0, self.duration]
-        if rate.degree() >= 1:
-            roots = rate.deriv().roots()
-            cand += [float(r.real) for r in roots if abs(r.imag) < 1e-12 and 0 < r.real < self.duration]
+        # turning points of the rate, in the unit variable u = tau / duration (well scaled), with
+        # negligible leading terms dropped (a 1e-300 cubic term is a quadratic, not a root at 1e300)
+        curve = rate.deriv().coef * self.duration ** np.arange(1, rate.degree() + 1) if rate.degree() else []
+        if len(curve) and np.max(np.abs(curve)) > 0:
+            curve = np.polynomial.Polynomial(curve).trim(RATE_TRIM * float(np.max(np.abs(curve))))
+            roots = curve.roots() if curve.degree() >= 1 else []
+            cand += [float(r.real) * self.duration for r in roots
+                     if abs(r.imag) < 1e-12 and 0 < r.real < 1]
         values = rate(np.array(cand))
         return float(np.min(values)), float(np.max(values))
 
