@@ -15,7 +15,8 @@ Usage (the baseline is any source tree, e.g. ``git archive <commit> src | tar -x
 
     python benchmarks/bench_ab.py --baseline /tmp/base/src [--repeats 5] [--only cli]
 
-Writes ``benchmarks/results/ab.md``.
+Writes ``benchmarks/results/ab.md`` (or ``--output``): ``ab_refactor.md`` holds the issue 9
+restructuring beside the tree before it, ``ab_cold_start.md`` the issue 13 cold start.
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--only", choices=["cli repair", *WARM], action="append")
     ap.add_argument("--label", default="this tree")
+    ap.add_argument("--output", default="ab.md", help="file name under benchmarks/results/")
     args = ap.parse_args()
     here = ROOT / "src"
     rows = []
@@ -107,7 +109,7 @@ def main() -> None:
         f"Machine: {machine()}. Whole processes, baseline and candidate alternating, {args.repeats} "
         "runs each; ms, median (min-max). Baseline: `" + str(args.baseline) + "`.", "",
         "| measurement | baseline ms | this tree ms | ratio |", "|---|---|---|---|", *rows, ""])
-    out = ROOT / "benchmarks" / "results" / "ab.md"
+    out = ROOT / "benchmarks" / "results" / args.output
     out.write_text(text, encoding="utf-8")
     print(f"wrote {out}")
 

@@ -190,7 +190,8 @@ def test_thrust_projection_side_to_side_closed_form_and_backends_agree():
     a_star = math.sqrt(FMA.thrust_max**2 - 9.81**2) / 8.0**2  # eq. (22)
     clar = thrust_projection(intent, FMA, backend="clarabel")
     ipo = thrust_projection(intent, FMA, backend="ipopt")
-    for proj in (clar, ipo):
+    cvx = thrust_projection(intent, FMA, backend="cvxpy")
+    for proj in (clar, ipo, cvx):
         assert proj.status.ok
         assert proj.primitive.a[0, 0] == pytest.approx(a_star, abs=ATOL_CLOSED_FORM)
         assert check(proj.primitive, FMA).thrust_margin >= -ATOL_CLOSED_FORM * 64
@@ -205,6 +206,46 @@ def test_thrust_projection_clarabel_and_ipopt_agree(period):
     np.testing.assert_allclose(clar.primitive.a, ipo.primitive.a, atol=ATOL_PROJECTION)
     np.testing.assert_allclose(clar.primitive.b, ipo.primitive.b, atol=ATOL_PROJECTION)
     assert clar.objective == pytest.approx(ipo.objective, rel=1e-5)
+
+
+#: Clarabel's own API against the same program stated in cvxpy: both stop at Clarabel's default
+#: gap (1e-8), where the objective agrees to about that and the coefficients to about its root.
+RTOL_CONE_OBJECTIVE = 1e-7
+ATOL_CONE_COEFFICIENTS = 1e-4
+
+
+@pytest.mark.parametrize("intent", [fig1_at(4.0), fig1_at(3.0), random_intent()],
+                         ids=["fig1-4s", "fig1-3s", "random"])
+@pytest.mark.parametrize("weights", [None, {"x": 2.0, "b": 0.5}])
+def test_thrust_projection_native_clarabel_and_cvxpy_agree(intent, weights):
+    native = thrust_projection(intent, FMA, weights=weights, backend="clarabel")
+    cvx = thrust_projection(intent, FMA, weights=weights, backend="cvxpy")
+    assert native.status.ok and cvx.status.ok
+    np.testing.assert_allclose(native.primitive.a, cvx.primitive.a, atol=ATOL_CONE_COEFFICIENTS)
+    np.testing.assert_allclose(native.primitive.b, cvx.primitive.b, atol=ATOL_CONE_COEFFICIENTS)
+    assert native.objective == pytest.approx(cvx.objective, rel=RTOL_CONE_OBJECTIVE)
+    # the sampled thrust limits hold at the native answer (the cone program's own constraints)
+    from quadopt.optimisation._coefficients import _base_phases
+    from quadopt.physics.dynamics import nominal_inputs
+
+    t = _base_phases(intent, 0.0, True) / intent.omega
+    thrust = nominal_inputs(native.primitive, FMA, t).thrust
+    assert np.all(thrust <= FMA.thrust_max * (1 + RTOL_CONE_OBJECTIVE))
+
+
+def test_the_repair_does_not_import_cvxpy():
+    """cvxpy (with the scipy.stats it pulls in) is most of a cold repair's import time; the repair
+    states its cone program for Clarabel directly, and cvxpy stays for the public modelling
+    functions (thrust_limit_convex, thrust_projection(backend="cvxpy"))."""
+    import subprocess
+    import sys
+
+    code = ("import math, sys, quadopt as q\n"
+            "r = q.repair(q.figure1().with_omega(2 * math.pi / 4), q.Vehicle.preset('fma2011'))\n"
+            "assert r.feasible, r\n"
+            "assert 'cvxpy' not in sys.modules, 'cvxpy imported'\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
 
 
 def test_symbolic_basis_matches_fourier_basis():

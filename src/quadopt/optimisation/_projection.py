@@ -1,4 +1,4 @@
-"""Stage 1 of the repair: the convex thrust-only projection (cvxpy/Clarabel; IPOPT as a cross-check).
+"""Stage 1 of the repair: the convex thrust-only projection (Clarabel; cvxpy and IPOPT cross-check it).
 
 For a fixed omega the acceleration is linear in the coefficients (eq. 2), so the upper
 collective-thrust bound of eq. (13), ``||s_ddot + g e3|| <= 4 f_max``, is a second-order cone in
@@ -18,7 +18,7 @@ from quadopt.optimisation._coefficients import _base_phases, _with_coefficients
 from quadopt.optimisation._inputs import _certification_vehicle, _weights
 from quadopt.optimisation._repair_result import ThrustProjection
 from quadopt.optimisation._settings import RepairSettings, repair_settings
-from quadopt.optimisation._solvers import Status, cvxpy_status, make_ipopt, solve_ipopt
+from quadopt.optimisation._solvers import Status, clarabel_status, cvxpy_status, make_ipopt, solve_ipopt
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, fourier_basis
 
@@ -48,6 +48,52 @@ def _thrust_socp(n: int, samples: int):
 
 def _clarabel_projection(intent: FourierPrimitive, vehicle: Vehicle, phases: np.ndarray,
                          w: np.ndarray):
+    """The thrust-only projection through Clarabel's own API: the cone program written directly
+    in Clarabel's standard form, so that the repair never imports cvxpy (about 0.8 s of a cold
+    process). :func:`_cvxpy_projection` states the same problem in cvxpy; the tests compare them.
+
+    Standard form: ``min 1/2 x'Px + q'x  s.t.  Ax + s = b, s in K``, with x the coefficients
+    (axis by axis: [c_x; c_y; c_z], each [a_1..a_N; b_1..b_N]); per sample j, ``s = b - A x`` is
+    ``z_ddot_j + g - 4 f_min`` in the nonnegative cone, and ``(4 f_max, s_ddot_j + g e3)`` in the
+    second-order cone of dimension 4 (eq. 17).
+    """
+    import clarabel
+    from scipy import sparse
+
+    n, s = intent.n_harmonics, len(phases)
+    basis2 = intent.omega**2 * fourier_basis(phases, n, 2)  # (S, 2N): coef -> acceleration
+    wv = w.T.ravel()  # (6N,), the layout of x
+    target = np.vstack([intent.a, intent.b]).T.ravel()
+    zeros = np.zeros_like(basis2)
+
+    def axis(i: int) -> np.ndarray:  # the (S, 6N) map from x to the i-th acceleration component
+        return np.hstack([basis2 if k == i else zeros for k in range(3)])
+
+    soc_a = np.zeros((4 * s, 6 * n))
+    soc_b = np.zeros(4 * s)
+    soc_b[0::4] = vehicle.thrust_max
+    for i in range(3):
+        soc_a[i + 1::4] = -axis(i)
+    soc_b[3::4] = G
+    a = sparse.csc_matrix(np.vstack([-axis(2), soc_a]))
+    b = np.concatenate([np.full(s, G - vehicle.thrust_min), soc_b])
+    cones = [clarabel.NonnegativeConeT(s)] + [clarabel.SecondOrderConeT(4)] * s
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    start = time.perf_counter()
+    solver = clarabel.DefaultSolver(sparse.diags(wv).tocsc(), -wv * target, a, b, cones, settings)
+    sol = solver.solve()
+    elapsed = time.perf_counter() - start
+    native = str(sol.status)
+    status = clarabel_status(native)
+    x = np.asarray(sol.x, dtype=float)
+    value = x.reshape(3, 2 * n).T if x.size == 6 * n and np.all(np.isfinite(x)) else None
+    obj = float(sol.obj_val) + 0.5 * float(np.sum(wv * target**2)) if status.ok else math.nan
+    return value, status, obj, int(sol.iterations), elapsed, native
+
+
+def _cvxpy_projection(intent: FourierPrimitive, vehicle: Vehicle, phases: np.ndarray, w: np.ndarray):
+    """The same cone program stated in cvxpy (solved by Clarabel): the readable reference."""
     import cvxpy as cp
 
     n = intent.n_harmonics
@@ -107,9 +153,11 @@ def thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, *, margin: flo
         Shrinks each rotor's [f_min, f_max] by this much (the thrust limits by four times it).
     weights : dict, optional
         As for :func:`repair`.
-    backend : {"clarabel", "ipopt"}
-        Clarabel through cvxpy solves the SOCP; IPOPT solves the same sampled problem through
-        :func:`quadopt.dynamics.casadi_rigid_body` (a cross-check of the conic form).
+    backend : {"clarabel", "cvxpy", "ipopt"}
+        "clarabel": Clarabel's own API on the cone program in standard form (what :func:`repair`
+        uses: no cvxpy import); "cvxpy": the same program stated in cvxpy, solved by Clarabel;
+        "ipopt": the same sampled problem through :func:`quadopt.dynamics.casadi_rigid_body` (a
+        cross-check of the conic form).
     phases : (S,) array, optional
         Sample phases omega t, rad; by default ``settings.samples_per_harmonic`` N (at least
         ``settings.min_samples``) evenly over a period.
@@ -128,14 +176,15 @@ def thrust_projection(intent: FourierPrimitive, vehicle: Vehicle, *, margin: flo
     if phases is None:
         phases = _base_phases(intent, 0.0, omega_free=True, settings=repair_settings(settings))
     phases = np.asarray(phases, dtype=float)
-    if backend == "clarabel":
-        coef, status, obj, iters, elapsed, _ = _clarabel_projection(intent, veh, phases, w)
+    if backend in ("clarabel", "cvxpy"):
+        solve = _clarabel_projection if backend == "clarabel" else _cvxpy_projection
+        coef, status, obj, iters, elapsed, _ = solve(intent, veh, phases, w)
         if coef is None:
             coef = np.vstack([intent.a, intent.b])
     elif backend == "ipopt":
         coef, res = _ipopt_thrust_projection(intent, veh, phases, w)
         status, obj, iters, elapsed = res.status, res.objective, res.iterations, res.solve_time
     else:
-        raise InvalidInput("backend", backend, "'clarabel' or 'ipopt'")
+        raise InvalidInput("backend", backend, "'clarabel', 'cvxpy' or 'ipopt'")
     return ThrustProjection(_with_coefficients(intent, coef), status, obj, iters, elapsed, backend)
 

@@ -177,7 +177,7 @@ class ThrustProjection:
     iterations : int
     solve_time : float, s
     backend : str
-        "clarabel" or "ipopt".
+        "clarabel", "cvxpy" or "ipopt".
     """
 
     primitive: FourierPrimitive

@@ -189,8 +189,9 @@ class RepairSettings:
         IPOPT for the rotor stage: a quasi-Newton Hessian (the exact one costs ~50 us per sample
         per iteration in CasADi's virtual machine for about as many iterations); tolerances looser
         than IPOPT's defaults, since the checker, not IPOPT, decides feasibility and the sampled
-        bounds are backed off by ``backoff`` > constr_viol_tol; "expand" turns the MX graph into
-        SX, whose virtual machine evaluates the rigid body about a third faster here.
+        bounds are backed off by ``backoff`` > constr_viol_tol; no "expand" of the MX graph into
+        SX: the expansion is most of a cold repair's solver builds, and warm repairs measured no
+        slower without it (benchmarks/results/tuning.md).
     warm_start : bool
         Re-solves after a refinement start from the last primal-dual point, with ``warm_options``.
     warm_options : tuple of (str, value)
@@ -214,7 +215,7 @@ class RepairSettings:
     scale_scan: int = 16
     scale_xtol: float = 1e-10
     omega_tie: float = 1e-6
-    nlp_options: Options = (("expand", True), ("ipopt.mu_strategy", "adaptive"),
+    nlp_options: Options = (("expand", False), ("ipopt.mu_strategy", "adaptive"),
                             ("ipopt.hessian_approximation", "limited-memory"),
                             ("ipopt.tol", 1e-6), ("ipopt.constr_viol_tol", 1e-9))
     warm_start: bool = True

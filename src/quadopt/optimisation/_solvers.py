@@ -1,4 +1,4 @@
-"""One small interface over the back-ends: IPOPT through CasADi, Clarabel through cvxpy.
+"""One small interface over the back-ends: IPOPT through CasADi, Clarabel directly and through cvxpy.
 
 Each back-end's native status is mapped onto :class:`Status`, the way cvxpy maps its solvers'
 statuses onto one shared set. An "almost solved" is never reported as solved.
@@ -46,6 +46,22 @@ _CVXPY = {
     "infeasible_inaccurate": Status.INFEASIBLE,
     "user_limit": Status.MAX_ITERATIONS,
 }
+
+
+_CLARABEL = {
+    "Solved": Status.SOLVED,
+    "AlmostSolved": Status.ALMOST_SOLVED,
+    "PrimalInfeasible": Status.INFEASIBLE,
+    "AlmostPrimalInfeasible": Status.INFEASIBLE,
+    "MaxIterations": Status.MAX_ITERATIONS,
+    "MaxTime": Status.MAX_ITERATIONS,
+}
+
+
+def clarabel_status(status: str) -> Status:
+    """Map Clarabel's own ``SolverStatus`` (its name, ``str(solution.status)``) onto :class:`Status`,
+    as cvxpy's ``clarabel_conif.py`` does for cvxpy's statuses."""
+    return _CLARABEL.get(status, Status.FAILED)
 
 
 def ipopt_status(return_status: str) -> Status:
