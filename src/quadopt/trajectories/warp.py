@@ -29,6 +29,7 @@ import numpy as np
 from quadopt._validate import finite_array, finite_float
 from quadopt.errors import InvalidInput
 from quadopt.trajectories.fourier import ConstantYaw
+from quadopt.trajectories.protocols import TrajectoryBase, YawBase
 
 __all__ = ["PolynomialWarp", "WarpedTrajectory", "WarpedYaw", "compose_derivatives"]
 
@@ -213,7 +214,7 @@ def _check_interval(field: str, warp: PolynomialWarp, base: Any) -> None:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class WarpedTrajectory:
+class WarpedTrajectory(TrajectoryBase):
     """A path in its own time played through a warp: ``x(t) = base(warp(t))``.
 
     Parameters
@@ -252,23 +253,10 @@ class WarpedTrajectory:
     def time_scale(self) -> float:
         return min(float(self.base.time_scale) / self.warp.rate_range[1], self.warp.time_scale)
 
-    @property
-    def breakpoints(self) -> tuple[float, ...]:
-        return ()
-
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Exact derivatives 0..max_order at show times ``t``: (max_order + 1, T, 3), SI."""
         inner = self.warp.derivatives(t, max_order)
         return compose_derivatives(self.base.derivatives(inner[0], max_order), inner)
-
-    def derivatives_flat(self, t: Any, lo: int, hi: int) -> np.ndarray:
-        """Orders lo..hi side by side: (T, 3 (hi - lo + 1)), the compiled kernel's layout."""
-        d = self.derivatives(t, hi)[lo:]
-        return d.transpose(1, 0, 2).reshape(d.shape[1], -1)
-
-    def pieces(self) -> tuple["WarpedTrajectory", ...]:
-        """One smooth piece: itself."""
-        return (self,)
 
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
         scalar = np.ndim(t) == 0
@@ -282,7 +270,7 @@ class WarpedTrajectory:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class WarpedYaw:
+class WarpedYaw(YawBase):
     """A yaw in its own time played through the same warp as its segment's path."""
 
     base: Any
@@ -310,9 +298,6 @@ class WarpedYaw:
             return float(self.base.value)
         value = getattr(self.base, "constant", None)
         return None if value is None else float(value)
-
-    def time_scale_between(self, a: float, b: float) -> float:
-        return self.time_scale
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw derivatives 0..max_order at show times ``t``: (max_order + 1, T), rad, rad/s, ..."""
