@@ -234,3 +234,16 @@ def test_repair_on_a_song_is_rechecked_as_flown():
     assert again.feasible == report.feasible and again.margin == pytest.approx(report.margin, abs=1e-9)
     sway = next(r for r in report.items if r.item.name == "sway")
     assert sway.report.margin > -0.05  # repaired at the fastest tempo: close to the boundary, either side
+
+
+def test_lengthened_transitions_span_the_songs_beats():
+    from quadopt.shows import lengthen_transitions
+
+    beats = synth.ramp_beats(100, 130, 16.0, t_first=0.5)
+    chor = Choreography(_segments(), None, transition_beats=1, grid=BeatGrid(beats))
+    v = q.Vehicle.preset("fma2011")
+    longer, found = lengthen_transitions(chor, v)
+    assert found[0] is not None and found[0] > 1
+    it = next(i for i in longer.items() if i.kind == "transition")
+    assert it.trajectory.duration == pytest.approx(beats[it.beat + it.beats] - beats[it.beat], abs=1e-12)
+    assert q.check(it.trajectory, v, it.yaw).feasible

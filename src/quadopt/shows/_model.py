@@ -354,8 +354,8 @@ class Choreography:
             return self.grid.time(beat)
         return self.t0 + np.asarray(beat, dtype=float) * self.beat
 
-    def _span(self, beat: int, n: int) -> float:
-        """Seconds from beat ``beat`` to beat ``beat + n``."""
+    def span(self, beat: int, n: int) -> float:
+        """Seconds from beat ``beat`` to beat ``beat + n`` (n beats of the tempo, or of the song)."""
         return n * self.beat if self.grid is None else self.grid.span(beat, n)
 
     def _song_beat(self, beat: int) -> int | None:
@@ -377,7 +377,7 @@ class Choreography:
                     loc.derivatives(0.0, TRANSITION_ORDER)[:, 0],
                     yaw.derivatives(0.0, YAW_TRANSITION_ORDER)[:, 0], None, None)
         fit = fit_segment(self.grid, beat, n)
-        span = self._span(beat, n)
+        span = self.span(beat, n)
         p = seg.primitive
         loc = FourierPrimitive(seg.omega(fit.bpm), p.a0, p.a, p.b, t0=0.0, duration=span)
         yaw = seg.local_yaw(fit.bpm, self.yaw)
@@ -412,7 +412,7 @@ class Choreography:
             first, first_yaw = placed[0][2], placed[0][3]
             rest = np.zeros_like(first)
             rest[0] = first[0]
-            d = self._span(beat, self.lead_in_beats)
+            d = self.span(beat, self.lead_in_beats)
             out.append(ShowItem(ShowItemKind.LEAD_IN, -1, "lead-in", transition(rest, first, self.t0, d),
                                 beat, self.lead_in_beats,
                                 yaw_transition(_rest_yaw(first_yaw), first_yaw, self.t0, d),
@@ -434,7 +434,7 @@ class Choreography:
             if tb == 0:
                 _direct_join(i, end_state, next_state, end_yaw, next_yaw)
                 continue
-            d = self._span(beat, tb)
+            d = self.span(beat, tb)
             t_join = float(self.beat_time(beat))
             piece = transition(end_state, next_state, t_join, d)
             out.append(ShowItem(ShowItemKind.TRANSITION, i, f"transition {i}->{i + 1}", piece, beat, tb,
@@ -448,7 +448,7 @@ class Choreography:
             rest = np.zeros_like(end_state)
             rest[0] = end_state[0]
             end_yaw = last_yaw.derivatives(t_end, ky)[:, 0]
-            d = self._span(beat, self.lead_out_beats)
+            d = self.span(beat, self.lead_out_beats)
             t_out = float(self.beat_time(beat))
             out.append(ShowItem(ShowItemKind.LEAD_OUT, len(self.segments), "lead-out",
                                 transition(end_state, rest, t_out, d), beat, self.lead_out_beats,

@@ -100,7 +100,7 @@ def lengthen_transitions(choreography: Choreography, vehicle: Vehicle, *, max_be
         end_yaw = it.yaw.derivatives(it.t_end, YAW_TRANSITION_ORDER)[:, 0]
         found[i] = None
         for n in range(beats[i] + 1, int(max_beats) + 1):
-            d = n * choreography.beat
+            d = choreography.span(it.beat, n)  # on a song, n of the song's beats
             trial = transition(start, end, it.t0, d)
             if check(trial, vehicle, yaw_transition(start_yaw, end_yaw, it.t0, d)).feasible:
                 found[i] = beats[i] = n
