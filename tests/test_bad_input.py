@@ -253,3 +253,12 @@ def test_a_long_path_that_is_not_certified_says_which_limit_and_how_to_raise_it(
         assert q.check(p.with_interval(0.0, 2000 * p.period), VEHICLE).feasible
     finally:
         q.set_limits(check_samples=old.check_samples)
+
+
+@pytest.mark.parametrize("name,bad", [("k", 5e-324), ("arm_length", 1e-300), ("mass", 1e300),
+                                      ("inertia", [1e-300, 1.0, 1.0]), ("f_max", 1e300)])
+def test_vehicle_values_whose_mixer_or_torques_would_overflow_are_refused(name, bad):
+    """Found by the fuzz suite: k = 5e-324 made the mixer overflow to inf."""
+    with pytest.raises(InvalidInput) as err:
+        q.Vehicle(**dict(GOOD_VEHICLE, **{name: bad}))
+    assert "[" in _names(err, f"Vehicle.{name}")  # states the range

@@ -151,3 +151,12 @@ def test_devices_and_fifos_are_refused_without_hanging(tmp_path):
     for path, says in ((fifo, "FIFO"), ("/dev/zero", "device"), (tmp_path, "directory")):
         r = _cli("check", str(path), cwd=tmp_path)
         assert_one_line(r.returncode, r.stderr, str(path), says)
+
+
+@pytest.mark.parametrize("old,new,key", [
+    ("periods = 2", "periods = 1e308", "show.segments[0].periods"),  # OverflowError before
+    ('library = "side_to_side"', 'library = ["side_to_side"]', "show.segments[0].primitive.library"),
+])
+def test_show_values_that_crashed_name_their_key(capsys, tmp_path, old, new, key):
+    p = _show_with(tmp_path, old, new)
+    assert_one_line(*run(capsys, "show", p)[::2], str(p), key)

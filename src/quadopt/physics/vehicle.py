@@ -90,6 +90,7 @@ class Vehicle:
         if not 4 * self.f_min < G:
             raise InvalidInput("Vehicle.f_min", self.f_min,
                                f"4 f_min < g = {G} m/s^2 so that the vehicle can hover")
+        _within_ranges(self)
         set_(self, "_mixer", _mixer(self))
 
     # -- derived quantities ------------------------------------------------------------------------
@@ -135,6 +136,24 @@ class Vehicle:
         return (f"Vehicle({self.name!r}, m={self.mass:g} kg, L={self.arm_length:g} m, "
                 f"I={self.inertia.tolist()}, k={self.k:g} m, f_i in [{self.f_min:g}, {self.f_max:g}] "
                 f"m/s^2, {self.configuration})")
+
+
+#: Ranges of the fields (SI, rotor limits mass-normalised), from a 1 g insect robot to a 1 t
+#: multicopter with margin either side: beyond them the mixer (L, k) or the torques (I / m) over- or
+#: underflow in double precision, and no such vehicle flies. Rotor limits stay below 1e4 m/s^2
+#: (1000 g per rotor).
+RANGES = {"mass": (1e-4, 1e4, "kg"), "arm_length": (1e-4, 1e2, "m"), "inertia": (1e-12, 1e4, "kg m^2"),
+          "k": (1e-6, 1e2, "m"), "f_max": (0.0, 1e4, "m/s^2")}
+
+
+def _within_ranges(v: "Vehicle") -> None:
+    for field, (lo, hi, unit) in RANGES.items():
+        value = np.asarray(getattr(v, field))
+        if field == "k" and math.isinf(v.k):
+            continue  # k = inf: yaw torque costs no rotor force (Fig. 6)
+        if not (np.all(value >= lo) and np.all(value <= hi)):
+            raise InvalidInput(f"Vehicle.{field}", getattr(v, field),
+                               f"values in [{lo:g}, {hi:g}] {unit}" + (" or inf" if field == "k" else ""))
 
 
 def as_vehicle(vehicle: Any, field: str = "vehicle") -> Vehicle:

@@ -149,4 +149,6 @@ def _from_invalid(e: InvalidInput, source: str, key: str) -> ProblemFileError:
     """Name a library validation error by its key path (``Vehicle.f_min`` -> ``vehicle.f_min``)."""
     field = e.field.split(".", 1)[1] if "." in e.field else ""
     path = f"{key}.{field}" if field and key else (key or field)
-    return ProblemFileError(source, path, f"{e.value!r}: expected {e.expected}")
+    shown = " ".join(repr(e.value).split())  # one line: an array's repr spans several
+    shown = shown if len(shown) <= 80 else shown[:77] + "..."
+    return ProblemFileError(source, path, f"{shown}: expected {e.expected}")

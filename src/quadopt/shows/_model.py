@@ -60,6 +60,11 @@ BEAT_RTOL = 1e-9
 DIRECT_JOIN_RTOL = 1e-9
 
 
+#: Most beats one part of a show may last: a day at 300 bpm (beyond, a beat count overflows or loses
+#: its last digit in double precision long before any show ends).
+MAX_BEATS = 300 * 60 * 24
+
+
 class ShowItemKind(enum.StrEnum):
     """The kinds of smooth part a show is made of (a StrEnum: ``kind == "segment"`` still works)."""
 
@@ -70,6 +75,8 @@ class ShowItemKind(enum.StrEnum):
 
 
 def _whole_beats(field: str, beats: float) -> int:
+    if not math.isfinite(beats) or abs(beats) > MAX_BEATS:  # round(inf) is an OverflowError
+        raise InvalidInput(field, beats, f"a whole number of beats, at most {MAX_BEATS:g}")
     n = round(beats)
     if abs(beats - n) > BEAT_RTOL * max(1.0, abs(beats)):
         raise InvalidInput(field, beats, "a whole number of beats, so that the next part starts "
