@@ -40,7 +40,7 @@ def primitives(draw):
 def vehicles(draw):
     if draw(st.booleans()):
         return q.Vehicle.preset(draw(st.sampled_from(["fma2011", "fma2011_k_inf", "crazyflie2"])))
-    pos = st.floats(1e-4, 1e3)
+    pos = st.floats(1e-4, 1e2)  # within every field's range (quadopt.physics.vehicle.RANGES)
     return q.Vehicle(mass=draw(pos), arm_length=draw(pos),
                      inertia=draw(st.lists(pos, min_size=3, max_size=3)),
                      k=draw(st.one_of(pos, st.just(math.inf))), f_min=draw(st.floats(0.0, 2.4)),
