@@ -247,3 +247,20 @@ def test_lengthened_transitions_span_the_songs_beats():
     it = next(i for i in longer.items() if i.kind == "transition")
     assert it.trajectory.duration == pytest.approx(beats[it.beat + it.beats] - beats[it.beat], abs=1e-12)
     assert q.check(it.trajectory, v, it.yaw).feasible
+
+
+def test_a_drone_of_a_fleet_starts_on_the_songs_beat():
+    from quadopt.shows.fleet import Drone
+
+    beats = synth.ramp_beats(100, 130, 24.0, t_first=0.5)
+    chor = Choreography(_segments(), None, transition_beats=4, grid=BeatGrid(beats, first_beat=0))
+    drone = Drone("late", chor, position=(1.0, 0.0, 2.0), offset_beats=4, takeoff_beats=2, landing_beats=2)
+    items = drone.items()
+    take_off, first, landing = items[0], items[1], items[-1]
+    assert take_off.t0 == pytest.approx(beats[4], abs=1e-12)       # take-off on the song's beat 4
+    assert first.t0 == pytest.approx(beats[6], abs=1e-12)          # the show from beat 4 + 2
+    assert first.song_beat == 6 and first.beat == 6
+    end = items[-2].t_end
+    k = int(np.argmin(np.abs(beats - end)))
+    assert end == pytest.approx(beats[k], abs=1e-12)
+    assert landing.t_end == pytest.approx(beats[k + 2], abs=1e-12)  # two of the song's beats

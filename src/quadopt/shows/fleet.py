@@ -32,6 +32,7 @@ from quadopt._validate import finite_array, finite_float
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.shows._grid import BeatGrid
 from quadopt.shows._model import Choreography, ShowItem
 from quadopt.shows._report import ItemReport, ShowReport
 from quadopt.shows._separation import DOWNWASH_RADII, SeparationReport, Track, certify_separation
@@ -126,6 +127,14 @@ class Drone:
             p = _phase_shifted(loc, loc.omega, self.phase) if self.phase else loc
             p = FourierPrimitive(p.omega, p.a0 + self.position, p.a, p.b)
             segments.append(dataclasses.replace(s, primitive=p))
+        if c.grid is not None:  # on a song: start on the song's beat, k beats later
+            k = self.offset_beats + self.takeoff_beats
+            g = c.grid
+            if k >= g.n_beats - 1:
+                raise InvalidInput(f"Drone({self.name!r}).offset_beats", self.offset_beats,
+                                   f"a start within the song's {g.n_beats} beats (with take-off)")
+            grid = BeatGrid(g.times[k:], g.first_beat + k, g.source, g.song)
+            return dataclasses.replace(c, segments=tuple(segments), grid=grid, t0=0.0)
         t0 = c.t0 + (self.offset_beats + self.takeoff_beats) * c.beat
         return dataclasses.replace(c, segments=tuple(segments), t0=t0)
 
@@ -141,7 +150,7 @@ class Drone:
             first, first_yaw = items[0].trajectory, items[0].yaw
             state = first.derivatives(first.t0, ko)[:, 0]
             yaw_state = first_yaw.derivatives(first.t0, ky)[:, 0]
-            d = self.takeoff_beats * c.beat
+            d = self.choreography.span(self.offset_beats, self.takeoff_beats)
             t0 = float(first.t0) - d
             items.insert(0, ShowItem("take-off", -1, "take-off",
                                      transition(self._floor(state), state, t0, d),
@@ -152,7 +161,7 @@ class Drone:
             t1 = float(last.t0 + last.duration)
             state = last.derivatives(t1, ko)[:, 0]
             yaw_state = last_yaw.derivatives(t1, ky)[:, 0]
-            d = self.landing_beats * c.beat
+            d = c.span(c.n_beats, self.landing_beats)
             items.append(ShowItem("landing", len(c.segments), "landing",
                                   transition(state, self._floor(state), t1, d),
                                   items[-1].beat + items[-1].beats, self.landing_beats,
