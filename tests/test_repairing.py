@@ -233,6 +233,24 @@ def test_thrust_projection_native_clarabel_and_cvxpy_agree(intent, weights):
     assert np.all(thrust <= FMA.thrust_max * (1 + RTOL_CONE_OBJECTIVE))
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_clarabel_matrices_are_scipy_csc(seed):
+    """The compressed columns the repair hands to Clarabel are scipy's, array for array."""
+    from scipy import sparse
+
+    from quadopt.optimisation._projection import _Csc
+
+    rng = np.random.default_rng(seed)
+    dense = rng.normal(size=(7, 5)) * (rng.random((7, 5)) < 0.4)
+    dense[:, 2] = 0.0  # an empty column
+    ref, ours = sparse.csc_matrix(dense), _Csc(dense)
+    ref.sort_indices()
+    assert ours.shape == ref.shape and ours.nnz == ref.nnz
+    np.testing.assert_array_equal(ours.indptr, ref.indptr)
+    np.testing.assert_array_equal(ours.indices, ref.indices)
+    np.testing.assert_array_equal(ours.data, ref.data)
+
+
 def test_the_repair_does_not_import_cvxpy():
     """cvxpy (with the scipy.stats it pulls in) is most of a cold repair's import time; the repair
     states its cone program for Clarabel directly, and cvxpy stays for the public modelling

@@ -46,6 +46,23 @@ def _thrust_socp(n: int, samples: int):
     return cp.Problem(objective, cons), (coef, basis2, w_target, sqrt_w, f_hi, f_lo)
 
 
+class _Csc:
+    """A dense matrix in compressed sparse columns, as Clarabel's Python binding reads a
+    ``scipy.sparse.csc_matrix`` (``shape``, ``indptr``, ``indices``, ``data``,
+    ``has_canonical_format``): built directly, it keeps scipy (0.3-0.5 s to import) out of a repair.
+    The tests compare it with scipy's and the program's answer with cvxpy's."""
+
+    has_canonical_format = True  # sorted row indices, no duplicates: nonzero() gives them so
+
+    def __init__(self, dense: np.ndarray):
+        cols, rows = np.nonzero(dense.T)  # column by column, rows ascending within each
+        self.shape = dense.shape
+        self.indices = rows.astype(np.int64)
+        self.data = np.ascontiguousarray(dense.T[cols, rows], dtype=float)
+        self.indptr = np.concatenate([[0], np.cumsum(np.count_nonzero(dense, axis=0))]).astype(np.int64)
+        self.nnz = self.data.size
+
+
 def _clarabel_projection(intent: FourierPrimitive, vehicle: Vehicle, phases: np.ndarray,
                          w: np.ndarray):
     """The thrust-only projection through Clarabel's own API: the cone program written directly
@@ -58,7 +75,6 @@ def _clarabel_projection(intent: FourierPrimitive, vehicle: Vehicle, phases: np.
     second-order cone of dimension 4 (eq. 17).
     """
     import clarabel
-    from scipy import sparse
 
     n, s = intent.n_harmonics, len(phases)
     basis2 = intent.omega**2 * fourier_basis(phases, n, 2)  # (S, 2N): coef -> acceleration
@@ -75,13 +91,13 @@ def _clarabel_projection(intent: FourierPrimitive, vehicle: Vehicle, phases: np.
     for i in range(3):
         soc_a[i + 1::4] = -axis(i)
     soc_b[3::4] = G
-    a = sparse.csc_matrix(np.vstack([-axis(2), soc_a]))
+    a = _Csc(np.vstack([-axis(2), soc_a]))
     b = np.concatenate([np.full(s, G - vehicle.thrust_min), soc_b])
     cones = [clarabel.NonnegativeConeT(s)] + [clarabel.SecondOrderConeT(4)] * s
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     start = time.perf_counter()
-    solver = clarabel.DefaultSolver(sparse.diags(wv).tocsc(), -wv * target, a, b, cones, settings)
+    solver = clarabel.DefaultSolver(_Csc(np.diag(wv)), -wv * target, a, b, cones, settings)
     sol = solver.solve()
     elapsed = time.perf_counter() - start
     native = str(sol.status)
