@@ -83,6 +83,8 @@ def test_tempo_out_of_range_is_one_line_about_the_tempo(capsys, bpm):
     (["repair", FIG1, "-o", "r.png"], ["r.png"]),
     (["repair", FIG1, "-o", "r.toml", "--figure", "f.xyz"], ["r.toml", "f.xyz"]),
     (["plot", FIG1, "-o", "fig.bmpx"], ["fig.bmpx"]),
+    (["map", ROOT / "problems" / "fig4_side_to_side.toml", "--csv", "m.csv", "-o", "m.bmpx"],
+     ["m.csv", "m.bmpx"]),
 ])
 def test_bad_output_options_are_refused_before_any_work(capsys, tmp_path, monkeypatch, argv, leftover):
     monkeypatch.chdir(tmp_path)
