@@ -102,8 +102,9 @@ def test_both_optimisers_share_the_one_cache():
 
     q.max_amplitude(q.side_to_side(1.0, 6.0), FMA)
     q.repair(q.side_to_side(0.4, 8.0), FMA)
+    q.thrust_projection(q.side_to_side(0.4, 8.0), FMA, backend="cvxpy")
     kinds = {key[0] for key in SOLVERS._items}
-    assert {"amplitude", "rotor"} <= kinds
+    assert {"amplitude", "rotor", "cvxpy thrust projection"} <= kinds
     assert len(SOLVERS) <= SOLVERS.maxsize
 
 

@@ -7,7 +7,6 @@ them; the lower bound is replaced by the stronger, linear ``z_ddot + g >= 4 f_mi
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 
@@ -18,17 +17,27 @@ from quadopt.optimisation._coefficients import _base_phases, _with_coefficients
 from quadopt.optimisation._inputs import _certification_vehicle, _weights
 from quadopt.optimisation._repair_result import ThrustProjection
 from quadopt.optimisation._settings import RepairSettings, repair_settings
-from quadopt.optimisation._solvers import Status, clarabel_status, cvxpy_status, make_ipopt, solve_ipopt
+from quadopt.optimisation._solvers import (
+    SOLVERS,
+    Status,
+    clarabel_status,
+    cvxpy_status,
+    make_ipopt,
+    solve_ipopt,
+)
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, fourier_basis
 
 __all__ = ["thrust_projection"]
 
 
-@functools.lru_cache(maxsize=32)
 def _thrust_socp(n: int, samples: int):
-    """A parametrised cvxpy problem (DPP), built once per (N, S): cvxpy's canonicalisation is
-    then reused for every intent."""
+    """A parametrised cvxpy problem (DPP), built once per (N, S) and kept in the one solver cache:
+    cvxpy's canonicalisation is then reused for every intent."""
+    return SOLVERS.get(("cvxpy thrust projection", n, samples), lambda: _build_socp(n, samples))
+
+
+def _build_socp(n: int, samples: int):
     import cvxpy as cp
 
     coef = cp.Variable((2 * n, 3))

@@ -181,9 +181,9 @@ class SolverCache:
         self._items.clear()
 
 
-#: The one cache of built NLP solvers (amplitude searches and repair alike). 64 covers the sizes
-#: of a boundary sweep (a few), a repair's slot tiers (up to 9 per problem family) and several
-#: families; a CasADi solver of the rotor stage holds a few MB at N = 12.
+#: The one cache of built solvers (amplitude NLPs, the rotor stage, the cvxpy cone program). 64
+#: covers the sizes of a boundary sweep (a few), a repair's slot tiers (up to 9 per problem family)
+#: and several families; a CasADi solver of the rotor stage holds a few MB at N = 12.
 SOLVERS = SolverCache(maxsize=64)
 
 
