@@ -328,7 +328,8 @@ def test_short_transitions_are_lengthened_until_certified():
     before = run_show(show, FMA)
     bad = [r.item.index for r in before.transitions() if not r.feasible]
     assert bad  # one beat is too abrupt for these joins
-    longer, beats = lengthen_transitions(show, FMA, max_beats=12)
+    # keep_timing=False: the end states stay, later segments move (keep_timing: test_show_workflow)
+    longer, beats = lengthen_transitions(show, FMA, max_beats=12, keep_timing=False)
     after = run_show(longer, FMA)
     assert after.feasible, str(after)
     for i in bad:

@@ -19,6 +19,7 @@ from quadopt.shows.export import (
     CRAZYFLIE_HEADER,
     CRAZYFLIE_MAX_PIECES,
     SAMPLE_COLUMNS,
+    SAMPLE_HEADER,
     export_crazyflie,
     fit_crazyflie,
     flown_yaw,
@@ -148,8 +149,8 @@ def test_sampled_csv_matches_the_side_to_side_closed_form(tmp_path):
     path = write_samples_csv(prim, FMA, tmp_path / "s.csv", rate=50.0)
     with path.open() as fh:
         rows = list(csv.reader(fh))
-    assert tuple(rows[0]) == SAMPLE_COLUMNS
-    data = np.array(rows[1:], dtype=float)
+    assert tuple(rows[0]) == SAMPLE_HEADER  # every column with its unit, then beat and item
+    data = np.array([r[:len(SAMPLE_COLUMNS)] for r in rows[1:]], dtype=float)
     col = {n: data[:, i] for i, n in enumerate(SAMPLE_COLUMNS)}
     t = col["t"]
     assert t[0] == 0.0 and t[-1] == pytest.approx(prim.duration) and np.allclose(np.diff(t)[:-1], 1 / 50)
@@ -247,7 +248,7 @@ def test_sampled_csv_carries_the_yaw_and_matches_the_hover_closed_form(tmp_path)
     path = write_samples_csv(show, FMA, tmp_path / "s.csv", rate=50.0)
     with path.open() as fh:
         rows = list(csv.reader(fh))
-    data = np.array(rows[1:], dtype=float)
+    data = np.array([r[:len(SAMPLE_COLUMNS)] for r in rows[1:]], dtype=float)
     col = {n: data[:, i] for i, n in enumerate(SAMPLE_COLUMNS)}
     t = col["t"]
     jz = FMA.inertia[2] / FMA.mass

@@ -44,7 +44,13 @@ _EPILOG = {
   quadopt plot problems/fig5_circle.toml            # writes fig5_circle.png here""",
     "show": """example:
   quadopt show problems/show_three_primitives.toml
-  quadopt show problems/show_three_primitives.toml --csv samples.csv -o crazyflie.csv""",
+  quadopt show problems/show_three_primitives.toml --csv samples.csv -o crazyflie.csv
+  quadopt show my_show.toml --repair --margin 0.2 -o crazyflie.csv
+  quadopt show my_show.toml --lengthen-transitions --max-beats 8
+  quadopt show my_show.toml -o crazyflie.csv --force   # write it even if not certified""",
+    "library": """example:
+  quadopt library                       # every named primitive, its parameters and units
+  quadopt library --bpm 120 --vehicle crazyflie2 --json""",
     "tempo": """example:
   quadopt tempo 120                     # what may I do at 120 bpm on the Table I vehicle?
   quadopt tempo 96 --vehicle crazyflie2 --beats-per-period 2 --json
@@ -410,7 +416,10 @@ def cmd_show(args: argparse.Namespace) -> int:
         return _cmd_fleet(args, problem)
     chor = _module("shows")
     # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
-    report = chor.run_show(problem, problem.vehicle, repair=args.repair)
+    report = chor.run_show(problem, problem.vehicle, repair=args.repair or args.free_repair,
+                           margin=args.margin, mode="free" if args.free_repair else "shape",
+                           max_beats=args.max_beats, keep_timing=not args.shift_later,
+                           lengthen=args.lengthen_transitions)
     flown = None
     if args.csv or args.output:
         export = _module("shows.export")
@@ -425,12 +434,14 @@ def cmd_show(args: argparse.Namespace) -> int:
             args.out.write(args.csv, lambda p: export.write_samples_csv(report.choreography,
                                                                         problem.vehicle, p),
                            "(samples of the nominal inputs)")
+        why = None if report.feasible else "the show's report is INFEASIBLE (" + (", ".join(
+            r.item.name for r in report.infeasible) or "the whole show") + ")"
         if args.output and too_long:
-            flown = uploads.export_uploads(report.choreography, args.output, problem.vehicle,
+            flown = uploads.export_uploads(report.choreography, args.output, report.vehicle,
                                            tolerance=args.tolerance)
         elif args.output:
-            flown = export.export_crazyflie(report.choreography, args.output, problem.vehicle,
-                                            tolerance=args.tolerance)
+            flown = export.export_crazyflie(report.choreography, args.output, report.vehicle,
+                                            tolerance=args.tolerance, force=args.force, uncertified=why)
     first = report.choreography.items()[0]
     start = first.trajectory.derivatives(first.t0, 0)[0, 0]
     start_yaw = float(first.yaw.derivatives(first.t0, 0)[0, 0])
@@ -450,6 +461,9 @@ def cmd_show(args: argparse.Namespace) -> int:
         if flown is not None:
             # what the vehicle would fly: pieces, uploads, fit error, and its own verdict
             print(str(flown))
+    if flown is not None and not getattr(flown, "written", True):
+        print(f"quadopt: not exported: {args.output}: not certified ({flown.uncertified}); --force "
+              "writes it, marked UNCERTIFIED in a comment line after the header", file=sys.stderr)
     ok = report.feasible and (flown is None or flown.feasible is not False)
     return EXIT_OK if ok else EXIT_INFEASIBLE
 
@@ -530,6 +544,49 @@ def _print_answers(answers: Any) -> None:
     for a in answers:
         unit = "x" if a.size_parameter == "scale" else "m"  # a scale multiplies the shape as given
         print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}")
+
+
+def cmd_library(args: argparse.Namespace) -> int:
+    """Every named primitive with its parameters and units; with --bpm the largest sizes there."""
+    from quadopt.physics.vehicle import as_vehicle
+    from quadopt.trajectories.builders import BUILDERS, UNITS
+
+    library = _module("shows.library")
+    answers = {}
+    vehicle = None
+    if args.bpm is not None:
+        vehicle = as_vehicle(args.vehicle, "--vehicle")
+        answers = {a.name: a for a in library.what_at_tempo(vehicle, args.bpm, args.beats_per_period)}
+    entries = []
+    for name, b in BUILDERS.items():
+        params = [{"name": p, "unit": UNITS.get(p, ""), "required": p not in b.defaults,
+                   **({"default": np.asarray(b.defaults[p]).tolist()} if p in b.defaults else {})}
+                  for p in b.parameters]
+        entry = {"name": name, "size": b.size, "description": b.description.replace("``", ""),
+                 "parameters": params}
+        if name in answers:
+            entry["max_size"] = answers[name].max_size
+            entry["omega_rad_s"] = answers[name].omega
+        entries.append(entry)
+    if args.json:
+        _print_json({"command": "library", "bpm": args.bpm, "beats_per_period": args.beats_per_period,
+                     "vehicle": None if vehicle is None else vehicle.name, "primitives": entries})
+        return EXIT_OK
+    print("named primitives (problem files: builder = NAME or library = NAME; Python: "
+          "quadopt.library.build(NAME, ...))")
+    for e in entries:
+        print(f"\n  {e['name']}: {e['description']}")
+        for p in e["parameters"]:
+            given = "required" if p["required"] else f"default {p['default']}"
+            size = "  (size)" if p["name"] == e["size"] else ""
+            print(f"    {p['name']:<13} {p['unit']:<32} {given}{size}")
+        if "max_size" in e:
+            print(f"    at {args.bpm:g} bpm, {args.beats_per_period:g} beats per period (omega = "
+                  f"{e['omega_rad_s']:.4g} rad/s) on {vehicle.name}: {e['size']} <= {e['max_size']:.4g} "
+                  "(certified by the checker)")
+    if args.bpm is None:
+        print("\n(add --bpm BPM for the largest size of each at that tempo, certified)")
+    return EXIT_OK
 
 
 def cmd_tempo(args: argparse.Namespace) -> int:
@@ -679,7 +736,24 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("show", "Check a choreography: every segment, every transition, and the whole show.",
             cmd_show)
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--repair", action="store_true", help="repair infeasible segments (tempo kept)")
+    p.add_argument("--repair", action="store_true",
+                   help="repair the whole show until every item is certified (tempo and each "
+                        "segment's figure kept; transitions lengthened) or say what is impossible")
+    p.add_argument("--free-repair", action="store_true",
+                   help="as --repair, but segments get the nearest primitive in RMS, which may "
+                        "change their figure (the report says so)")
+    p.add_argument("--lengthen-transitions", action="store_true",
+                   help="only lengthen infeasible transitions, lead-in and lead-out (whole beats)")
+    p.add_argument("--max-beats", type=int, default=16, metavar="N",
+                   help="longest a lengthened transition may become, beats (default 16)")
+    p.add_argument("--shift-later", action="store_true",
+                   help="lengthened transitions push later segments later (default: their beats "
+                        "are taken from the segment before, so later segments keep their beats)")
+    p.add_argument("--margin", type=float, default=0.0, metavar="M",
+                   help="slack to keep from every rotor limit, m/s^2: the show is checked (and "
+                        "repaired) against [f_min + M, f_max - M] (default 0)")
+    p.add_argument("--force", action="store_true",
+                   help="write -o even if the show is not certified (the file then says so)")
     p.add_argument("--csv", metavar="CSV", help="write samples of the show's nominal inputs (CSV)")
     p.add_argument("-o", "--output", metavar="CSV", help="export the show as Crazyflie piecewise "
                                                           "polynomials (CSV), fitted and re-checked; "
@@ -692,6 +766,14 @@ def build_parser() -> argparse.ArgumentParser:
                         "with a plan (start times, upload order); without it such a show is refused")
     p.add_argument("--workers", type=int, default=0, metavar="N",
                    help="check a fleet's drones on N local processes (default: here, serially)")
+
+    p = add("library", "List every named primitive with its parameters and units (and, with --bpm, "
+                       "the largest size of each at that tempo).", cmd_library, file=False)
+    p.add_argument("--bpm", type=float, default=None, help="tempo, beats per minute")
+    p.add_argument("--beats-per-period", type=float, default=4.0,
+                   help="beats in one period of each primitive (default 4)")
+    p.add_argument("--vehicle", default="fma2011", help="vehicle preset (default fma2011)")
+    p.add_argument("--json", action="store_true", help="print the list as JSON")
 
     p = add("tempo", "What may I do at this tempo (or on this song)? The largest size of every library "
                      "primitive.", cmd_tempo, file=False)

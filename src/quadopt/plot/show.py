@@ -2,7 +2,7 @@
 path of the show in 3-D with segments and transitions told apart.
 
 The forces come from :func:`quadopt.nominal_inputs` and the verdicts from the show report
-(:func:`quadopt.choreography.run_show`, certified by the checker): nothing is computed here.
+(:func:`quadopt.shows.run_show`, certified by the checker): nothing is computed here.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
 from quadopt.plot.figures import _mark, new_figure, plot_path, plot_rotor_forces
 from quadopt.plot.style import BINDING_COLOR, INTENT_COLOR, style_context
-from quadopt.shows import Choreography, ShowReport, run_show
+from quadopt.shows import Choreography, ShowItemKind, ShowReport, run_show
 
 __all__ = ["plot_show", "plot_show_path", "plot_show_report"]
 
@@ -23,8 +23,12 @@ __all__ = ["plot_show", "plot_show_path", "plot_show_report"]
 SHOW_SAMPLES_PER_SECOND = 200
 #: Segment colours in the 3-D view (Okabe-Ito, after the rotor colours); transitions stay gray.
 SEGMENT_COLORS = ("#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#D55E00")
-#: Transitions are shaded in this gray behind the force curves.
+#: Transitions are shaded in this gray behind the force curves; the lead-in and lead-out (rising
+#: from and settling to hover) in a lighter one, each labelled.
 TRANSITION_SHADE = "0.90"
+LEAD_SHADE = "0.95"
+#: Beats per bar on the beat axis (common time, 4/4).
+BEATS_PER_BAR = 4
 
 
 def _report_of(show: Any, vehicle: Vehicle | None) -> ShowReport:
@@ -41,9 +45,11 @@ def plot_show(show: Any, vehicle: Vehicle | None = None, ax: Any = None, *, titl
               beats: bool = True):
     """The four rotor forces over the whole show in their band [f_min, f_max] (eq. 12).
 
-    Segment boundaries are vertical lines labelled with the segment names; transitions are
-    shaded; with ``beats`` the minor ticks fall on the beats. An infeasible part's worst bound is
-    circled.
+    Segment boundaries are vertical lines labelled with the segment names; transitions, the
+    lead-in and the lead-out are shaded and labelled; the limit lines are labelled with their
+    values. With ``beats`` a second axis on top counts beats (a major tick per bar of
+    ``BEATS_PER_BAR`` beats) beside the seconds below, and the minor ticks fall on the beats. An
+    infeasible part's worst bound is circled.
 
     Parameters
     ----------
@@ -63,28 +69,48 @@ def plot_show(show: Any, vehicle: Vehicle | None = None, ax: Any = None, *, titl
     samples = int(np.clip(chor.duration * SHOW_SAMPLES_PER_SECOND, 400, 20000))
     plot_rotor_forces(traj, veh, chor.yaw_trajectory(), rep.show, ax, samples=samples, mark=False)
     with style_context():
-        top = ax.get_ylim()[1]
+        bottom, top = ax.get_ylim()
         for r in rep.items:
             it = r.item
-            if it.kind != "segment":
-                ax.axvspan(it.t0, it.t_end, color=TRANSITION_SHADE, lw=0, zorder=0)
+            mid = 0.5 * (it.t0 + it.t_end)
+            if it.kind != ShowItemKind.SEGMENT:
+                lead = it.kind in (ShowItemKind.LEAD_IN, ShowItemKind.LEAD_OUT)
+                ax.axvspan(it.t0, it.t_end, color=LEAD_SHADE if lead else TRANSITION_SHADE, lw=0,
+                           zorder=0, label=str(it.kind))
+                ax.text(mid, bottom, str(it.kind) if lead else "trans.", ha="center", va="bottom",
+                        fontsize=7, color="0.4" if r.feasible else BINDING_COLOR)
             else:
-                ax.text(0.5 * (it.t0 + it.t_end), top, it.name, ha="center", va="bottom", fontsize=8,
+                ax.text(mid, top, it.name, ha="center", va="top", fontsize=8,
                         color="black" if r.feasible else BINDING_COLOR)
             ax.axvline(it.t0, color="0.35", lw=0.8, zorder=1)
             if not r.feasible:
                 worst = r.report.binding
                 _mark(ax, worst, f"{worst.quantity} {worst.bound}: {worst.margin:+.2f}")
         ax.axvline(chor.segment_boundaries()[-1], color="0.35", lw=0.8, zorder=1)
+        for y, name in ((veh.f_max, "f_max"), (veh.f_min, "f_min")):
+            ax.annotate(f"{name} = {y:.2f} m/s$^2$", (1.0, y), xycoords=("axes fraction", "data"),
+                        xytext=(-4, 2 if name == "f_max" else -9), textcoords="offset points",
+                        ha="right", fontsize=7, color="0.3")
         if beats:
-            from matplotlib.ticker import FixedLocator
-
-            ax.xaxis.set_minor_locator(FixedLocator(chor.beat_time(np.arange(chor.n_beats + 1))))
+            _beat_axis(ax, chor)
         verdict = "FEASIBLE" if rep.feasible else "INFEASIBLE"
         head = f"{title}: " if title else ""
         ax.set_title(f"{head}{verdict} at {chor.bpm:g} bpm (margin {rep.margin:+.2f} m/s$^2$)",
-                     color="black" if rep.feasible else BINDING_COLOR, pad=14)
+                     color="black" if rep.feasible else BINDING_COLOR, pad=30 if beats else 14)
     return ax
+
+
+def _beat_axis(ax: Any, chor: Choreography) -> Any:
+    """A second x axis on top in beats since the show's start (major ticks on the bars)."""
+    from matplotlib.ticker import FixedLocator, MultipleLocator
+
+    ax.xaxis.set_minor_locator(FixedLocator(chor.beat_time(np.arange(chor.n_beats + 1))))
+    top = ax.secondary_xaxis("top", functions=(lambda t: (np.asarray(t) - chor.t0) / chor.beat,
+                                               lambda b: chor.t0 + np.asarray(b) * chor.beat))
+    top.xaxis.set_major_locator(MultipleLocator(BEATS_PER_BAR))
+    top.xaxis.set_minor_locator(MultipleLocator(1))
+    top.set_xlabel(f"beat at {chor.bpm:g} bpm (a major tick per bar of {BEATS_PER_BAR} beats)", fontsize=8)
+    return top
 
 
 def plot_show_path(show: Any, ax: Any = None, *, title: str | None = None):

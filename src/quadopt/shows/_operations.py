@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any, Iterable, Sequence
 
+from quadopt._validate import finite_float
 from quadopt.checking._feasibility import check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
+from quadopt.shows._character import character_change
 from quadopt.shows._model import Choreography, ShowItemKind
-from quadopt.shows._report import ItemReport, SegmentRepair, ShowReport, check_items
-from quadopt.trajectories.fourier import FourierPrimitive
-from quadopt.trajectories.piecewise import TRANSITION_ORDER, YAW_TRANSITION_ORDER, transition, yaw_transition
+from quadopt.shows._report import ItemReport, RepairMode, SegmentRepair, ShowReport, check_items
+from quadopt.shows._show_repair import _intent, _placed, _repair_segment, lengthen_items, repair_show
 
 __all__ = ["lengthen_transitions", "repair_segments", "run_show"]
 
@@ -20,13 +20,16 @@ __all__ = ["lengthen_transitions", "repair_segments", "run_show"]
 def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: float = 0.0,
                     only: Iterable[int] | None = None,
                     item_reports: Sequence[ItemReport] | None = None,
+                    mode: RepairMode | str = RepairMode.SHAPE,
                     ) -> tuple[Choreography, tuple[SegmentRepair, ...]]:
-    """Repair infeasible segments in place, tempo fixed (``fixed=("omega",)``).
+    """Repair infeasible segments in place, tempo fixed, once (no transition is touched).
 
-    Each infeasible segment's primitive (at the show's tempo) is handed to
-    :func:`quadopt.repair`; the nearest feasible primitive it returns replaces it, and the
-    transitions around it are rebuilt from the new end states. Re-check the result with
-    :func:`run_show`: a rebuilt transition is not certified by the repair of its neighbours.
+    Each infeasible segment's primitive (at the show's tempo) is handed to :func:`quadopt.repair`
+    with ``fixed=("omega", "shape")`` (``mode="shape"``, the default: one common scale, the figure
+    kept) or ``fixed=("omega",)`` (``mode="free"``: the nearest primitive in RMS); the certified
+    primitive it returns replaces it, and the transitions around it are rebuilt from the new end
+    states. A rebuilt transition is not certified by the repair of its neighbours: to repair a
+    whole show use :func:`run_show` with ``repair=True`` (:func:`quadopt.shows.repair_show`).
 
     Parameters
     ----------
@@ -38,9 +41,9 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
         Segment indices to consider; default all.
     item_reports : sequence of ItemReport, optional
         Verdicts already computed for ``choreography`` (saves re-checking).
+    mode : RepairMode or {"shape", "free"}
     """
-    from quadopt.optimisation._repair import repair  # CasADi: import on first use
-
+    mode = RepairMode(mode)
     reports = item_reports if item_reports is not None else check_items(choreography, vehicle)
     wanted = None if only is None else set(only)
     segments = list(choreography.segments)
@@ -50,66 +53,47 @@ def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: flo
         if it.kind != ShowItemKind.SEGMENT or r.feasible or (wanted is not None and it.index not in wanted):
             continue
         seg = segments[it.index]
-        if it.tempo is None:
-            intent = seg.local_primitive(choreography.bpm)
-            yaw = seg.local_yaw(choreography.bpm, choreography.yaw)
-        else:
-            # on a song's grid: repaired at the fastest tempo the segment is played at (one
-            # period), then re-checked as flown, warp and all, by run_show
-            fastest = it.tempo[1]
-            p0 = seg.primitive
-            intent = FourierPrimitive(seg.omega(fastest), p0.a0, p0.a, p0.b)
-            yaw = seg.local_yaw(fastest, choreography.yaw)
-        result = repair(intent, vehicle, fixed=("omega",), margin=margin, yaw=yaw)
-        done.append(SegmentRepair(it.index, result))
+        result = _repair_segment(seg, choreography.bpm, choreography.yaw, vehicle, margin, mode,
+                                 it.tempo)
+        done.append(SegmentRepair(it.index, result, mode=mode, character_change=(
+            character_change(_intent(seg, choreography.bpm, choreography.yaw, it.tempo)[0],
+                             result.primitive) if result.feasible else None)))
         if result.feasible:
-            p = result.primitive
-            if not math.isclose(p.omega, intent.omega, rel_tol=1e-12):
-                raise InvalidInput("repair(...).primitive.omega", p.omega,
-                                   f"the show's tempo, omega = {intent.omega:.12g} rad/s")
-            segments[it.index] = seg.with_primitive(
-                FourierPrimitive(p.omega, p.a0, p.a, p.b))
+            segments[it.index] = _placed(seg, result.primitive)
     return choreography.with_segments(segments), tuple(done)
 
 
 def lengthen_transitions(choreography: Choreography, vehicle: Vehicle, *, max_beats: int = 16,
-                         ) -> tuple[Choreography, tuple[int | None, ...]]:
+                         keep_timing: bool = True) -> tuple[Choreography, tuple[int | None, ...]]:
     """Give each infeasible transition more beats until the checker accepts it.
 
-    Transition i is rebuilt with ``transition_beats[i] + 1, + 2, ...`` up to ``max_beats`` beats
-    (its end states do not change, so the other parts are untouched) and certified on its own
-    with :func:`quadopt.check`.
+    Transition i is rebuilt with ``transition_beats[i] + 1, + 2, ...`` up to ``max_beats`` beats and
+    certified on its own with :func:`quadopt.check`. With ``keep_timing`` (the default) the added
+    beats come from the end of segment i, so segment i + 1 and every later segment start on the
+    beat they started on (segment i then ends earlier, and the transition starts from its new end
+    state); a segment cannot give away its last beat. ``keep_timing=False``: the end states stay
+    and every later segment moves later by the added beats. The reasons for a join that cannot be
+    made: :func:`quadopt.shows.lengthen_items`.
 
     Returns
     -------
     (Choreography, tuple)
         The new show, and per join the beats now used (None where no length up to ``max_beats``
-        is feasible; that join keeps its old length).
+        is feasible, or the beats cannot be found; that join keeps its old length).
     """
-    if isinstance(max_beats, bool) or int(max_beats) != max_beats or max_beats < 1:
-        raise InvalidInput("max_beats", max_beats, "an integer >= 1")
-    beats = list(choreography.transition_beats)
-    found: list[int | None] = list(beats)
-    by_join = {it.index: it for it in choreography.items() if it.kind == ShowItemKind.TRANSITION}
-    for i, it in sorted(by_join.items()):
-        if check(it.trajectory, vehicle, it.yaw).feasible:
-            continue
-        start = it.trajectory.derivatives(it.t0, TRANSITION_ORDER)[:, 0]
-        end = it.trajectory.derivatives(it.t_end, TRANSITION_ORDER)[:, 0]
-        start_yaw = it.yaw.derivatives(it.t0, YAW_TRANSITION_ORDER)[:, 0]
-        end_yaw = it.yaw.derivatives(it.t_end, YAW_TRANSITION_ORDER)[:, 0]
-        found[i] = None
-        for n in range(beats[i] + 1, int(max_beats) + 1):
-            d = choreography.span(it.beat, n)  # on a song, n of the song's beats
-            trial = transition(start, end, it.t0, d)
-            if check(trial, vehicle, yaw_transition(start_yaw, end_yaw, it.t0, d)).feasible:
-                found[i] = beats[i] = n
-                break
-    return dataclasses.replace(choreography, transition_beats=tuple(beats)), tuple(found)
+    chor, changes, failures = lengthen_items(choreography, vehicle, max_beats=max_beats,
+                                             keep_timing=keep_timing, kinds=(ShowItemKind.TRANSITION,))
+    beats: list[int | None] = list(chor.transition_beats)
+    failed = {it.index for it in choreography.items() if it.kind == ShowItemKind.TRANSITION
+              and any(f.startswith(f"{it.name}:") for f in failures)}
+    for i in failed:
+        beats[i] = None
+    return chor, tuple(beats)
 
 
 def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, repair: bool = False,
-             margin: float = 0.0) -> ShowReport:
+             margin: float = 0.0, mode: RepairMode | str = RepairMode.SHAPE, compare: bool = True,
+             max_beats: int = 16, keep_timing: bool = True, lengthen: bool = False) -> ShowReport:
     """Check a show segment by segment, transition by transition, and as a whole.
 
     Parameters
@@ -119,37 +103,61 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     vehicle : Vehicle, optional
         Overrides the problem's vehicle; required with a bare Choreography.
     repair : bool
-        Repair infeasible segments in place (tempo fixed) and re-check the show; the report keeps
-        the verdict before repair in ``original``.
+        Repair the whole show (:func:`quadopt.shows.repair_show`): segments (tempo fixed, the
+        figure kept unless ``mode="free"``), transitions, lead-in and lead-out, until every item is
+        certified or the report says what is impossible; ``original`` keeps the verdict before.
     margin : float
-        Slack for the repair, m/s^2.
+        Slack kept from every rotor limit, m/s^2: the show is checked against
+        ``vehicle.shrunk(margin)`` (the report's vehicle), and a repair keeps that slack.
+    mode, compare, max_beats, keep_timing
+        As :func:`quadopt.shows.repair_show`.
+    lengthen : bool
+        Without ``repair``: only lengthen the infeasible transitions, lead-in and lead-out
+        (:func:`quadopt.shows.lengthen_items`), the segments untouched.
 
     Returns
     -------
     ShowReport
     """
-    chor = problem_or_choreography
-    if not isinstance(chor, Choreography):
-        found = getattr(chor, "choreography", None) or getattr(chor, "show", None)
-        if not isinstance(found, Choreography):
-            raise InvalidInput("run_show.problem_or_choreography", chor,
-                               "a Choreography or a show problem (task = \"show\")")
-        if vehicle is None:
-            vehicle = getattr(chor, "vehicle", None)
-        top_yaw = getattr(chor, "yaw", 0.0)
-        if not isinstance(top_yaw, (int, float)):
-            raise InvalidInput("yaw", top_yaw, "a constant Euler yaw (rad) for a show")
-        if top_yaw and not found.yaw:  # the file's top-level yaw, when [show] gives none
-            found = dataclasses.replace(found, yaw=float(top_yaw))
-        chor = found
+    chor = _choreography_of(problem_or_choreography)
+    if vehicle is None and not isinstance(problem_or_choreography, Choreography):
+        vehicle = getattr(problem_or_choreography, "vehicle", None)
     if not isinstance(vehicle, Vehicle):
         raise InvalidInput("run_show.vehicle", vehicle, "a Vehicle (e.g. Vehicle.preset('fma2011'))")
-    items = check_items(chor, vehicle)
-    report = ShowReport(chor, vehicle, items, check(chor.trajectory(), vehicle, chor.yaw_trajectory()))
-    if not repair or all(r.feasible for r in items if r.item.kind == ShowItemKind.SEGMENT):
+    margin = finite_float("run_show.margin", margin, nonnegative=True)
+    checker = vehicle.shrunk(margin) if margin else vehicle
+    items = check_items(chor, checker)
+    report = ShowReport(chor, checker, items, check(chor.trajectory(), checker, chor.yaw_trajectory()))
+    if not (repair or lengthen) or report.feasible and all(r.feasible for r in items):
         return report
-    fixed, repairs = repair_segments(chor, vehicle, margin=margin, item_reports=items)
-    items2 = check_items(fixed, vehicle)
-    return ShowReport(fixed, vehicle, items2, check(fixed.trajectory(), vehicle,
-                                                    fixed.yaw_trajectory()),
-                      repairs=repairs, original=report)
+    if not repair:
+        longer, changes, failures = lengthen_items(chor, checker, max_beats=max_beats,
+                                                   keep_timing=keep_timing)
+        items2 = check_items(longer, checker)
+        whole = check(longer.trajectory(), checker, longer.yaw_trajectory())
+        still = tuple(f"{r.item.name}: {r.report.singular or r.report.binding.describe()}"
+                      for r in items2 if not r.feasible and r.item.kind == ShowItemKind.SEGMENT)
+        return ShowReport(longer, checker, items2, whole, original=report, lengthened=changes,
+                          impossible=still + failures)
+    fixed, repairs, changes, impossible = repair_show(
+        chor, vehicle, margin=margin, mode=mode, compare=compare, max_beats=max_beats,
+        keep_timing=keep_timing, item_reports=items)
+    items2 = check_items(fixed, checker)
+    return ShowReport(fixed, checker, items2, check(fixed.trajectory(), checker, fixed.yaw_trajectory()),
+                      repairs=repairs, original=report, lengthened=changes, impossible=impossible)
+
+
+def _choreography_of(obj: Any) -> Choreography:
+    """The show of a Choreography or of a show problem (its top-level yaw, when [show] gives none)."""
+    if isinstance(obj, Choreography):
+        return obj
+    found = getattr(obj, "choreography", None) or getattr(obj, "show", None)
+    if not isinstance(found, Choreography):
+        raise InvalidInput("run_show.problem_or_choreography", obj,
+                           "a Choreography or a show problem (task = \"show\")")
+    top_yaw = getattr(obj, "yaw", 0.0)
+    if not isinstance(top_yaw, (int, float)):
+        raise InvalidInput("yaw", top_yaw, "a constant Euler yaw (rad) for a show")
+    if top_yaw and not found.yaw:  # the file's top-level yaw, when [show] gives none
+        found = dataclasses.replace(found, yaw=float(top_yaw))
+    return found

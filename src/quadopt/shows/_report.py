@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 from typing import Any
 
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.physics.vehicle import Vehicle
 from quadopt.shows._model import Choreography, ShowItem, ShowItemKind
 
-__all__ = ["ItemReport", "SegmentRepair", "ShowReport", "check_items"]
+__all__ = ["ItemChange", "ItemReport", "RepairMode", "SegmentRepair", "ShowReport", "check_items"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +38,43 @@ class ItemReport:
                 "drift_s": it.drift, "tempo_bpm": it.tempo, **self.report.as_dict()}
 
 
+class RepairMode(enum.StrEnum):
+    """How a segment is repaired: keep its figure (one common scale) or the free RMS repair."""
+
+    SHAPE = "shape"
+    FREE = "free"
+
+
+@dataclasses.dataclass(frozen=True)
+class ItemChange:
+    """A transition, lead-in or lead-out made longer.
+
+    Attributes
+    ----------
+    kind : ShowItemKind
+    index : int
+        The join (a transition leaves segment ``index``), -1 for the lead-in, the number of
+        segments for the lead-out.
+    beats_before, beats_after : int
+    taken_from : int or None
+        The segment shortened by the same number of beats so that later segments keep their beats
+        (None: nothing later moved, or ``keep_timing=False`` and later segments moved).
+    """
+
+    kind: ShowItemKind
+    index: int
+    beats_before: int
+    beats_after: int
+    taken_from: int | None = None
+
+    def describe(self) -> str:
+        what = {ShowItemKind.LEAD_IN: "lead-in", ShowItemKind.LEAD_OUT: "lead-out"}.get(
+            self.kind, f"transition {self.index}->{self.index + 1}")
+        how = (f", {self.beats_after - self.beats_before} beat(s) taken from the end of segment "
+               f"{self.taken_from}" if self.taken_from is not None else "")
+        return f"lengthened {what}: {self.beats_before} -> {self.beats_after} beats{how}"
+
+
 @dataclasses.dataclass(frozen=True)
 class SegmentRepair:
     """What repair in place did to one segment.
@@ -46,15 +84,57 @@ class SegmentRepair:
     index : int
         Segment index.
     result : RepairResult
-        From :func:`quadopt.repair` (tempo fixed); certified by the checker.
+        From :func:`quadopt.repair` (tempo fixed), applied to the segment; certified by the checker.
+    mode : RepairMode
+        ``SHAPE``: one common scale of the oscillation (the figure kept); ``FREE``: the nearest
+        primitive in RMS.
+    reserve : float, m/s^2
+        Slack beyond the caller's margin that this repair kept, to give its transitions room.
+    character_change : str or None
+        What the applied repair changed in the figure (:func:`quadopt.shows.character_change`),
+        None if it is the same move.
+    free : RepairResult or None
+        The free RMS repair of the same intent, for comparison (shape mode only).
+    free_character_change : str or None
+        What the free repair would have changed in the figure.
     """
 
     index: int
     result: Any
+    mode: RepairMode = RepairMode.FREE
+    reserve: float = 0.0
+    character_change: str | None = None
+    free: Any = None
+    free_character_change: str | None = None
 
     @property
     def feasible(self) -> bool:
         return bool(self.result.feasible)
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {"segment": self.index, "mode": str(self.mode), "reserve": self.reserve,
+               "character_change": self.character_change, **self.result.as_dict()}
+        if self.free is not None:
+            out["free"] = {"status": str(self.free.status), "distance": self.free.distance,
+                           "feasible": bool(self.free.feasible),
+                           "character_change": self.free_character_change}
+        return out
+
+    def describe(self, name: str) -> list[str]:
+        res = self.result
+        how = ("kept its figure (one common scale)" if self.mode == RepairMode.SHAPE
+               else "free RMS repair")
+        reserve = f", {self.reserve:.3g} m/s^2 reserve for its transitions" if self.reserve else ""
+        lines = [f"  repaired segment {self.index} ({name}): status {res.status}, {how}, moved "
+                 f"{res.distance:.4g} m{reserve}, {'feasible' if self.feasible else 'STILL INFEASIBLE'}"]
+        if self.feasible:
+            lines.append("    figure: " + (f"CHANGED: {self.character_change}" if self.character_change
+                                          else "the same move (shape and direction of travel kept)"))
+        if self.free is not None:
+            change = self.free_character_change or "the same move"
+            lines.append(f"    the free RMS repair would move {self.free.distance:.4g} m "
+                         f"({'certified' if self.free.feasible else 'not certified'}; figure: {change})")
+        return lines
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,6 +155,10 @@ class ShowReport:
         Segments repaired in place before this check (empty if none).
     original : ShowReport or None
         The report before repair.
+    lengthened : tuple of ItemChange
+        Transitions, lead-in and lead-out made longer before this check.
+    impossible : tuple of str
+        After a repair: what is still infeasible, and why (empty when every item is certified).
     """
 
     choreography: Choreography
@@ -83,6 +167,8 @@ class ShowReport:
     show: FeasibilityReport
     repairs: tuple[SegmentRepair, ...] = ()
     original: "ShowReport | None" = None
+    lengthened: tuple[ItemChange, ...] = ()
+    impossible: tuple[str, ...] = ()
 
     @property
     def feasible(self) -> bool:
@@ -111,7 +197,11 @@ class ShowReport:
                 "max_drift_s": max((it.drift for it in c.items() if it.drift is not None), default=0.0)},
             "vehicle": self.vehicle.name, "feasible": self.feasible, "margin": self.margin,
             "show": self.show.as_dict(), "items": [r.as_dict() for r in self.items],
-            "repairs": [{"segment": r.index, **r.result.as_dict()} for r in self.repairs],
+            "repairs": [r.as_dict() for r in self.repairs],
+            "lengthened": [{"kind": str(ch.kind), "index": ch.index, "beats_before": ch.beats_before,
+                            "beats_after": ch.beats_after, "taken_from": ch.taken_from}
+                           for ch in self.lengthened],
+            "impossible": list(self.impossible),
             "original": None if self.original is None else {
                 "feasible": self.original.feasible, "margin": self.original.margin,
                 "infeasible": [r.item.name for r in self.original.infeasible]},
@@ -128,10 +218,9 @@ class ShowReport:
             lines.append(f"  before repair: {'feasible' if self.original.feasible else 'INFEASIBLE'}"
                          f" (infeasible: {bad})")
         for r in self.repairs:
-            res = r.result
-            lines.append(f"  repaired segment {r.index} ({c.segments[r.index].name or r.index}): "
-                         f"status {res.status}, moved {res.distance:.4g} m, "
-                         f"{'feasible' if r.feasible else 'STILL INFEASIBLE'}")
+            lines += r.describe(c.segments[r.index].name or str(r.index))
+        lines += [f"  {ch.describe()}" for ch in self.lengthened]
+        lines += [f"  impossible: {why}" for why in self.impossible]
         song = c.grid is not None
         if song:
             drifts = [it.drift for it in c.items() if it.drift is not None]

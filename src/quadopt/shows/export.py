@@ -69,6 +69,11 @@ MAX_SUBPIECES = 4096
 #: Matching derivatives 0..3 at each knot: 8 conditions, a degree-7 polynomial.
 _FIT_ORDER = (CRAZYFLIE_DEGREE - 1) // 2
 
+#: Rows a written file has at least: Crazyswarm's (v1) ``uav_trajectory.Trajectory.loadcsv`` calls
+#: ``np.loadtxt(..., skiprows=1, usecols=range(33))`` without ``ndmin=2`` and iterates the rows,
+#: which fails on a one-row file (Crazyswarm2's copy passes ``ndmin=2``).
+MIN_ROWS = 2
+
 _AXES = ("x", "y", "z", "yaw")
 CRAZYFLIE_HEADER = ["Duration"] + [f"{a}^{j}" for a in _AXES for j in range(CRAZYFLIE_DEGREE + 1)]
 
@@ -216,34 +221,71 @@ def fit_crazyflie(trajectory: Any, yaw: Any = None, tolerance: float = DEFAULT_T
 
 
 # -- the file ----------------------------------------------------------------------------------------------
-def write_crazyflie_csv(fit: CrazyflieFit, path: str | Path) -> Path:
-    """Write the pieces as a Crazyflie/Crazyswarm CSV (header + one row per piece); returns the path."""
+def write_crazyflie_csv(fit: CrazyflieFit, path: str | Path, note: str | None = None) -> Path:
+    """Write the pieces as a Crazyflie/Crazyswarm CSV (header + one row per piece); returns the path.
+
+    ``note``, if given, is written as ``# ...`` comment lines right after the header: the readers
+    skip them (numpy's ``loadtxt`` as Crazyswarm calls it skips the header row, then ``#`` lines;
+    :func:`read_crazyflie_csv` too), so the file carries e.g. "UNCERTIFIED" without breaking them.
+    """
     path = Path(path)
+    pieces = fit.trajectory.pieces()
+    if len(pieces) < MIN_ROWS:  # one piece: the same polynomial as two rows, split at its middle
+        pieces = _halves(pieces[0])
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CRAZYFLIE_HEADER)
-        for p in fit.trajectory.pieces():
+        for line in (note or "").splitlines():
+            fh.write(f"# {line}\n")
+        for p in pieces:
             row = [p.duration] + [c for axis in range(3) for c in p.coefficients[:, axis]]
             row += list(p.yaw if p.yaw is not None else np.zeros(CRAZYFLIE_DEGREE + 1))
             w.writerow([repr(float(x)) for x in row])  # repr: shortest exact round trip
     return path
 
 
+def _taylor_shift(c: np.ndarray, h: float) -> np.ndarray:
+    """Ascending coefficients of ``p(s + h)`` from those of ``p(s)`` (rows): exact binomial expansion."""
+    n = c.shape[0]
+    out = np.zeros_like(c)
+    for k in range(n):
+        for j in range(k, n):
+            out[k] += c[j] * math.comb(j, k) * h ** (j - k)
+    return out
+
+
+def _halves(piece: PolynomialPiece) -> tuple[PolynomialPiece, PolynomialPiece]:
+    """One piece as two back to back, the same polynomial (the second re-expanded at the middle)."""
+    h = 0.5 * piece.duration
+    yaw = piece.yaw if piece.yaw is not None else np.zeros(CRAZYFLIE_DEGREE + 1)
+    second = PolynomialPiece(_taylor_shift(piece.coefficients, h), piece.t0 + h, piece.duration - h,
+                             _taylor_shift(yaw[:, None], h)[:, 0])
+    return PolynomialPiece(piece.coefficients, piece.t0, h, yaw), second
+
+
 def read_crazyflie_csv(path: str | Path, t0: float = 0.0) -> PiecewiseTrajectory:
     """Read a Crazyflie/Crazyswarm CSV back into a :class:`PiecewiseTrajectory` starting at ``t0``.
 
     Each piece is a degree-7 :class:`PolynomialPiece` with its yaw polynomial (rad) attached.
+    The files Crazyswarm ships are read as well: the header in any case (``duration,x^0,...``),
+    optionally as a ``#`` comment (numpy's ``savetxt(header=...)``), trailing commas on the header
+    and the rows, and ``#`` comment lines after the header.
     """
     path = Path(path)
     with path.open(newline="") as fh:
         rows = list(csv.reader(fh))
-    if not rows or [h.strip() for h in rows[0]] != CRAZYFLIE_HEADER:
+    expected = [h.lower() for h in CRAZYFLIE_HEADER]
+    header = _cells(rows[0]) if rows else []
+    if header and header[0].startswith("#"):
+        header[0] = header[0].lstrip("#").strip()
+    if [h.lower() for h in header] != expected:
         raise InvalidInput(f"{path}: header", rows[0] if rows else None,
-                           "Duration,x^0,...,x^7,y^0,...,y^7,z^0,...,z^7,yaw^0,...,yaw^7")
+                           "Duration,x^0,...,x^7,y^0,...,y^7,z^0,...,z^7,yaw^0,...,yaw^7 (any case)")
     pieces = []
     t = finite_float("t0", t0)
-    for i, row in enumerate(rows[1:], start=2):
-        if not row:
+    for i, raw in enumerate(rows[1:], start=2):
+        row = _cells(raw)
+        if not row or row[0].startswith("#"):
             continue
         if len(row) != len(CRAZYFLIE_HEADER):
             raise InvalidInput(f"{path}: line {i}", row, f"{len(CRAZYFLIE_HEADER)} numbers")
@@ -262,6 +304,14 @@ def read_crazyflie_csv(path: str | Path, t0: float = 0.0) -> PiecewiseTrajectory
     if not pieces:
         raise InvalidInput(f"{path}", "no rows", "at least one piece")
     return PiecewiseTrajectory(tuple(pieces))
+
+
+def _cells(row: list[str]) -> list[str]:
+    """The cells of a CSV row, stripped, without the empty ones a trailing comma leaves."""
+    cells = [c.strip() for c in row]
+    while cells and cells[-1] == "":
+        cells.pop()
+    return cells
 
 
 def flown_yaw(trajectory: PiecewiseTrajectory) -> PiecewiseYaw:
@@ -285,6 +335,7 @@ class CrazyflieExport:
     ----------
     path : Path
     n_pieces : int
+        Pieces fitted (a lone piece is written as two rows, :data:`MIN_ROWS`; ``flown`` has the rows).
     uploads : int
         Uploads of at most :data:`CRAZYFLIE_MAX_PIECES` pieces each (1: the show fits the firmware's
         trajectory memory at once).
@@ -303,6 +354,11 @@ class CrazyflieExport:
         Largest yaw error of the file read back against the show's yaw (same points).
     flown_yaw : PiecewiseYaw or None
         The yaw the vehicle would fly: the file's yaw polynomials.
+    uncertified : str or None
+        Why the show is not certified (the caller's verdict, or the check of what flies), None if
+        it is. An uncertified show is written only with ``force=True``, and then says so in the file.
+    written : bool
+        Whether ``path`` was written (False: uncertified and not forced; nothing is left there).
     """
 
     path: Path
@@ -316,6 +372,8 @@ class CrazyflieExport:
     yaw_tolerance: float = DEFAULT_YAW_TOLERANCE
     max_yaw_error: float = 0.0
     flown_yaw: PiecewiseYaw | None = None
+    uncertified: str | None = None
+    written: bool = True
 
     @property
     def feasible(self) -> bool | None:
@@ -330,11 +388,15 @@ class CrazyflieExport:
         return {"path": str(self.path), "n_pieces": self.n_pieces, "uploads": self.uploads,
                 "tolerance": self.tolerance, "fit_error": self.fit_error, "max_error": self.max_error,
                 "yaw_tolerance": self.yaw_tolerance, "max_yaw_error": self.max_yaw_error,
-                "within_tolerance": self.within_tolerance,
+                "within_tolerance": self.within_tolerance, "uncertified": self.uncertified,
+                "written": self.written,
                 "report": None if self.report is None else self.report.as_dict()}
 
     def __str__(self) -> str:
-        lines = [f"Crazyflie trajectory {self.path}: {self.n_pieces} pieces of degree "
+        state = ("" if self.uncertified is None else
+                 " (UNCERTIFIED, written with --force: the file says so)" if self.written else
+                 " NOT WRITTEN: the show is not certified (--force writes it, marked UNCERTIFIED)")
+        lines = [f"Crazyflie trajectory {self.path}{state}: {self.n_pieces} pieces of degree "
                  f"{CRAZYFLIE_DEGREE}, largest position error {self.max_error * 1e3:.3g} mm "
                  f"(tolerance {self.tolerance * 1e3:.3g} mm), largest yaw error "
                  f"{self.max_yaw_error * 1e3:.3g} mrad (tolerance {self.yaw_tolerance * 1e3:.3g} mrad)"]
@@ -350,7 +412,8 @@ class CrazyflieExport:
 
 def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None = None,
                      yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE,
-                     yaw_tolerance: float = DEFAULT_YAW_TOLERANCE) -> CrazyflieExport:
+                     yaw_tolerance: float = DEFAULT_YAW_TOLERANCE, *, force: bool = False,
+                     uncertified: str | None = None) -> CrazyflieExport:
     """Fit, write, read back and check a show in the Crazyflie piecewise-polynomial format.
 
     Parameters
@@ -366,15 +429,27 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
         Largest position error of the fit, m.
     yaw_tolerance : float
         Largest yaw error of the fit, rad.
+    force : bool
+        Write the file even when the show is not certified; it then carries an ``# UNCERTIFIED``
+        comment line after its header (which every reader skips).
+    uncertified : str, optional
+        The caller's reason why the show is not certified (e.g. its :class:`ShowReport` is
+        infeasible); the check of what flies can add one.
 
     Returns
     -------
     CrazyflieExport
+        ``written`` says whether ``path`` holds the file: without ``force`` an uncertified show is
+        fitted and checked but not written.
     """
+    import tempfile
+
     source, yaw = _as_path(trajectory, yaw)
     fit = fit_crazyflie(source, yaw, tolerance, yaw_tolerance)
-    written = write_crazyflie_csv(fit, path)
-    flown = read_crazyflie_csv(written, t0=float(source.t0))
+    path = Path(path)
+    with tempfile.TemporaryDirectory() as tmp:
+        # read back from a scratch copy: the file at ``path`` is written only once its verdict is known
+        flown = read_crazyflie_csv(write_crazyflie_csv(fit, Path(tmp) / path.name), t0=float(source.t0))
     fyaw = flown_yaw(flown)
     err = yaw_err = 0.0
     for p, fy in zip(flown.pieces(), fyaw.pieces()):
@@ -384,8 +459,17 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
         yaw_err = max(yaw_err, float(np.max(np.abs(fy.derivatives(t, 0)[0]
                                                    - yaw.derivatives(t, 0)[0]))))
     report = None if vehicle is None else check(flown, vehicle, fyaw)
-    return CrazyflieExport(written, fit.n_pieces, fit.uploads, tolerance, fit.max_error, err, flown,
-                           report, yaw_tolerance, yaw_err, fyaw)
+    if uncertified is None and report is not None and not report.feasible:
+        uncertified = "as flown (the file read back): " + (report.singular or report.binding.describe())
+    written = uncertified is None or bool(force)
+    if written:
+        note = None if uncertified is None else (
+            f"UNCERTIFIED: quadopt did not certify this trajectory"
+            f"{'' if vehicle is None else ' on ' + vehicle.name}: {uncertified}. "
+            "Written with --force; flying it may saturate the rotors.")
+        write_crazyflie_csv(fit, path, note)
+    return CrazyflieExport(path, fit.n_pieces, fit.uploads, tolerance, fit.max_error, err, flown,
+                           report, yaw_tolerance, yaw_err, fyaw, uncertified, written)
 
 
 # -- the sampled CSV ---------------------------------------------------------------------------------------
@@ -394,6 +478,13 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
 #: (w = vee(R^T R_dot)); rotor forces m/s^2 (mass-normalised, paper numbering, eq. 11).
 SAMPLE_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "yaw", "thrust",
                   "wx", "wy", "wz", "f1", "f2", "f3", "f4")
+#: The unit of each column of :data:`SAMPLE_COLUMNS`.
+SAMPLE_UNITS = dict(zip(SAMPLE_COLUMNS, ("s",) + ("m",) * 3 + ("m/s",) * 3 + ("m/s^2",) * 3 + ("rad",)
+                        + ("m/s^2",) + ("rad/s",) * 3 + ("m/s^2",) * 4))
+#: The header of the sampled CSV: every column with its unit, then the beat (beats since the show's
+#: start, on its beat grid; empty for a path that is not a show) and the show item (segment,
+#: transition, lead-in or lead-out) that owns the sample.
+SAMPLE_HEADER = tuple(f"{c} [{SAMPLE_UNITS[c]}]" for c in SAMPLE_COLUMNS) + ("beat", "item")
 
 
 def sample_show(trajectory: Any, vehicle: Vehicle, rate: float = 100.0, yaw: Any = None) -> np.ndarray:
@@ -415,12 +506,28 @@ def sample_show(trajectory: Any, vehicle: Vehicle, rate: float = 100.0, yaw: Any
 
 def write_samples_csv(trajectory: Any, vehicle: Vehicle, path: str | Path, rate: float = 100.0,
                       yaw: Any = None) -> Path:
-    """Write :func:`sample_show` as a CSV with the header :data:`SAMPLE_COLUMNS`; returns the path."""
+    """Write :func:`sample_show` as a CSV with the header :data:`SAMPLE_HEADER`; returns the path.
+
+    Units are in the header (``x [m]``); for a show the last two columns are the beat (a float:
+    beat 4.5 is half way through the fifth beat) and the name of the item playing.
+    """
     data = sample_show(trajectory, vehicle, rate, yaw)
+    beats, names = _beats_and_items(trajectory, data[:, 0])
     path = Path(path)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(SAMPLE_COLUMNS)
-        for row in data:
-            w.writerow([repr(float(x)) for x in row])
+        w.writerow(SAMPLE_HEADER)
+        for row, beat, name in zip(data, beats, names):
+            w.writerow([repr(float(x)) for x in row] + [beat, name])
     return path
+
+
+def _beats_and_items(trajectory: Any, t: np.ndarray) -> tuple[list[str], list[str]]:
+    """Per sample time: the beat (text) and the show item's name, or empty cells for a bare path."""
+    if not isinstance(trajectory, Choreography):
+        return [""] * t.size, [""] * t.size
+    items = trajectory.items()
+    starts = np.array([it.t0 for it in items])
+    owner = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(items) - 1)
+    beats = (t - trajectory.t0) / trajectory.beat
+    return [repr(float(b)) for b in beats], [items[i].name for i in owner]

@@ -447,7 +447,7 @@ def export_fleet(report: FleetReport, directory: str | Path, *, split: bool = Fa
                          flown_feasible=plan.feasible, how_to_fly=plan.how_to_fly())
         else:
             exp = export_crazyflie(d.trajectory(), out / f"{d.name}.csv", report.vehicle,
-                                   yaw=d.yaw_trajectory(), **fit)
+                                   yaw=d.yaw_trajectory(), force=True, **fit)  # marked if uncertified
             entry.update(file=f"{d.name}.csv", n_pieces=exp.n_pieces, uploads=exp.uploads,
                          max_error=exp.max_error, max_yaw_error=exp.max_yaw_error,
                          flown_feasible=exp.feasible)

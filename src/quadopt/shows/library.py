@@ -28,6 +28,7 @@ import numpy as np
 from quadopt._validate import finite_float
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.shows._model import Segment
 from quadopt.trajectories.builders import (  # noqa: F401  (re-exported: quadopt.library.circle, ...)
     BUILDERS,
     Builder,
@@ -44,7 +45,7 @@ from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = [
     "BUILDERS", "LIBRARY", "LibraryEntry", "circle", "figure1", "figure_eight", "helix", "hover",
-    "side_to_side", "vertical_bounce", "FeasibleRegion", "TempoAnswer", "build", "feasible_region",
+    "side_to_side", "vertical_bounce", "segment", "FeasibleRegion", "TempoAnswer", "build", "feasible_region",
     "what_at_tempo", "max_size_at_tempo", "cache_dir", "tempo_omega",
 ]
 
@@ -72,9 +73,52 @@ LibraryEntry = Builder
 LIBRARY: dict[str, Builder] = {name: b for name, b in BUILDERS.items() if b.size is not None}
 
 
-def build(name: str, **params: Any) -> FourierPrimitive:
-    """``build("circle", radius=0.5, omega=3.0)``: a named primitive (hover included)."""
+def build(name: str, *, bpm: float | None = None, beats_per_period: float | None = None,
+          **params: Any) -> FourierPrimitive:
+    """A named primitive (hover included): ``build("circle", radius=0.5, omega=3.0)``, or at a tempo,
+    ``build("circle", radius=0.5, bpm=120, beats_per_period=4)`` (omega = 2 pi (bpm/60) / beats).
+
+    For a show segment no omega is needed at all: :func:`segment` builds the segment, whose tempo
+    sets it.
+    """
+    if bpm is not None or beats_per_period is not None:
+        if bpm is None or beats_per_period is None:
+            raise InvalidInput("build.bpm", bpm, "bpm and beats_per_period together (or omega)")
+        if "omega" in params:
+            raise InvalidInput("build.omega", params["omega"],
+                               "no omega when bpm and beats_per_period set it")
+        entry = BUILDERS.get(name)
+        if entry is not None and "omega" in entry.parameters:
+            params["omega"] = tempo_omega(bpm, beats_per_period)
     return _build(name, **params)
+
+#: The omega a segment's primitive is built with before the show's tempo replaces it (a segment
+#: with ``beats_per_period`` ignores its primitive's omega); 2 pi rad/s, one period per second.
+_PLACEHOLDER_OMEGA = 2.0 * math.pi
+
+
+def segment(name: str, *, beats_per_period: float | None = 4.0, periods: float | None = None,
+            beats: float | None = None, seconds: float | None = None, label: str = "", yaw: Any = None,
+            **params: Any) -> Segment:
+    """A show segment of a named primitive: ``segment("circle", radius=0.5, beats=8)``.
+
+    The show's tempo sets the primitive's omega (``beats_per_period`` beats per period), so no
+    omega is given; the other keywords are the primitive's parameters (:data:`BUILDERS`).
+    ``label`` is the segment's name in reports (default: the primitive's name).
+    """
+    entry = BUILDERS.get(name)
+    if entry is None:
+        raise InvalidInput("library name", name, "one of " + ", ".join(BUILDERS))
+    if "omega" in params:
+        raise InvalidInput(f"{name}.omega", params["omega"],
+                           "no omega: the show's tempo sets it (beats_per_period)")
+    if "omega" in entry.parameters:
+        params["omega"] = _PLACEHOLDER_OMEGA
+    if beats_per_period is None and "omega" in entry.parameters:
+        raise InvalidInput("segment.beats_per_period", None,
+                           "beats per period, so that the tempo sets omega")
+    return Segment(entry.build(**params), beats_per_period, periods=periods, beats=beats, seconds=seconds,
+                   name=label or name, yaw=yaw)
 
 
 def _get(name: str) -> Builder:

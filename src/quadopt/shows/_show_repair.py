@@ -1,0 +1,275 @@
+"""Show repair: work on the whole show until every item is certified, or say what is impossible.
+
+A segment repaired to the edge of the vehicle's limits (margin +0.000) leaves its neighbours no
+room: the transitions beside it start at a state on the limit and fail. So the repair goes round:
+
+1. every infeasible segment is replaced by a repair of its *intent* (the choreographer's primitive,
+   never an earlier repair), tempo fixed; by default the figure is kept (one common scale of the
+   oscillation, ``fixed=("omega", "shape")``: a circle stays a circle), or, with
+   ``mode="free"``, the nearest primitive in RMS (which may change the figure; the report says so);
+2. every infeasible transition, lead-in and lead-out is lengthened by whole beats, by default
+   taking the beats from the segment before it so that every later segment starts on the beat it
+   started on (:func:`lengthen_items`);
+3. segments beside items that still fail are repaired again with more reserve (margin) than
+   before, from ``RESERVE_STEPS``, and the round repeats.
+
+It stops when the checker accepts every item and the whole show, or when the reserves are used up;
+then each item that still fails comes with the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from quadopt.checking._feasibility import check
+from quadopt.errors import InvalidInput
+from quadopt.physics.vehicle import Vehicle
+from quadopt.shows._character import character_change
+from quadopt.shows._model import Choreography, Segment, ShowItem, ShowItemKind
+from quadopt.shows._report import ItemChange, ItemReport, RepairMode, SegmentRepair, check_items
+from quadopt.trajectories.fourier import FourierPrimitive
+
+__all__ = ["RESERVE_STEPS", "ItemChange", "RepairMode", "lengthen_items", "repair_show"]
+
+#: Extra slack, as fractions of the rotor band f_max - f_min, given to repaired segments in later
+#: rounds so that the transitions beside them have room (the first round uses the caller's margin
+#: alone). 2 % of the Table I band is 0.12 m/s^2; the last step, 16 %, is about a 1 m/s^2 reserve.
+RESERVE_STEPS = (0.02, 0.05, 0.1, 0.16)
+#: The repair must keep the tempo to this (it is fixed; a looser value would be a different beat).
+TEMPO_RTOL = 1e-12
+
+
+def _item_of(chor: Choreography, kind: ShowItemKind, index: int) -> ShowItem:
+    return next(it for it in chor.items() if it.kind == kind and it.index == index)
+
+
+def _longer(chor: Choreography, it: ShowItem, extra: int, keep_timing: bool) -> Choreography | str:
+    """The show with item ``it`` longer by ``extra`` beats, or why that cannot keep the timing."""
+    if it.kind == ShowItemKind.LEAD_IN:
+        # the lead-in starts earlier: every segment keeps its time
+        if keep_timing and chor.grid is not None:
+            return ("on a song's grid the show starts on the grid's first beat: a longer lead-in "
+                    "would move every later segment (allow it with keep_timing=False)")
+        shift = -extra * chor.beat if keep_timing else 0.0
+        return dataclasses.replace(chor, lead_in_beats=chor.lead_in_beats + extra, t0=chor.t0 + shift)
+    if it.kind == ShowItemKind.LEAD_OUT:
+        return dataclasses.replace(chor, lead_out_beats=chor.lead_out_beats + extra)
+    beats = list(chor.transition_beats)
+    beats[it.index] += extra
+    segments = list(chor.segments)
+    if keep_timing:
+        seg = segments[it.index]
+        have = seg.n_beats(chor.bpm)
+        if have - extra < 1:
+            return (f"segment {it.index} has {have} beat(s): it cannot give {extra} to the "
+                    f"transition after it and keep the later segments on their beats")
+        segments[it.index] = dataclasses.replace(seg, periods=None, seconds=None, beats=have - extra)
+    return dataclasses.replace(chor, segments=tuple(segments), transition_beats=tuple(beats))
+
+
+def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: int = 16,
+                   keep_timing: bool = True, kinds: tuple[ShowItemKind, ...] | None = None,
+                   ) -> tuple[Choreography, tuple[ItemChange, ...], tuple[str, ...]]:
+    """Lengthen every infeasible transition (and lead-in, lead-out) until the checker accepts it.
+
+    Parameters
+    ----------
+    choreography : Choreography
+    vehicle : Vehicle
+    max_beats : int
+        The longest an item may become, beats.
+    keep_timing : bool
+        Take the added beats from the end of the segment before a transition, so that every later
+        segment starts on the beat it started on (a lead-in starts earlier instead; a lead-out
+        just ends later). False: later segments move later by whole beats.
+    kinds : tuple of ShowItemKind, optional
+        Which items to lengthen (default: transitions, lead-in and lead-out).
+
+    Returns
+    -------
+    (Choreography, tuple of ItemChange, tuple of str)
+        The new show, what was lengthened, and for each item that no length up to ``max_beats``
+        certifies, why (that item keeps its old length).
+    """
+    if isinstance(max_beats, bool) or int(max_beats) != max_beats or max_beats < 1:
+        raise InvalidInput("max_beats", max_beats, "an integer >= 1")
+    kinds = kinds or (ShowItemKind.TRANSITION, ShowItemKind.LEAD_IN, ShowItemKind.LEAD_OUT)
+    chor = choreography
+    changes: list[ItemChange] = []
+    failures: list[str] = []
+    for it0 in choreography.items():
+        if it0.kind not in kinds:
+            continue
+        it = _item_of(chor, it0.kind, it0.index)
+        if check(it.trajectory, vehicle, it.yaw).feasible:
+            continue
+        why = f"no length up to {max_beats} beats is certified"
+        for n in range(it.beats + 1, int(max_beats) + 1):
+            trial = _longer(chor, it, n - it.beats, keep_timing)
+            if isinstance(trial, str):
+                why = trial
+                break
+            new = _item_of(trial, it.kind, it.index)
+            rep = check(new.trajectory, vehicle, new.yaw)
+            if rep.feasible:
+                taken = it.index if keep_timing and it.kind == ShowItemKind.TRANSITION else None
+                changes.append(ItemChange(it.kind, it.index, it.beats, n, taken))
+                chor = trial
+                break
+            why = (f"no length up to {max_beats} beats is certified (at {n} beats: "
+                   f"{rep.singular or rep.binding.describe()})")
+        else:
+            failures.append(f"{it.name}: {why}")
+            continue
+        if isinstance(trial, str):
+            failures.append(f"{it.name}: {why}")
+    return chor, tuple(changes), tuple(failures)
+
+
+def _intent(seg: Segment, bpm: float, yaw: float, tempo: tuple[float, float] | None,
+            ) -> tuple[FourierPrimitive, Any]:
+    """The primitive and yaw a segment is repaired as: at the show's tempo, or on a song's grid at
+    the fastest tempo the segment is played at (one period; run_show re-checks it as flown, warp
+    and all)."""
+    if tempo is None:
+        return seg.local_primitive(bpm), seg.local_yaw(bpm, yaw)
+    fastest = tempo[1]
+    p0 = seg.primitive
+    return FourierPrimitive(seg.omega(fastest), p0.a0, p0.a, p0.b), seg.local_yaw(fastest, yaw)
+
+
+def _repair_segment(seg: Segment, bpm: float, yaw: float, vehicle: Vehicle, margin: float,
+                    mode: RepairMode, tempo: tuple[float, float] | None = None) -> Any:
+    from quadopt.optimisation._repair import repair  # CasADi: import on first use
+
+    fixed = ("omega", "shape") if mode == RepairMode.SHAPE else ("omega",)
+    intent, seg_yaw = _intent(seg, bpm, yaw, tempo)
+    result = repair(intent, vehicle, fixed=fixed, margin=margin, yaw=seg_yaw)
+    if result.feasible and not math.isclose(result.primitive.omega, intent.omega, rel_tol=TEMPO_RTOL):
+        raise InvalidInput("repair(...).primitive.omega", result.primitive.omega,
+                           f"the show's tempo, omega = {intent.omega:.12g} rad/s")
+    return result
+
+
+def _placed(seg: Segment, primitive: FourierPrimitive) -> Segment:
+    p = primitive
+    return seg.with_primitive(FourierPrimitive(p.omega, p.a0, p.a, p.b))
+
+
+def _neighbours(item: ShowItem, n_segments: int) -> tuple[int, ...]:
+    """The segments whose states an item joins."""
+    if item.kind == ShowItemKind.LEAD_IN:
+        return (0,)
+    if item.kind == ShowItemKind.LEAD_OUT:
+        return (n_segments - 1,)
+    if item.kind == ShowItemKind.TRANSITION:
+        return (item.index, item.index + 1)
+    return (item.index,)
+
+
+def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float = 0.0,
+                mode: RepairMode | str = RepairMode.SHAPE, compare: bool = True, max_beats: int = 16,
+                keep_timing: bool = True, item_reports: tuple[ItemReport, ...] | None = None,
+                ) -> tuple[Choreography, tuple[SegmentRepair, ...], tuple[ItemChange, ...], tuple[str, ...]]:
+    """Repair a whole show until every item is certified, or say what is impossible and why.
+
+    Parameters
+    ----------
+    choreography : Choreography
+    vehicle : Vehicle
+    margin : float
+        Slack kept from every rotor limit, m/s^2: every item is certified against
+        ``vehicle.shrunk(margin)`` and the repairs keep it (real vehicles saturate before the model
+        does, and feedback needs room).
+    mode : RepairMode or {"shape", "free"}
+        ``"shape"`` (default) keeps each repaired segment's figure: one common scale of its
+        oscillation, certified (a circle stays a circle, its centre and tempo kept). ``"free"``: the
+        nearest primitive in RMS, tempo fixed, which may change the figure.
+    compare : bool
+        With ``mode="shape"``, also compute the free repair of each repaired segment, so that the
+        report compares the two.
+    max_beats : int
+        The longest a transition, lead-in or lead-out may become, beats.
+    keep_timing : bool
+        Lengthened transitions take their beats from the segment before them, so later segments
+        stay on their beats (see :func:`lengthen_items`).
+    item_reports : tuple of ItemReport, optional
+        Verdicts already computed for ``choreography``.
+
+    Returns
+    -------
+    (Choreography, tuple of SegmentRepair, tuple of ItemChange, tuple of str)
+        The repaired show, the segment repairs (the last one applied to each segment), the items
+        lengthened, and the reasons for what is still infeasible (empty when every item and the
+        whole show are certified; re-check with :func:`quadopt.shows.run_show`).
+    """
+    mode = RepairMode(mode)
+    # every item is certified against the limits narrowed by the margin, as the repairs are
+    checker = vehicle.shrunk(margin) if margin else vehicle
+    reports = item_reports if item_reports is not None else check_items(choreography, checker)
+    band = vehicle.f_max - vehicle.f_min
+    bpm, yaw0 = choreography.bpm, choreography.yaw
+    intents = choreography.segments
+    tempos = {it.index: it.tempo for it in choreography.items() if it.kind == ShowItemKind.SEGMENT}
+    repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
+    need = {r.item.index for r in reports if r.item.kind == ShowItemKind.SEGMENT and not r.feasible}
+    chor, changes, failures = choreography, (), ()
+    for reserve in (0.0,) + tuple(RESERVE_STEPS):
+        segments = list(intents)
+        for i, (res, _) in repaired.items():
+            if res.feasible:
+                segments[i] = _placed(intents[i], res.primitive)
+        for i in sorted(need):
+            res = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve * band, mode,
+                                  tempos.get(i))
+            repaired[i] = (res, reserve * band)
+            segments[i] = _placed(intents[i], res.primitive) if res.feasible else intents[i]
+        base = dataclasses.replace(choreography, segments=tuple(segments))
+        chor, changes, failures = lengthen_items(base, checker, max_beats=max_beats,
+                                                 keep_timing=keep_timing)
+        bad = [r for r in check_items(chor, checker) if not r.feasible]
+        if not bad and check(chor.trajectory(), checker, chor.yaw_trajectory()).feasible:
+            break
+        # give the neighbours of what still fails more room, from their intents
+        need = {i for r in bad for i in _neighbours(r.item, len(intents))}
+    reasons = _reasons(chor, checker, bad, repaired, failures, max_beats)
+    out = []
+    for i, (res, reserve) in sorted(repaired.items()):
+        intent = _intent(intents[i], bpm, yaw0, tempos.get(i))[0]
+        free = None
+        if compare and mode == RepairMode.SHAPE and res.feasible:
+            free = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve, RepairMode.FREE,
+                                   tempos.get(i))
+        out.append(SegmentRepair(
+            i, res, mode=mode, reserve=reserve,
+            character_change=character_change(intent, res.primitive) if res.feasible else None,
+            free=free,
+            free_character_change=None if free is None or not free.feasible
+            else character_change(intent, free.primitive)))
+    return chor, tuple(out), changes, reasons
+
+
+def _reasons(chor: Choreography, vehicle: Vehicle, bad: list[ItemReport], repaired: dict[int, Any],
+             failures: tuple[str, ...], max_beats: int) -> tuple[str, ...]:
+    """Why each item that is still infeasible is: the repair's reason for a segment, the longest
+    length tried for a transition, the binding limit otherwise."""
+    out = []
+    for r in bad:
+        it = r.item
+        if it.kind == ShowItemKind.SEGMENT and it.index in repaired and not repaired[it.index][0].feasible:
+            out.append(f"{it.name}: {repaired[it.index][0].reason}")
+            continue
+        told = [f for f in failures if f.startswith(f"{it.name}:")]
+        if told:
+            out += told
+            continue
+        out.append(f"{it.name}: infeasible after every reserve ({', '.join(f'{s:g}' for s in RESERVE_STEPS)} "
+                   f"of the rotor band) and up to {max_beats} beats: "
+                   f"{r.report.singular or r.report.binding.describe()}")
+    if not bad:
+        whole = check(chor.trajectory(), vehicle, chor.yaw_trajectory())
+        if not whole.feasible:
+            out.append(f"the whole show: {whole.singular or whole.binding.describe()}")
+    return tuple(out)
