@@ -12,8 +12,10 @@ from pathlib import Path
 import pytest
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
-#: Seconds a notebook may take (04 repairs and exports a show; the others are quicker).
-TIMEOUT = 900
+#: Seconds one cell may take (04 repairs and exports a show; on a loaded 2-core machine a cell took
+#: up to about a minute), and seconds for the kernel to start.
+TIMEOUT = 300
+STARTUP_TIMEOUT = 120
 
 
 @pytest.mark.slow
@@ -23,7 +25,8 @@ def test_executed_notebook_contains_its_figures(path):
     from nbclient import NotebookClient
 
     nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=TIMEOUT, kernel_name="python3", store_widget_state=True,
+    NotebookClient(nb, timeout=TIMEOUT, startup_timeout=STARTUP_TIMEOUT, kernel_name="python3",
+                   store_widget_state=True,
                    resources={"metadata": {"path": str(path.parent)}}).execute()
     outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
     # what a widget's Output area displayed (notebook 01 draws inside one, under its sliders)

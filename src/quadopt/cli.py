@@ -420,7 +420,7 @@ def cmd_show(args: argparse.Namespace) -> int:
                            margin=args.margin, mode="free" if args.free_repair else "shape",
                            max_beats=args.max_beats, keep_timing=not args.shift_later,
                            lengthen=args.lengthen_transitions)
-    flown = None
+    flown = refused = None
     if args.csv or args.output:
         export = _module("shows.export")
         too_long = None
@@ -436,7 +436,9 @@ def cmd_show(args: argparse.Namespace) -> int:
                            "(samples of the nominal inputs)")
         why = None if report.feasible else "the show's report is INFEASIBLE (" + (", ".join(
             r.item.name for r in report.infeasible) or "the whole show") + ")"
-        if args.output and too_long:
+        if args.output and too_long and why and not args.force:
+            refused = why  # the parts of a long show are not written uncertified either
+        elif args.output and too_long:
             flown = uploads.export_uploads(report.choreography, args.output, report.vehicle,
                                            tolerance=args.tolerance)
         elif args.output:
@@ -462,7 +464,9 @@ def cmd_show(args: argparse.Namespace) -> int:
             # what the vehicle would fly: pieces, uploads, fit error, and its own verdict
             print(str(flown))
     if flown is not None and not getattr(flown, "written", True):
-        print(f"quadopt: not exported: {args.output}: not certified ({flown.uncertified}); --force "
+        refused = flown.uncertified
+    if refused is not None:
+        print(f"quadopt: not exported: {args.output}: not certified ({refused}); --force "
               "writes it, marked UNCERTIFIED in a comment line after the header", file=sys.stderr)
     ok = report.feasible and (flown is None or flown.feasible is not False)
     return EXIT_OK if ok else EXIT_INFEASIBLE
@@ -471,8 +475,9 @@ def cmd_show(args: argparse.Namespace) -> int:
 def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     """``quadopt show`` of a file with ``[[drones]]``: every drone, every pair, start positions."""
     fleet = _module("shows.fleet")
-    if args.repair:
-        raise _Fail("--repair works on one show; a fleet file is checked as written")
+    if args.repair or args.free_repair or args.lengthen_transitions or args.margin:
+        raise _Fail("--repair, --free-repair, --lengthen-transitions and --margin work on one show; "
+                    "a fleet file is checked as written")
     if args.csv:
         raise _Fail("--csv samples one show; for a fleet use -o DIR (one Crazyflie file per drone)")
     executor = None

@@ -23,7 +23,7 @@ from quadopt.physics import _kernel
 from quadopt.physics.dynamics import evaluate
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
-from quadopt.trajectories.protocols import Trajectory
+from quadopt.trajectories.protocols import Trajectory, is_trajectory
 
 #: Minimum number of grid cells per smooth piece of a path (before adaptive splitting).
 MIN_CELLS = 32
@@ -412,7 +412,7 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     yaw = as_yaw(yaw)
     if not isinstance(samples_per_feature, (int, np.integer)) or samples_per_feature < 2:
         raise InvalidInput("samples_per_feature", samples_per_feature, "an integer >= 2")
-    if not isinstance(trajectory, Trajectory):
+    if not is_trajectory(trajectory):
         raise InvalidInput("trajectory", trajectory, "a path with t0, duration, time_scale, "
                            "breakpoints and derivatives(t, max_order), e.g. a quadopt.FourierPrimitive")
     n_harmonics = getattr(trajectory, "n_harmonics", None)

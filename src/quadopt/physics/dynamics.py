@@ -30,7 +30,7 @@ from quadopt.errors import InvalidInput
 from quadopt.physics.jet import Jet, Vec, cross, dot, scale, vdt
 from quadopt.physics.vehicle import G, Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
-from quadopt.trajectories.protocols import Trajectory
+from quadopt.trajectories.protocols import Trajectory, is_trajectory
 
 #: Below this thrust (m/s^2) or this cos(roll), the attitude is taken as undefined: the numeric
 #: path guards its divisions with it and the checker reports such points as infeasible.
@@ -197,7 +197,7 @@ class NominalInputs:
 
 def _times(trajectory: Any, t: Any) -> np.ndarray:
     """Validate the path and the sample times (s) of :func:`nominal_inputs` and :func:`rotor_forces`."""
-    if not isinstance(trajectory, Trajectory):
+    if not is_trajectory(trajectory):
         raise InvalidInput("trajectory", trajectory, "a path with t0, duration, time_scale, breakpoints "
                            "and derivatives(t, max_order), e.g. a quadopt.FourierPrimitive")
     if not isinstance(t, (list, tuple, np.ndarray)):

@@ -39,7 +39,7 @@ from quadopt.trajectories.piecewise import (
     hermite_piece,
     yaw_transition,
 )
-from quadopt.trajectories.protocols import Trajectory
+from quadopt.trajectories.protocols import Trajectory, is_trajectory
 
 __all__ = [
     "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",
@@ -82,7 +82,7 @@ def _as_path(obj: Any, yaw: Any) -> tuple[Any, Any]:
     """The path and its yaw object (a show's own yaw unless ``yaw`` is given; else 0)."""
     if isinstance(obj, Choreography):
         return obj.trajectory(), as_yaw(obj.yaw_trajectory() if yaw is None else yaw)
-    if not isinstance(obj, Trajectory):
+    if not is_trajectory(obj):
         raise InvalidInput("trajectory", obj, "a Choreography or a quadopt.trajectories.Trajectory")
     return obj, as_yaw(0.0 if yaw is None else yaw)
 

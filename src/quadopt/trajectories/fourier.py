@@ -16,7 +16,7 @@ import numpy as np
 
 from quadopt._validate import finite_array, finite_float, finite_range
 from quadopt.errors import InvalidInput
-from quadopt.trajectories.protocols import TrajectoryBase, Yaw, YawBase
+from quadopt.trajectories.protocols import TrajectoryBase, YawBase, is_yaw
 
 #: Samples per shortest time scale that a plain dense evaluation of a path uses (plots, exports).
 SAMPLES_PER_FEATURE = 64
@@ -281,6 +281,6 @@ def as_yaw(yaw: Any) -> "FourierYaw | ConstantYaw":
     """Accept a number (constant Euler yaw, rad), a :class:`FourierYaw` or a :class:`ConstantYaw`."""
     if isinstance(yaw, (FourierYaw, ConstantYaw)):
         return yaw
-    if isinstance(yaw, Yaw):
+    if is_yaw(yaw):
         return yaw
     return ConstantYaw(finite_float("yaw", yaw))

@@ -18,7 +18,7 @@ import numpy as np
 
 from quadopt._validate import finite_array, finite_float
 from quadopt.errors import InvalidInput
-from quadopt.trajectories.protocols import Trajectory, TrajectoryBase, Yaw, YawBase
+from quadopt.trajectories.protocols import Trajectory, TrajectoryBase, Yaw, YawBase, _implements
 
 __all__ = [
     "JOIN_ATOL", "TRANSITION_DEGREE", "TRANSITION_ORDER", "YAW_TRANSITION_ORDER", "PiecewiseTrajectory",
@@ -154,7 +154,7 @@ class _Pieces:
         for i, p in enumerate(pieces):
             placed = isinstance(getattr(p, "t0", None), (int, float)) and \
                 isinstance(getattr(p, "duration", None), (int, float))
-            if not isinstance(p, self._CONTRACT) or not placed:
+            if not _implements(p, self._CONTRACT) or not placed:
                 raise InvalidInput(f"{self._KIND}.pieces[{i}]", p,
                                    f"a {self._CONTRACT.__name__} with a float t0 and duration")
         for i, (p, q) in enumerate(zip(pieces[:-1], pieces[1:])):

@@ -13,7 +13,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Trajectory", "TrajectoryBase", "Yaw", "YawBase"]
+__all__ = ["Trajectory", "TrajectoryBase", "Yaw", "YawBase", "is_trajectory", "is_yaw"]
 
 
 @runtime_checkable
@@ -111,3 +111,30 @@ class YawBase:
 
     def time_scale_between(self, a: float, b: float) -> float:
         return float(self.time_scale)  # type: ignore[attr-defined]
+
+
+#: Classes already seen to implement each protocol. ``isinstance`` against a runtime-checkable
+#: protocol looks every member up again on each call (about 0.15 ms on Python 3.11, a fifth of a
+#: whole check of the Fig. 1 primitive, and paid per piece of a show), so a class that passed once
+#: is remembered. The sets hold classes only, so they stay as small as the code base.
+_IMPLEMENTS: dict[type, set[type]] = {}
+
+
+def _implements(obj: Any, protocol: type) -> bool:
+    seen = _IMPLEMENTS.setdefault(protocol, set())
+    if type(obj) in seen:
+        return True
+    if isinstance(obj, protocol):
+        seen.add(type(obj))
+        return True
+    return False
+
+
+def is_trajectory(obj: Any) -> bool:
+    """``isinstance(obj, Trajectory)``, remembered per class."""
+    return _implements(obj, Trajectory)
+
+
+def is_yaw(obj: Any) -> bool:
+    """``isinstance(obj, Yaw)``, remembered per class."""
+    return _implements(obj, Yaw)
