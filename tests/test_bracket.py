@@ -113,7 +113,8 @@ def test_both_optimisers_share_the_one_cache():
     (q.BoundarySettings, "rtol_certify", 0.0), (q.BoundarySettings, "max_rounds", -1),
     (q.BoundarySettings, "screen_safety", math.nan), (q.BoundarySettings, "ipopt_options", {"a": 1}),
     (q.RepairSettings, "active_fraction", -0.1), (q.RepairSettings, "slot_sizes", (16, 8)),
-    (q.RepairSettings, "backoff", "1e-7"), (q.RepairSettings, "near_active", -1.0)])
+    (q.RepairSettings, "backoff", "1e-7"), (q.RepairSettings, "near_active", -1.0),
+    (q.BoundarySettings, "max_rounds", 2.5), (q.RepairSettings, "slot_tiers", 4.0)])
 def test_settings_reject_bad_values_naming_the_field(cls, field, value):
     with pytest.raises(InvalidInput, match=f"{cls.__name__}.{field}"):
         cls(**{field: value})

@@ -22,12 +22,17 @@ Options = tuple[tuple[str, Any], ...]  # solver options as (name, value) pairs: 
 
 
 def _check_fields(obj: Any, positive: tuple[str, ...], nonnegative: tuple[str, ...] = ()) -> None:
+    """Every named field a number > 0 (``positive``) or >= 0 (``nonnegative``); a field whose
+    default is an int (a count) must be an int."""
+    defaults = {f.name: f.default for f in dataclasses.fields(obj)}
     for name in positive + nonnegative:
         value = getattr(obj, name)
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
+        count = isinstance(defaults[name], int)
+        types = (int,) if count else (int, float)
+        ok = isinstance(value, types) and not isinstance(value, bool) and not math.isnan(value)
         if not ok or (value <= 0 if name in positive else value < 0):
-            what = "> 0" if name in positive else ">= 0"
-            raise InvalidInput(f"{type(obj).__name__}.{name}", value, f"a number {what}")
+            what = ("an integer" if count else "a number") + (" > 0" if name in positive else " >= 0")
+            raise InvalidInput(f"{type(obj).__name__}.{name}", value, what)
     for name in (f.name for f in dataclasses.fields(obj)):
         value = getattr(obj, name)
         if name.endswith("_options") and not (isinstance(value, tuple) and all(
