@@ -25,8 +25,10 @@ RTOL_SHAPE = 1e-12
 #: reports (its extrema are certified to 1e-9 m/s^2, the README's "what feasible means").
 MARGIN = 0.05
 CERT_ATOL = 1e-9
-#: Aspect ratio above which a path is called a circle (quadopt.shows._character.LINE_ASPECT).
+#: Aspect ratio above which a path is called a circle (quadopt.shows._character.LINE_ASPECT), and
+#: below which it is a near-straight sway (7:1 or flatter).
 ROUND = 0.9
+FLAT = 0.15
 
 CIRCLE_SHOW = """task = "show"
 vehicle = "{vehicle}"
@@ -87,8 +89,11 @@ def test_item1_repair_keeps_the_circle_a_circle_and_compares_with_the_free_repai
     assert fix.free.distance <= fix.result.distance  # free is nearer in RMS, by construction
     text = str(rep)
     assert "kept its figure" in text and "the free RMS repair would move" in text
-    shape = "line" if vehicle == "fma2011" else "ellipse"  # what the free repair makes of it
-    assert f"became a{'n' if shape == 'ellipse' else ''} {shape}" in fix.free_character_change
+    # what the free repair makes of it: on fma2011 a near-straight sway (the issue's 0.5 m line),
+    # on crazyflie2 a 0.41 x 0.33 m-like ellipse; either way no longer round, and said so
+    flat = character(fix.free.primitive).aspect
+    assert flat < (FLAT if vehicle == "fma2011" else ROUND)
+    assert fix.free_character_change.startswith("circle 1.2 m") and "became" in fix.free_character_change
     doc = rep.as_dict()
     assert doc["repairs"][0]["mode"] == "shape" and doc["repairs"][0]["free"]["character_change"]
 
@@ -97,7 +102,8 @@ def test_item1_free_repair_is_an_option_and_the_report_says_the_figure_changed()
     rep = run_show(_circle_problem("fma2011"), repair=True, mode="free")
     (fix,) = [r for r in rep.repairs if r.index == 1]
     assert fix.mode == RepairMode.FREE and rep.feasible
-    assert fix.character_change and "circle" in fix.character_change and "line" in fix.character_change
+    assert fix.character_change and fix.character_change.startswith("circle 1.2 m")
+    assert character(fix.result.primitive).aspect < FLAT  # the circle became a near-straight sway
     assert "figure: CHANGED" in str(rep)
 
 
@@ -276,6 +282,17 @@ def test_item9_uncertified_export_needs_force_and_is_marked(tmp_path, capsys):
     back = read_crazyflie_csv(out)
     data = np.loadtxt(out, delimiter=",", skiprows=1, usecols=range(33), ndmin=2)
     assert len(back) == data.shape[0] and np.sum(data[:, 0]) == pytest.approx(back.duration)
+
+
+def test_item9_a_repaired_show_exports_without_force(tmp_path, capsys):
+    # no dead end: the repaired show keeps room for the fit, so the file read back is certified too
+    f = tmp_path / "circle.toml"
+    f.write_text(CIRCLE_SHOW.format(vehicle="crazyflie2"))
+    out = tmp_path / "cf.csv"
+    assert main(["show", str(f), "--repair", "-o", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["report"]["feasible"] and doc["export"]["written"] and doc["export"]["report"]["feasible"]
+    assert "UNCERTIFIED" not in out.read_text()
 
 
 def test_item9_a_certified_show_exports_without_force(tmp_path, capsys):

@@ -124,7 +124,8 @@ class SegmentRepair:
         res = self.result
         how = ("kept its figure (one common scale)" if self.mode == RepairMode.SHAPE
                else "free RMS repair")
-        reserve = f", {self.reserve:.3g} m/s^2 reserve for its transitions" if self.reserve else ""
+        reserve = (f", keeps {self.reserve:.3g} m/s^2 beyond the margin (room for its transitions and "
+                   "the export's fit)" if self.reserve else "")
         lines = [f"  repaired segment {self.index} ({name}): status {res.status}, {how}, moved "
                  f"{res.distance:.4g} m{reserve}, {'feasible' if self.feasible else 'STILL INFEASIBLE'}"]
         if self.feasible:

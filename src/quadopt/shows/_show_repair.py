@@ -11,7 +11,8 @@ room: the transitions beside it start at a state on the limit and fail. So the r
    taking the beats from the segment before it so that every later segment starts on the beat it
    started on (:func:`lengthen_items`);
 3. segments beside items that still fail are repaired again with more reserve (margin) than
-   before, from ``RESERVE_STEPS``, and the round repeats.
+   before, from ``RESERVE_STEPS``, and the round repeats. (The first round already keeps
+   ``EXPORT_RESERVE``: a segment repaired to the very edge would fail again once fitted for export.)
 
 It stops when the checker accepts every item and the whole show, or when the reserves are used up;
 then each item that still fails comes with the reason.
@@ -31,11 +32,16 @@ from quadopt.shows._model import Choreography, Segment, ShowItem, ShowItemKind
 from quadopt.shows._report import ItemChange, ItemReport, RepairMode, SegmentRepair, check_items
 from quadopt.trajectories.fourier import FourierPrimitive
 
-__all__ = ["RESERVE_STEPS", "ItemChange", "RepairMode", "lengthen_items", "repair_show"]
+__all__ = ["EXPORT_RESERVE", "RESERVE_STEPS", "ItemChange", "RepairMode", "lengthen_items", "repair_show"]
 
-#: Extra slack, as fractions of the rotor band f_max - f_min, given to repaired segments in later
-#: rounds so that the transitions beside them have room (the first round uses the caller's margin
-#: alone). 2 % of the Table I band is 0.12 m/s^2; the last step, 16 %, is about a 1 m/s^2 reserve.
+#: Slack beyond the caller's margin, as a fraction of the rotor band f_max - f_min, that a repaired
+#: segment keeps in the first round: room for the Crazyflie export, whose 1 mm polynomial fit moves
+#: the rotor forces a little (0.0117 m/s^2 over f_max on the Crazyflie circle of
+#: tests/test_show_workflow.py when repaired to margin 0; 1 % of that band is 0.048 m/s^2).
+EXPORT_RESERVE = 0.01
+#: Extra slack, as fractions of the rotor band, given to repaired segments in later rounds so that
+#: the transitions beside them have room. 2 % of the Table I band is 0.12 m/s^2; the last step,
+#: 16 %, is about a 1 m/s^2 reserve.
 RESERVE_STEPS = (0.02, 0.05, 0.1, 0.16)
 #: The repair must keep the tempo to this (it is fixed; a looser value would be a different beat).
 TEMPO_RTOL = 1e-12
@@ -216,7 +222,7 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
     need = {r.item.index for r in reports if r.item.kind == ShowItemKind.SEGMENT and not r.feasible}
     chor, changes, failures = choreography, (), ()
-    for reserve in (0.0,) + tuple(RESERVE_STEPS):
+    for reserve in (EXPORT_RESERVE,) + tuple(RESERVE_STEPS):
         segments = list(intents)
         for i, (res, _) in repaired.items():
             if res.feasible:
