@@ -5,6 +5,7 @@ Choreographed Quadrocopter Flight", ACC 2011.
 """
 
 from quadopt.checking._feasibility import BoundMargin, FeasibilityReport, check
+from quadopt.checking._many import check_many
 from quadopt.errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
 from quadopt.limits import LimitExceeded, Limits, get_limits, set_limits
 from quadopt.physics.dynamics import NominalInputs, nominal_inputs
@@ -16,8 +17,8 @@ from quadopt.trajectories.protocols import Trajectory, Yaw
 __all__ = [
     "BoundMargin", "ConstantYaw", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
     "InvalidInput", "LimitExceeded", "Limits", "NominalInputs", "ProblemFileError", "QuadoptError",
-    "SolverFailed", "Trajectory", "Vehicle", "Yaw", "check", "circle", "figure1", "get_limits", "hover",
-    "nominal_inputs", "set_limits", "side_to_side",
+    "SolverFailed", "Trajectory", "Vehicle", "Yaw", "check", "check_many", "circle", "figure1",
+    "get_limits", "hover", "nominal_inputs", "set_limits", "side_to_side",
 ]
 __version__ = "0.1.0"
 

@@ -11,6 +11,7 @@ margins are values of the true functions at the located minima, accurate to well
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import math
 from typing import Any, Iterable
@@ -53,6 +54,11 @@ NEWTON_TOL = 1e-10
 SINGULAR_LIMIT = 1e-4
 
 _QUANTITIES = ("thrust", "rotor 1", "rotor 2", "rotor 3", "rotor 4")
+#: The jet order at which ``_adaptive_grid`` evaluates its grid (what ``check_many`` batches).
+GRID_ORDER = 3
+#: Margin rows already evaluated by :func:`quadopt.checking.check_many` for the check in progress,
+#: keyed by (id(piece), id(yaw), order, number of times) -> [(times, rows), ...]; None otherwise.
+_PRECOMPUTED: contextvars.ContextVar[dict | None] = contextvars.ContextVar("_PRECOMPUTED", default=None)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,20 +212,38 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
         evaluator of the same physics is used when it is available, the numpy jets otherwise.
     """
     n = t.size
+    pre = _PRECOMPUTED.get()
+    if pre:
+        hits = pre.get((id(trajectory), id(yaw), order, n))
+        for i, (times, rows) in enumerate(hits or ()):
+            if np.array_equal(times, t):
+                del hits[i]  # each batched evaluation serves one request
+                return rows
     kern = _kernel.kernel(order)
     if kern is not None:
         raw = kern(_kernel.acceleration_derivatives(trajectory, t, order),
                    yaw.derivatives(t, order).T, _kernel.vehicle_params(vehicle)).T  # (6(K-1), T)
-        per_order = [(raw[6 * k], raw[6 * k + 1: 6 * k + 5], raw[6 * k + 5]) for k in range(order - 1)]
-    else:
-        j = evaluate(trajectory, vehicle, t, yaw, order=order)
-        per_order = []
-        for k in range(order - 1):
-            scale = math.factorial(k)
-            per_order.append((
-                np.broadcast_to(j.thrust.c[k] * scale, (n,)),
-                np.vstack([np.broadcast_to(m.c[k] * scale, (n,)) for m in j.motors]),
-                np.broadcast_to(j.cos_roll.c[k] * scale, (n,))))
+        return _margin_rows(raw, vehicle, order)
+    j = evaluate(trajectory, vehicle, t, yaw, order=order)
+    per_order = []
+    for k in range(order - 1):
+        scale = math.factorial(k)
+        per_order.append((
+            np.broadcast_to(j.thrust.c[k] * scale, (n,)),
+            np.vstack([np.broadcast_to(m.c[k] * scale, (n,)) for m in j.motors]),
+            np.broadcast_to(j.cos_roll.c[k] * scale, (n,))))
+    return _slack_rows(per_order, vehicle, n)
+
+
+def _margin_rows(raw: np.ndarray, vehicle: Vehicle, order: int) -> list[np.ndarray]:
+    """The rows of :func:`margin_signals` from the compiled kernel's output (6(K-1), T)."""
+    per_order = [(raw[6 * k], raw[6 * k + 1: 6 * k + 5], raw[6 * k + 5]) for k in range(order - 1)]
+    return _slack_rows(per_order, vehicle, raw.shape[1])
+
+
+def _slack_rows(per_order: list, vehicle: Vehicle, n: int) -> list[np.ndarray]:
+    """Slacks of the ten bounds and the two squared monitors, per derivative order (elementwise,
+    so a batch of many paths gives each path the values it gets alone)."""
     out = []
     for k, (f, motors, _cos_roll) in enumerate(per_order):
         rows = np.empty((12, n))

@@ -1,0 +1,136 @@
+"""Many checks in one call: the certificate of :func:`~quadopt.check`, its kernel calls batched.
+
+Maps, libraries, shows and fleets certify hundreds of primitives at once. :func:`check_many` runs
+exactly :func:`check` on each of them (same grid, same refinement, same report, tested equal to
+a loop of ``check``), but evaluates the samples that every check is known in advance to need (the
+base grid of each smooth piece and its first midpoints) for all primitives in one call of the
+compiled kernel, before any check starts. ``margin_signals`` then serves those times from the
+batch; anything else (the adaptive splits, the refinement) is evaluated as in ``check``. A batch
+that does not match what a check asks for (a different grid) is simply not used: the speed can
+suffer, never the verdict.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from quadopt.checking import _feasibility as feas
+from quadopt.errors import InvalidInput
+from quadopt.physics import _kernel
+from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.trajectories.fourier import as_yaw
+from quadopt.trajectories.protocols import is_trajectory
+
+#: Samples evaluated per kernel call at most when batching (bounds the batch's memory: 6(K-1)
+#: outputs and 4(K+1) inputs per sample, about 0.3 kB at K = 4).
+BATCH_SAMPLES = 200_000
+
+
+def _yaws(yaw: Any, n: int) -> list[Any]:
+    """One yaw per trajectory: the same for all, or a sequence of n."""
+    if isinstance(yaw, Sequence) and not isinstance(yaw, str):
+        if len(yaw) != n:
+            raise InvalidInput("yaw", f"a sequence of {len(yaw)}", f"one yaw, or one per trajectory ({n})")
+        return [as_yaw(y) for y in yaw]
+    return [as_yaw(yaw)] * n
+
+
+def _requests(trajectory: Any, yaw: Any, samples_per_feature: int) -> list[tuple[Any, np.ndarray]]:
+    """The (piece, times) that ``check`` evaluates first on each smooth piece: the base grid and
+    its midpoints (see ``_feasibility._adaptive_grid``)."""
+    out = []
+    cap = feas.get_limits().check_samples
+    for piece, a, b in feas._pieces(trajectory):
+        scale = min(piece.time_scale, yaw.time_scale_between(a, b))
+        if not (0 < scale < math.inf):
+            continue  # check refuses it; nothing to batch
+        cells = max(feas.MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
+        cells = min(cells, cap // 2)
+        t = np.linspace(a, b, cells + 1)
+        out += [(piece, t), (piece, 0.5 * (t[:-1] + t[1:]))]
+    return out
+
+
+def _evaluate_batch(requests: list[tuple[Any, Any, np.ndarray]], vehicle: Vehicle, order: int,
+                    kern: Any) -> dict:
+    """One kernel call for all requests (piece, yaw, times); the margin rows of each, keyed for
+    ``margin_signals``."""
+    d = np.concatenate([_kernel.acceleration_derivatives(p, t, order) for p, _, t in requests])
+    y = np.concatenate([yw.derivatives(t, order).T for _, yw, t in requests])
+    raw = kern(d, y, _kernel.vehicle_params(vehicle)).T
+    rows = feas._margin_rows(raw, vehicle, order)
+    cache: dict = {}
+    start = 0
+    for piece, yw, t in requests:
+        stop = start + t.size
+        sig = [np.ascontiguousarray(r[:, start:stop]) for r in rows]
+        cache.setdefault((id(piece), id(yw), order, t.size), []).append((t, sig))
+        start = stop
+    return cache
+
+
+def check_many(trajectories: Iterable[Any], vehicle: Vehicle, yaw: Any = 0.0, *,
+               samples_per_feature: int = feas.BASE_SAMPLES_PER_FEATURE
+               ) -> tuple[feas.FeasibilityReport, ...]:
+    """Certify many trajectories for one vehicle: the reports of :func:`check`, one per trajectory.
+
+    Parameters
+    ----------
+    trajectories : iterable of Trajectory
+        Fourier primitives (eq. 2), polynomial pieces, piecewise paths, in any mix.
+    vehicle : Vehicle or str
+    yaw : float, FourierYaw, or a sequence of them
+        Euler yaw alpha, rad: one for every trajectory, or one per trajectory.
+    samples_per_feature : int
+        As for :func:`check`.
+
+    Returns
+    -------
+    tuple of FeasibilityReport
+        ``check(trajectories[i], vehicle, yaw[i], samples_per_feature=...)`` for each i, equal
+        field by field.
+
+    Notes
+    -----
+    The same certificate as :func:`check` (eqs. 12 and 18 over each whole interval); only the
+    first kernel evaluations of all trajectories are made together, in calls of at most
+    ``BATCH_SAMPLES`` samples.
+    """
+    trajectories = list(trajectories)
+    vehicle = as_vehicle(vehicle)
+    yaws = _yaws(yaw, len(trajectories))
+    kern = _kernel.kernel(feas.GRID_ORDER)
+    cache: dict = {}
+    if kern is not None and isinstance(samples_per_feature, (int, np.integer)) and samples_per_feature >= 2:
+        batch: list[tuple[Any, Any, np.ndarray]] = []
+        size = 0
+        for trajectory, yw in zip(trajectories, yaws):
+            if not is_trajectory(trajectory):
+                continue  # check raises InvalidInput for it, in its turn
+            try:
+                requests = _requests(trajectory, yw, samples_per_feature)
+            except (ArithmeticError, TypeError, ValueError, AttributeError):
+                continue  # a path check will refuse with its own InvalidInput: nothing to batch
+            for piece, t in requests:
+                batch.append((piece, yw, t))
+                size += t.size
+                if size >= BATCH_SAMPLES:
+                    _merge(cache, _evaluate_batch(batch, vehicle, feas.GRID_ORDER, kern))
+                    batch, size = [], 0
+        if batch:
+            _merge(cache, _evaluate_batch(batch, vehicle, feas.GRID_ORDER, kern))
+    token = feas._PRECOMPUTED.set(cache)
+    try:
+        return tuple(feas.check(tr, vehicle, yw, samples_per_feature=samples_per_feature)
+                     for tr, yw in zip(trajectories, yaws))
+    finally:
+        feas._PRECOMPUTED.reset(token)
+
+
+def _merge(into: dict, new: dict) -> None:
+    for key, hits in new.items():
+        into.setdefault(key, []).extend(hits)
