@@ -71,6 +71,8 @@ def test_the_first_kernel_calls_are_batched(monkeypatch):
     loop_calls = count.calls
     count.calls = 0
     q.check_many(prims, VEHICLE)
+    # if this fails, the batch no longer matches what check asks for first: GRID_ORDER (in
+    # checking/_feasibility.py) must be the order _adaptive_grid evaluates its grid at
     assert count.calls == loop_calls - 2 * len(prims) + 1
 
 
