@@ -30,6 +30,7 @@ LAYERS = {
     "quadopt.music": 5,  # beside shows: the song analysis; the front uses both
     "quadopt.problem": 6,
     "quadopt._problem_fleet": 6,
+    "quadopt._problem_envelope": 6,
     "quadopt.plot": 6,
     "quadopt._console": 6,
     "quadopt.demo": 6,

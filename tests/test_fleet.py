@@ -3,6 +3,7 @@ verdict from its items; take-off and landing; the [[drones]] tables; the executo
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -10,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadopt import Vehicle, check
+from quadopt import Envelope, Vehicle, check
+from quadopt.checking._envelope import FLOOR_CLEARANCE
 from quadopt.cli import main
 from quadopt.errors import ProblemFileError
 from quadopt.problem import load_problem, loads_problem
@@ -148,3 +150,32 @@ def test_cli_fleet_that_collides_exits_1_and_names_the_pair(tmp_path, capsys):
     assert code == 1
     sep = doc["fleet"]["separation"]
     assert not sep["feasible"] and sep["closest"]["names"] == ["cf1", "cf2"]
+
+
+def test_in_a_show_the_floor_is_always_a_limit():
+    # a vertical circle about z = 0.4 m of radius 0.5 m dips 0.1 m below the floor
+    seg = Segment(build("circle", omega=1.0, radius=0.5, centre=(0, 0, 0.4)), 4, periods=1)
+    low = Choreography((seg,), 120, transition_beats=0)
+    # turn the circle into the x-z plane: swap the y and z rows of its coefficients
+    prim = seg.primitive
+    vertical = dataclasses.replace(seg, primitive=type(prim)(prim.omega, prim.a0, prim.a[:, [0, 2, 1]],
+                                                             prim.b[:, [0, 2, 1]]))
+    low = dataclasses.replace(low, segments=(vertical,))
+    rep = run_fleet(Fleet((Drone("low", low),)), FMA)
+    assert not rep.feasible
+    alt = next(m for m in rep.drones[0].show.envelope if m.quantity == "altitude")
+    # lowest point z = 0.4 - 0.5; the floor while flying is FLOOR_CLEARANCE above the ground
+    assert alt.value == pytest.approx(-0.1, abs=1e-9)
+    assert alt.margin == pytest.approx(-0.1 - FLOOR_CLEARANCE, abs=1e-9)
+    assert "altitude" in str(rep)
+
+
+def test_a_fleet_envelope_names_the_binding_limit():
+    c = _circle_show(radius=0.5)  # 0.5 m at omega = pi rad/s: 1.57 m/s
+    d = Drone("d", c)  # no take-off: the fastest point is on the circle (a take-off may be faster)
+    ok = run_fleet(Fleet((d,)), FMA, envelope=Envelope(horizontal_speed=1.6))
+    bad = run_fleet(Fleet((d,)), FMA, envelope=Envelope(horizontal_speed=1.5))
+    assert ok.feasible and not bad.feasible
+    speed = next(m for m in bad.drones[0].show.envelope if m.quantity == "horizontal speed")
+    assert speed.value == pytest.approx(0.5 * math.pi, rel=1e-9)
+    assert "horizontal speed" in str(bad)

@@ -4,6 +4,7 @@ Implements and extends Schoellig, Hehn, Lupashin, D'Andrea, "Feasibility of Moti
 Choreographed Quadrocopter Flight", ACC 2011.
 """
 
+from quadopt.checking._envelope import Envelope
 from quadopt.checking._feasibility import BoundMargin, FeasibilityReport, check
 from quadopt.checking._many import check_many
 from quadopt.errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
@@ -15,7 +16,7 @@ from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierY
 from quadopt.trajectories.protocols import Trajectory, Yaw
 
 __all__ = [
-    "BoundMargin", "ConstantYaw", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
+    "BoundMargin", "ConstantYaw", "Envelope", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
     "InvalidInput", "LimitExceeded", "Limits", "NominalInputs", "ProblemFileError", "QuadoptError",
     "SolverFailed", "Trajectory", "Vehicle", "Yaw", "check", "check_many", "circle", "figure1",
     "get_limits", "hover", "nominal_inputs", "set_limits", "side_to_side",

@@ -148,8 +148,13 @@ def format_report_table(report: Any) -> str:
 def _verdict_line(report: Any) -> str:
     b = report.binding
     where = f"{b.quantity} {b.bound} at t = {b.time:.3f} s"
+    env = getattr(report, "envelope", ())
+    env_bad = sorted((m for m in env if not m.ok), key=lambda m: m.relative)
     if report.feasible:
-        return f"verdict: FEASIBLE, margin {report.margin:+.3f} m/s^2 ({where})"
+        tail = f"; envelope binding: {report.envelope_binding.describe()}" if env else ""
+        return f"verdict: FEASIBLE, margin {report.margin:+.3f} m/s^2 ({where}){tail}"
+    if report.singular is None and b.margin >= 0 and env_bad:  # the rotors are fine: the envelope
+        return "verdict: INFEASIBLE, " + "; ".join(m.describe() for m in env_bad)
     why = report.singular or f"{b.quantity} {b.bound} off by {-b.margin:.3f} m/s^2 at t = {b.time:.3f} s"
     return f"verdict: INFEASIBLE, {why}"
 
@@ -168,7 +173,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     problem = _load(args.file, ("check", "repair"), "check")
     samples = getattr(problem.options, "samples_per_feature", BASE_SAMPLES_PER_FEATURE)
-    report = check(problem.primitive, problem.vehicle, problem.yaw, samples_per_feature=samples)
+    report = check(problem.primitive, problem.vehicle, problem.yaw, samples_per_feature=samples,
+                   envelope=getattr(problem, "envelope", None))
     if args.json:
         _print_json({"command": "check", "file": problem.path, "title": problem.name,
                      "report": report.as_dict()})
@@ -176,6 +182,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         print(_header(problem))
         print(f"interval t = [{report.t0:.3f}, {report.t_end:.3f}] s")
         print(format_report_table(report))
+        for m in getattr(report, "envelope", ()):
+            print(f"  envelope: {m.describe()}")
         print(_verdict_line(report))
     if args.csv:
         from quadopt.plot.figures import sample_times
@@ -412,8 +420,8 @@ def make_figure(problem: Any, show_progress: bool = False):
 
 def cmd_show(args: argparse.Namespace) -> int:
     problem = _load(args.file, ("show",), "show")
-    if getattr(problem, "fleet", None) is not None:
-        return _cmd_fleet(args, problem)
+    if getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None:
+        return _cmd_fleet(args, problem)  # a show with an envelope: a fleet of one
     chor = _module("shows")
     # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
     report = chor.run_show(problem, problem.vehicle, repair=args.repair or args.free_repair,
@@ -485,8 +493,14 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
         from concurrent.futures import ProcessPoolExecutor
 
         executor = ProcessPoolExecutor(max_workers=args.workers)
+    crew = problem.fleet
+    if crew is None:
+        from quadopt._problem_fleet import parse_fleet
+
+        crew = parse_fleet(None, None, problem.show, problem.path, problem.yaw)
     try:
-        report = fleet.run_fleet(problem.fleet, problem.vehicle, executor=executor)
+        report = fleet.run_fleet(crew, problem.vehicle, executor=executor,
+                                 envelope=getattr(problem, "envelope", None))
     finally:
         if executor is not None:
             executor.shutdown()

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import contextvars
 import dataclasses
+import functools
 import math
 from typing import Any, Iterable
 
 import numpy as np
 
+from quadopt.checking._envelope import Envelope, EnvelopeMargin, envelope_margins, envelope_rows
 from quadopt.errors import InvalidInput
 from quadopt.limits import Limits, get_limits, within_limit
 from quadopt.physics import _kernel
@@ -120,6 +122,9 @@ class FeasibilityReport:
         Every rotor force within [f_min, f_max], eq. (12).
     bounds : tuple of BoundMargin
         Ten entries: thrust max, thrust min, then rotor 1..4 max and min.
+    envelope : tuple of EnvelopeMargin
+        One per limit of the ``envelope`` given to :func:`check` (empty if none); they count
+        towards ``feasible``.
     singular : str or None
         Why the verdict cannot be "feasible" whatever the margins: the nominal inputs are undefined
         somewhere (free fall, roll of 90 degrees), or change faster than the checker resolves.
@@ -137,6 +142,17 @@ class FeasibilityReport:
     t0: float
     t_end: float
     vehicle: str = ""
+    envelope: tuple[EnvelopeMargin, ...] = ()
+
+    @property
+    def envelope_feasible(self) -> bool:
+        """Every envelope limit holds (True when none was asked for)."""
+        return all(m.ok for m in self.envelope)
+
+    @property
+    def envelope_binding(self) -> EnvelopeMargin | None:
+        """The envelope limit closest to (or furthest past) its bound, relative to its size."""
+        return min(self.envelope, key=lambda m: m.relative) if self.envelope else None
 
     @property
     def margin(self) -> float:
@@ -173,6 +189,9 @@ class FeasibilityReport:
             "margin": self.margin, "t0": self.t0, "t_end": self.t_end, "vehicle": self.vehicle,
             "binding": dataclasses.asdict(self.binding),
             "bounds": [dataclasses.asdict(b) for b in self.bounds],
+            "envelope": [dataclasses.asdict(m) for m in self.envelope],
+            "envelope_binding": (None if self.envelope_binding is None
+                                 else dataclasses.asdict(self.envelope_binding)),
         }
 
     def __str__(self) -> str:
@@ -189,6 +208,11 @@ class FeasibilityReport:
                      f"margin {self.thrust_margin:+.4g} m/s^2")
         lines.append(f"  single rotors (eq. 12):     {'ok' if self.motors_feasible else 'VIOLATED'}, "
                      f"margin {self.motor_margin:+.4g} m/s^2")
+        if self.envelope:
+            bad = [m for m in self.envelope if not m.ok]
+            lines.append(f"  safety envelope:            {'ok' if not bad else 'VIOLATED'}, "
+                         + ("binding: " + self.envelope_binding.describe() if not bad else
+                            "; ".join(m.describe() for m in sorted(bad, key=lambda m: m.relative))))
         return "\n".join(lines)
 
 
@@ -292,7 +316,7 @@ def _hermite_min(p0, p1, m0, m1):
 
 
 def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
-                   cells: int):
+                   cells: int, signals: Any = None):
     """Sample times with signal values and first derivatives, refined where a cubic Hermite
     interpolant of a cell does not predict the signals at its midpoint.
 
@@ -304,7 +328,8 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     cells = min(cells, max_samples // 2)
     resolved = True
     t = np.linspace(t0, t1, cells + 1)
-    p, d = margin_signals(trajectory, vehicle, t, yaw, order=3)
+    signals = signals or margin_signals
+    p, d = signals(trajectory, vehicle, t, yaw, order=3)
     ts, ps, ds = [t], [p], [d]
     total = t.size
     lo, hi = t[:-1], t[1:]
@@ -315,7 +340,7 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
             break
         total += lo.size
         mid = 0.5 * (lo + hi)
-        pm, dm = margin_signals(trajectory, vehicle, mid, yaw, order=3)
+        pm, dm = signals(trajectory, vehicle, mid, yaw, order=3)
         ts.append(mid)
         ps.append(pm)
         ds.append(dm)
@@ -337,10 +362,11 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
 
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
-                   cells: int):
+                   cells: int, signals: Any = None):
     """Minimum value and its time for each of the 12 signal rows over [t0, t1], and whether the
     adaptive grid resolved the signals."""
-    t, p, d, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells)
+    signals = signals or margin_signals
+    t, p, d, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
     rows = p.shape[0]
     # grid values are true values: start from the best grid point of each row
     g = np.argmin(p, axis=1)
@@ -364,7 +390,7 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     sel = np.arange(tc.size)
     for it in range(NEWTON_ITERATIONS + 1):
         last = it == NEWTON_ITERATIONS
-        sig = margin_signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
+        sig = signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
         val = sig[0][row_idx, sel]
         for i in np.flatnonzero(val < best_v[row_idx]):  # keep each row's smallest
             r = row_idx[i]
@@ -408,7 +434,8 @@ def _unresolved(a: float, b: float, scale: float, cells: int) -> str:
 
 
 def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
-          samples_per_feature: int = BASE_SAMPLES_PER_FEATURE) -> FeasibilityReport:
+          samples_per_feature: int = BASE_SAMPLES_PER_FEATURE,
+          envelope: Envelope | None = None) -> FeasibilityReport:
     """Can ``vehicle`` fly ``trajectory``? Certified over the whole interval.
 
     Parameters
@@ -422,6 +449,10 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     samples_per_feature : int
         Base grid density per shortest time scale of the path (and of the yaw), before the
         midpoint test and adaptive splitting.
+    envelope : Envelope, optional
+        Speed, acceleration, tilt, body-rate, yaw-rate, altitude and arena limits
+        (:class:`~quadopt.checking.Envelope`), certified as extra margin rows on the same grid
+        and refinement as the rotor limits.
 
     Returns
     -------
@@ -442,15 +473,22 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     n_harmonics = getattr(trajectory, "n_harmonics", None)
     if isinstance(n_harmonics, int):  # memory grows as N^2 (quadopt.limits)
         within_limit("trajectory.a", n_harmonics, "check_harmonics")
-    best_v = np.full(12, np.inf)
-    best_t = np.full(12, float(trajectory.t0))
+    if envelope is not None and not isinstance(envelope, Envelope):
+        raise InvalidInput("envelope", envelope, "a quadopt.checking.Envelope or None")
+    signals = margin_signals
+    n_env = 0
+    if envelope is not None and not envelope.empty:
+        signals = functools.partial(_with_envelope, envelope)
+        n_env = len(envelope.limits())
+    best_v = np.full(12 + n_env, np.inf)
+    best_t = np.full(12 + n_env, float(trajectory.t0))
     unresolved: str | None = None
     for piece, a, b in _pieces(trajectory):
         # a piecewise yaw (a show) may say how fast it changes on this piece alone
         yaw_scale = yaw.time_scale_between(a, b)
         scale = min(piece.time_scale, yaw_scale)
         cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
-        v, t, resolved = _piece_extrema(piece, vehicle, a, b, yaw, cells)
+        v, t, resolved = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals)
         if not resolved and unresolved is None:
             unresolved = _unresolved(a, b, scale, cells)
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
@@ -481,8 +519,17 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     thrust_ok = bounds[0].ok and bounds[1].ok
     # where the attitude is undefined, so are the body rates and the rotor forces
     motors_ok = all(b.ok for b in bounds[2:]) and singular is None
+    env = envelope_margins(envelope, best_v[12:], best_t[12:]) if n_env else ()
     return FeasibilityReport(
-        feasible=bool(thrust_ok and motors_ok and singular is None),
+        feasible=bool(thrust_ok and motors_ok and singular is None and all(m.ok for m in env)),
         thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok), bounds=tuple(bounds),
         singular=singular, t0=float(trajectory.t0),
-        t_end=float(trajectory.t0 + trajectory.duration), vehicle=vehicle.name)
+        t_end=float(trajectory.t0 + trajectory.duration), vehicle=vehicle.name, envelope=env)
+
+
+def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray,
+                   yaw: Any, order: int) -> list[np.ndarray]:
+    """The checker's rows and the envelope's below them, derivative by derivative."""
+    return [np.vstack([a, b]) for a, b in zip(margin_signals(trajectory, vehicle, t, yaw, order),
+                                              envelope_rows(trajectory, vehicle, t, yaw, order,
+                                                            envelope))]

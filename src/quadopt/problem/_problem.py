@@ -123,6 +123,8 @@ class Problem:
         The choreography of a ``task = "show"`` file (:func:`quadopt.problem.load_show`).
     fleet : Fleet or None
         Several drones (``[[drones]]``, ``[fleet]``; :mod:`quadopt._problem_fleet`), else None.
+    envelope : Envelope or None
+        The ``[envelope]`` table (:mod:`quadopt._problem_envelope`), else None.
     vehicle_table : dict
         The vehicle as it was written (a preset stays a preset when the file is rewritten).
     """
@@ -138,13 +140,15 @@ class Problem:
     show: Choreography | None = None
     vehicle_table: Any = None
     fleet: Any = None
+    envelope: Any = None
 
     @property
     def name(self) -> str:
         return self.title or Path(self.path).stem
 
 
-_TOP_KEYS = ("task", "title", "description", "vehicle", "primitive", "yaw") + TASKS + ("drones", "fleet")
+_TOP_KEYS = (("task", "title", "description", "vehicle", "primitive", "yaw") + TASKS
+             + ("drones", "fleet", "envelope"))
 
 
 def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
@@ -227,9 +231,17 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
     for other in ("drones", "fleet"):
         if task != "show" and top.has(other):
             raise top.error(other, f"[{other}] belongs to a show (task = \"show\"), not {task!r}")
+    envelope = None
+    if top.has("envelope"):
+        from quadopt._problem_envelope import parse_envelope
+
+        if task in ("boundary", "map", "repair"):
+            raise top.error("envelope", f"the envelope is certified by check and show; task {task!r} "
+                                        "does not take it yet")
+        envelope = parse_envelope(top.raw("envelope"), source, vehicle.name)
     top.done(_TOP_KEYS)
     return Problem(source, task, title, description, vehicle, primitive, yaw, options, show,
-                   vehicle_table, fleet)
+                   vehicle_table, fleet, envelope)
 
 
 #: Largest problem file read, bytes: a problem is a few kB; more is almost surely the wrong file.

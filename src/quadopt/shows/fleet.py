@@ -29,6 +29,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from quadopt._validate import finite_array, finite_float
+from quadopt.checking._envelope import FLOOR_CLEARANCE, Envelope
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
@@ -305,7 +306,14 @@ class FleetReport:
                          f"{r.margin:>+10.4f}  {len(r.items):>5}  {b.quantity} {b.bound} at "
                          f"t = {b.time:.3f} s")
             for ir in r.infeasible[:3]:
-                lines.append(f"      {ir.item.kind} {ir.item.name!r}: {ir.report.binding.describe()}")
+                rep = ir.report
+                why = rep.binding if rep.motors_feasible and rep.thrust_feasible else None
+                bad = [m for m in rep.envelope if not m.ok]
+                text = (min(bad, key=lambda m: m.relative).describe() if bad and why is not None
+                        else rep.singular or rep.binding.describe())
+                lines.append(f"      {ir.item.kind} {ir.item.name!r}: {text}")
+            if r.show.envelope_binding is not None and r.feasible:
+                lines.append(f"      envelope: {r.show.envelope_binding.describe()}")
         lines.append("  separation: " + str(self.separation).replace("\n", "\n  "))
         lines.append("  start (place each drone here; Crazyswarm2's startTrajectory is relative "
                      "by default):")
@@ -331,10 +339,18 @@ def merge_reports(reports: Sequence[FeasibilityReport], t0: float, t_end: float,
     singular = next((r.singular for r in reports if r.singular), None)
     thrust_ok = all(b.ok for b in bounds if b.quantity == "thrust")
     motors_ok = all(b.ok for b in bounds if b.quantity != "thrust") and singular is None
-    return FeasibilityReport(feasible=bool(thrust_ok and motors_ok and singular is None),
+    # envelope limits by name (an item's floor may differ from its neighbours': take-off, landing)
+    env: dict[tuple[str, str], Any] = {}
+    for r in reports:
+        for m in r.envelope:
+            key = (m.quantity, m.bound)
+            if key not in env or m.margin < env[key].margin:
+                env[key] = m
+    env_ok = all(m.ok for m in env.values())
+    return FeasibilityReport(feasible=bool(thrust_ok and motors_ok and singular is None and env_ok),
                              thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok),
                              bounds=tuple(bounds), singular=singular, t0=float(t0),
-                             t_end=float(t_end), vehicle=vehicle)
+                             t_end=float(t_end), vehicle=vehicle, envelope=tuple(env.values()))
 
 
 #: Items are sent to an executor in at most this many batches: one item is ~10 ms of checking, so
@@ -343,13 +359,33 @@ def merge_reports(reports: Sequence[FeasibilityReport], t0: float, t_end: float,
 MAX_BATCHES = 256
 
 
-def _check_items(vehicle: Vehicle, batch: list[tuple[Any, Any]]) -> list[FeasibilityReport]:
+def _check_items(vehicle: Vehicle, batch: list[tuple[Any, Any, Any]]) -> list[FeasibilityReport]:
     """Items on a worker (a module-level function, so that process pools can pickle it)."""
-    return [check(trajectory, vehicle, yaw) for trajectory, yaw in batch]
+    return [check(trajectory, vehicle, yaw, envelope=env) for trajectory, yaw, env in batch]
+
+
+#: A drone standing on the floor touches it: the floor of a take-off or a landing is the ground
+#: itself, less round-off of the degree-9 piece at its ends (m).
+FLOOR_ATOL = 1e-9
+
+
+def item_envelope(envelope: Envelope | None, drone: Drone, kind: str) -> Envelope:
+    """The limits one item is checked against: the user's, and always the floor.
+
+    In a show the floor is always a limit (issue 15): ``FLOOR_CLEARANCE`` above the drone's ground
+    while it flies, the ground itself during its take-off and landing (it starts and ends there).
+    """
+    floor = drone.ground - FLOOR_ATOL if kind in ("take-off", "landing") else drone.ground + FLOOR_CLEARANCE
+    base = Envelope(floor=floor)
+    if envelope is None:
+        return base
+    if kind in ("take-off", "landing") and envelope.floor is not None:
+        envelope = dataclasses.replace(envelope, floor=None)  # the ground rules near it
+    return envelope.merged(base)
 
 
 def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None = None,
-              ) -> FleetReport:
+              envelope: Envelope | None = None) -> FleetReport:
     """Check every drone of a fleet and the separation of every pair, certified.
 
     Parameters
@@ -362,6 +398,9 @@ def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None
         ``None`` checks them here, one after another; a ``ProcessPoolExecutor`` spreads them over
         local cores; a Dask ``distributed.Client(...).get_executor()`` over a cluster, unchanged.
         The report is the same either way.
+    envelope : Envelope, optional
+        Speed, acceleration, tilt, rate, altitude and arena limits for every drone
+        (:class:`~quadopt.checking.Envelope`); the floor is always one (:func:`item_envelope`).
 
     Returns
     -------
@@ -373,7 +412,10 @@ def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None
     if executor is not None and not isinstance(executor, Executor) and not hasattr(executor, "submit"):
         raise InvalidInput("run_fleet.executor", executor, "a concurrent.futures.Executor or None")
     items = [d.items() for d in fleet.drones]
-    tasks = [(it.trajectory, it.yaw) for its in items for it in its]
+    if envelope is not None and not isinstance(envelope, Envelope):
+        raise InvalidInput("run_fleet.envelope", envelope, "a quadopt.checking.Envelope or None")
+    tasks = [(it.trajectory, it.yaw, item_envelope(envelope, d, it.kind))
+             for d, its in zip(fleet.drones, items) for it in its]
     if executor is None:
         verdicts = _check_items(vehicle, tasks)
     else:

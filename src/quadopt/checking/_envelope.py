@@ -1,0 +1,319 @@
+"""The safety envelope: speed, acceleration, tilt, body rates, yaw rate, altitude and arena limits.
+
+Each limit is a smooth function of the path's derivatives (and, for tilt and body rates, of the
+nominal attitude, from the jets of :func:`quadopt.physics.dynamics.evaluate`: the one physics).
+They enter :func:`quadopt.check` as extra margin rows beside the thrust and rotor rows, with their
+first and second time derivatives from the same Taylor jets, and so go through the same grid,
+midpoint test and Newton refinement: a limit crossed between two samples is found like a rotor
+limit is. Norm limits are rows in the squares (``v_max^2 - |v_h|^2``), smooth where the norm
+itself has a kink at zero (hover); the report gives the norm.
+
+Defaults (all optional, None is "no limit"):
+
+* Crazyflie 2.x (:meth:`Envelope.preset` ``"crazyflie2"``): body rates within the gyro's range,
+  2000 deg/s per axis (crazyflie-firmware ``sensors_bmi088_bmp388.c``:
+  ``SENSORS_BMI088_GYRO_FS_CFG BMI088_GYRO_RANGE_2000_DPS``); beyond it the rate estimate saturates.
+* Shows (:meth:`Envelope.show_defaults`), after Skybrush Studio's safety check
+  (``sbstudio/model/safety_check.py``, ``SafetyCheckParams``): horizontal speed 8 m/s, vertical
+  speed 3 m/s, acceleration 4 m/s^2, altitude 150 m. Those are outdoor-drone numbers; set your own
+  for an indoor arena.
+* In a show the floor is always a limit: ``FLOOR_CLEARANCE`` above the ground while flying.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from quadopt._validate import finite_float
+from quadopt.errors import InvalidInput
+from quadopt.physics.jet import Jet
+
+__all__ = ["Envelope", "EnvelopeMargin", "envelope_rows", "envelope_margins",
+           "CRAZYFLIE_GYRO_RANGE", "FLOOR_CLEARANCE"]
+
+#: The Crazyflie 2.x gyro's configured range, rad/s: 2000 deg/s (crazyflie-firmware
+#: ``sensors_bmi088_bmp388.c``, ``BMI088_GYRO_RANGE_2000_DPS``).
+CRAZYFLIE_GYRO_RANGE = math.radians(2000.0)
+#: Clearance above the ground a show keeps while flying, m: a judgement (propeller guards of a
+#: Crazyflie are ~2 cm below its centre; ground effect is strong within a rotor diameter, 5 cm).
+FLOOR_CLEARANCE = 0.1
+#: Skybrush Studio's safety-check defaults (``SafetyCheckParams``): m/s, m/s, m/s^2, m.
+SKYBRUSH_DEFAULTS = {"horizontal_speed": 8.0, "vertical_speed": 3.0, "acceleration": 4.0,
+                     "ceiling": 150.0}
+
+_FIELDS = ("horizontal_speed", "climb_speed", "descent_speed", "acceleration", "tilt",
+           "body_rate", "yaw_rate", "floor", "ceiling", "arena")
+
+
+@dataclasses.dataclass(frozen=True)
+class Envelope:
+    """Limits on the motion beyond the rotors; every one optional (None: no limit).
+
+    Parameters
+    ----------
+    horizontal_speed : float, m/s
+        ``sqrt(vx^2 + vy^2) <=`` this.
+    climb_speed, descent_speed : float, m/s
+        ``-descent_speed <= vz <= climb_speed``.
+    acceleration : float, m/s^2
+        ``|s_ddot| <=`` this (the path's acceleration, gravity not included).
+    tilt : float, rad
+        Angle between the thrust axis z_b and the vertical, ``<=`` this.
+    body_rate : float, rad/s
+        Each body rate ``|w_i| <=`` this (``w = vee(R^T R_dot)``, the gyro's axes).
+    yaw_rate : float, rad/s
+        ``|alpha'| <=`` this (the Euler yaw's rate).
+    floor, ceiling : float, m
+        ``floor <= z <= ceiling``.
+    arena : (x_min, x_max, y_min, y_max), m
+        The horizontal geofence (the vertical one is floor and ceiling).
+    """
+
+    horizontal_speed: float | None = None
+    climb_speed: float | None = None
+    descent_speed: float | None = None
+    acceleration: float | None = None
+    tilt: float | None = None
+    body_rate: float | None = None
+    yaw_rate: float | None = None
+    floor: float | None = None
+    ceiling: float | None = None
+    arena: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for f in _FIELDS[:7]:
+            v = getattr(self, f)
+            if v is not None:
+                object.__setattr__(self, f, finite_float(f"Envelope.{f}", v, positive=True))
+        if self.tilt is not None and not self.tilt < math.pi / 2:
+            raise InvalidInput("Envelope.tilt", self.tilt, "an angle in (0, pi/2) rad")
+        for f in ("floor", "ceiling"):
+            v = getattr(self, f)
+            if v is not None:
+                object.__setattr__(self, f, finite_float(f"Envelope.{f}", v))
+        if self.floor is not None and self.ceiling is not None and not self.floor < self.ceiling:
+            raise InvalidInput("Envelope.ceiling", self.ceiling, f"above the floor ({self.floor} m)")
+        if self.arena is not None:
+            try:
+                a = tuple(finite_float(f"Envelope.arena[{i}]", x) for i, x in enumerate(self.arena))
+            except TypeError as e:
+                raise InvalidInput("Envelope.arena", self.arena, "(x_min, x_max, y_min, y_max), m") from e
+            if len(a) != 4 or not (a[0] < a[1] and a[2] < a[3]):
+                raise InvalidInput("Envelope.arena", self.arena,
+                                   "(x_min, x_max, y_min, y_max), m, with x_min < x_max, y_min < y_max")
+            object.__setattr__(self, "arena", a)
+
+    @classmethod
+    def preset(cls, vehicle: str) -> "Envelope":
+        """The cited limits of a vehicle preset (empty for a vehicle without any)."""
+        if vehicle.startswith("crazyflie"):
+            return cls(body_rate=CRAZYFLIE_GYRO_RANGE)
+        return cls()
+
+    @classmethod
+    def show_defaults(cls, ground: float = 0.0) -> "Envelope":
+        """Skybrush Studio's safety-check defaults and the floor (``FLOOR_CLEARANCE`` above ground)."""
+        d = SKYBRUSH_DEFAULTS
+        return cls(horizontal_speed=d["horizontal_speed"], climb_speed=d["vertical_speed"],
+                   descent_speed=d["vertical_speed"], acceleration=d["acceleration"],
+                   floor=ground + FLOOR_CLEARANCE, ceiling=ground + d["ceiling"])
+
+    def merged(self, other: "Envelope | None") -> "Envelope":
+        """The tighter of two envelopes, limit by limit."""
+        if other is None:
+            return self
+        kw: dict[str, Any] = {}
+        for f in _FIELDS:
+            a, b = getattr(self, f), getattr(other, f)
+            if a is None or b is None:
+                kw[f] = a if b is None else b
+            elif f == "floor":
+                kw[f] = max(a, b)
+            elif f == "arena":
+                kw[f] = (max(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), min(a[3], b[3]))
+            else:
+                kw[f] = min(a, b)
+        return Envelope(**kw)
+
+    @property
+    def empty(self) -> bool:
+        return all(getattr(self, f) is None for f in _FIELDS)
+
+    def needs_attitude(self) -> bool:
+        return self.tilt is not None or self.body_rate is not None
+
+    def limits(self) -> list[tuple[str, str, float]]:
+        """(quantity, bound, limit) of every row, in row order (units: m, m/s, m/s^2, rad, rad/s)."""
+        out: list[tuple[str, str, float]] = []
+        if self.horizontal_speed is not None:
+            out.append(("horizontal speed", "max", self.horizontal_speed))
+        if self.climb_speed is not None:
+            out.append(("vertical speed", "max", self.climb_speed))
+        if self.descent_speed is not None:
+            out.append(("vertical speed", "min", -self.descent_speed))
+        if self.acceleration is not None:
+            out.append(("acceleration", "max", self.acceleration))
+        if self.tilt is not None:
+            out.append(("tilt", "max", self.tilt))
+        if self.body_rate is not None:
+            out += [(f"body rate {a}", "max", self.body_rate) for a in "xyz"]
+        if self.yaw_rate is not None:
+            out.append(("yaw rate", "max", self.yaw_rate))
+        if self.floor is not None:
+            out.append(("altitude", "min", self.floor))
+        if self.ceiling is not None:
+            out.append(("altitude", "max", self.ceiling))
+        if self.arena is not None:
+            x0, x1, y0, y1 = self.arena
+            out += [("x", "min", x0), ("x", "max", x1), ("y", "min", y0), ("y", "max", y1)]
+        return out
+
+
+def _jets(d: np.ndarray, first: int, order: int) -> tuple[Jet, Jet, Jet]:
+    """Jets (c[k] = x^(k)/k!, k = 0..order) of derivative ``first`` of the path, per axis."""
+    return tuple(Jet([d[first + k][:, i] / math.factorial(k) for k in range(order + 1)])
+                 for i in range(3))  # type: ignore[return-value]
+
+
+def envelope_rows(trajectory: Any, vehicle: Any, t: np.ndarray, yaw: Any, order: int,
+                  envelope: Envelope) -> list[np.ndarray]:
+    """The envelope's margin rows at times ``t`` and their time derivatives (as the checker's).
+
+    Parameters
+    ----------
+    trajectory, vehicle, yaw
+        As for :func:`quadopt.check` (``yaw`` through ``as_yaw``).
+    t : (T,) array, s
+    order : int, 2..4
+        Margin order K: derivatives 0..K-2 of every row.
+    envelope : Envelope
+
+    Returns
+    -------
+    list of (R, T) arrays
+        ``out[k]`` is the k-th time derivative of the R rows of :meth:`Envelope.limits`, in their
+        order. A row is the slack in the limit's unit, or, for a norm, in its square
+        (``limit^2 - norm^2``); :func:`envelope_margins` turns rows into margins.
+    """
+    n_der = order - 2  # derivatives 0..n_der of each row
+    d = trajectory.derivatives(t, 2 + n_der + 1)  # position .. the order acceleration needs
+    rows: list[Jet] = []
+    e = envelope
+    if e.horizontal_speed is not None or e.climb_speed is not None or e.descent_speed is not None:
+        vx, vy, vz = _jets(d, 1, n_der)
+        if e.horizontal_speed is not None:
+            rows.append(e.horizontal_speed ** 2 - (vx * vx + vy * vy))
+        if e.climb_speed is not None:
+            rows.append(e.climb_speed - vz)
+        if e.descent_speed is not None:
+            rows.append(vz + e.descent_speed)
+    if e.acceleration is not None:
+        ax, ay, az = _jets(d, 2, n_der)
+        rows.append(e.acceleration ** 2 - (ax * ax + ay * ay + az * az))
+    if e.needs_attitude():
+        from quadopt.physics.dynamics import evaluate  # the one physics, on numpy jets
+
+        j = evaluate(trajectory, vehicle, t, yaw, order=order)
+        if e.tilt is not None:
+            rows.append(j.z_b[2].truncate(n_der) - math.cos(e.tilt))
+        if e.body_rate is not None:
+            for w in j.body_rates:
+                w = w.truncate(n_der)
+                rows.append(e.body_rate ** 2 - w * w)
+    if e.yaw_rate is not None:
+        y = yaw.derivatives(t, n_der + 1)
+        rate = Jet([np.broadcast_to(y[1 + k], t.shape) / math.factorial(k) for k in range(n_der + 1)])
+        rows.append(e.yaw_rate ** 2 - rate * rate)
+    if e.floor is not None or e.ceiling is not None or e.arena is not None:
+        px, py, pz = _jets(d, 0, n_der)
+        if e.floor is not None:
+            rows.append(pz - e.floor)
+        if e.ceiling is not None:
+            rows.append(e.ceiling - pz)
+        if e.arena is not None:
+            x0, x1, y0, y1 = e.arena
+            rows += [px - x0, x1 - px, py - y0, y1 - py]
+    out = []
+    for k in range(n_der + 1):
+        f = math.factorial(k)
+        out.append(np.vstack([np.broadcast_to(r.c[k] * f if isinstance(r, Jet) else r, t.shape)
+                              for r in rows]) if rows else np.zeros((0, t.size)))
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvelopeMargin:
+    """The smallest slack of one envelope limit over the whole interval.
+
+    Attributes
+    ----------
+    quantity : str
+        ``"horizontal speed"``, ``"vertical speed"``, ``"acceleration"``, ``"tilt"``,
+        ``"body rate x|y|z"``, ``"yaw rate"``, ``"altitude"``, ``"x"``, ``"y"``.
+    bound : str
+        ``"max"`` or ``"min"``.
+    limit : float
+        In the quantity's unit (m, m/s, m/s^2, rad, rad/s).
+    margin : float
+        ``limit - value`` for "max", ``value - limit`` for "min"; negative when violated.
+    time : float, s
+    value : float
+        The quantity at ``time`` (a norm for speed, acceleration, rates; the angle for tilt).
+    """
+
+    quantity: str
+    bound: str
+    limit: float
+    margin: float
+    time: float
+    value: float
+
+    @property
+    def ok(self) -> bool:
+        return self.margin >= 0.0
+
+    @property
+    def relative(self) -> float:
+        """Margin over the limit's size: how the binding limit is chosen across units."""
+        return self.margin / max(abs(self.limit), 1e-300) if self.limit else self.margin
+
+    def describe(self) -> str:
+        unit = _UNITS.get(self.quantity.split(" ")[0] if self.quantity.startswith("body") else
+                          self.quantity, "")
+        lim = "the floor" if (self.quantity == "altitude" and self.bound == "min") else (
+            "the ceiling" if self.quantity == "altitude" else f"its {self.bound}")
+        if self.margin < 0:
+            return (f"{self.quantity} {self.value:.4g} {unit} passes {lim} {self.limit:.4g} {unit} by "
+                    f"{-self.margin:.3g} {unit} at t = {self.time:.3f} s")
+        return (f"{self.quantity} stays {self.margin:.3g} {unit} inside {lim} {self.limit:.4g} {unit} "
+                f"(closest at t = {self.time:.3f} s)")
+
+
+_UNITS = {"horizontal speed": "m/s", "vertical speed": "m/s", "acceleration": "m/s^2",
+          "tilt": "rad", "body": "rad/s", "yaw rate": "rad/s", "altitude": "m", "x": "m", "y": "m"}
+
+
+def envelope_margins(envelope: Envelope, rows: np.ndarray, times: np.ndarray) -> tuple[EnvelopeMargin, ...]:
+    """Margins from the smallest value of each row (``rows``) and when (``times``)."""
+    out = []
+    for (q, b, lim), r, t in zip(envelope.limits(), rows, times):
+        r = float(r)
+        if q in ("horizontal speed", "acceleration") or q.startswith("body rate") or q == "yaw rate":
+            value = math.sqrt(max(lim * lim - r, 0.0))  # row = lim^2 - norm^2
+            margin = lim - value
+        elif q == "tilt":
+            cos_t = r + math.cos(lim)  # row = cos(tilt) - cos(limit)
+            value = math.acos(min(1.0, max(-1.0, cos_t)))
+            margin = lim - value
+        elif q == "vertical speed":
+            value = lim - r if b == "max" else r + lim
+            margin = r
+        else:  # positions: the row is the slack in metres
+            value = lim + r if b == "min" else lim - r
+            margin = r
+        out.append(EnvelopeMargin(q, b, float(lim), float(margin), float(t), float(value)))
+    return tuple(out)
