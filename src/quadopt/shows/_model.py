@@ -72,6 +72,10 @@ class ShowItemKind(enum.StrEnum):
     TRANSITION = "transition"
     LEAD_IN = "lead-in"
     LEAD_OUT = "lead-out"
+    #: a drone of a fleet rising from rest on the floor, and settling back on it
+    #: (:class:`quadopt.shows.fleet.Drone`)
+    TAKE_OFF = "take-off"
+    LANDING = "landing"
 
 
 def _whole_beats(field: str, beats: float) -> int:

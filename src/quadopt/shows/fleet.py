@@ -34,7 +34,7 @@ from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.shows._grid import BeatGrid
-from quadopt.shows._model import Choreography, ShowItem
+from quadopt.shows._model import Choreography, ShowItem, ShowItemKind
 from quadopt.shows._report import ItemReport, ShowReport
 from quadopt.shows._separation import DOWNWASH_RADII, SeparationReport, Track, certify_separation
 from quadopt.trajectories.fourier import FourierPrimitive
@@ -153,7 +153,7 @@ class Drone:
             yaw_state = first_yaw.derivatives(first.t0, ky)[:, 0]
             d = self.choreography.span(self.offset_beats, self.takeoff_beats)
             t0 = float(first.t0) - d
-            items.insert(0, ShowItem("take-off", -1, "take-off",
+            items.insert(0, ShowItem(ShowItemKind.TAKE_OFF, -1, "take-off",
                                      transition(self._floor(state), state, t0, d),
                                      self.offset_beats, self.takeoff_beats,
                                      yaw_transition(_rest(yaw_state), yaw_state, t0, d)))
@@ -163,7 +163,7 @@ class Drone:
             state = last.derivatives(t1, ko)[:, 0]
             yaw_state = last_yaw.derivatives(t1, ky)[:, 0]
             d = c.span(c.n_beats, self.landing_beats)
-            items.append(ShowItem("landing", len(c.segments), "landing",
+            items.append(ShowItem(ShowItemKind.LANDING, len(c.segments), "landing",
                                   transition(state, self._floor(state), t1, d),
                                   items[-1].beat + items[-1].beats, self.landing_beats,
                                   yaw_transition(yaw_state, _rest(yaw_state), t1, d)))
