@@ -6,6 +6,7 @@ import dataclasses
 from typing import Any, Iterable, Sequence
 
 from quadopt._validate import finite_float
+from quadopt.checking._envelope import FLOOR_CLEARANCE, Envelope
 from quadopt.checking._feasibility import check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
@@ -93,7 +94,8 @@ def lengthen_transitions(choreography: Choreography, vehicle: Vehicle, *, max_be
 
 def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, repair: bool = False,
              margin: float = 0.0, mode: RepairMode | str = RepairMode.SHAPE, compare: bool = True,
-             max_beats: int = 16, keep_timing: bool = True, lengthen: bool = False) -> ShowReport:
+             max_beats: int = 16, keep_timing: bool = True, lengthen: bool = False,
+             envelope: Envelope | None = None) -> ShowReport:
     """Check a show segment by segment, transition by transition, and as a whole.
 
     Parameters
@@ -114,6 +116,11 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     lengthen : bool
         Without ``repair``: only lengthen the infeasible transitions, lead-in and lead-out
         (:func:`quadopt.shows.lengthen_items`), the segments untouched.
+    envelope : Envelope, optional
+        Speed, acceleration, tilt, rate, altitude and arena limits
+        (:class:`~quadopt.checking.Envelope`) of every verdict. In a show the floor is always one:
+        the path stays ``FLOOR_CLEARANCE`` above z = 0 whatever is given (a tighter floor is
+        kept). The repairs work on the rotor limits; their results are re-checked against these.
 
     Returns
     -------
@@ -126,24 +133,31 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
         raise InvalidInput("run_show.vehicle", vehicle, "a Vehicle (e.g. Vehicle.preset('fma2011'))")
     margin = finite_float("run_show.margin", margin, nonnegative=True)
     checker = vehicle.shrunk(margin) if margin else vehicle
-    items = check_items(chor, checker)
-    report = ShowReport(chor, checker, items, check(chor.trajectory(), checker, chor.yaw_trajectory()))
+    if envelope is not None and not isinstance(envelope, Envelope):
+        raise InvalidInput("run_show.envelope", envelope, "a quadopt.checking.Envelope or None")
+    envelope = Envelope(floor=FLOOR_CLEARANCE).merged(envelope)
+    items = check_items(chor, checker, envelope)
+    report = ShowReport(chor, checker, items, check(chor.trajectory(), checker, chor.yaw_trajectory(),
+                                                    envelope=envelope))
     if not (repair or lengthen) or report.feasible and all(r.feasible for r in items):
         return report
     if not repair:
         longer, changes, failures = lengthen_items(chor, checker, max_beats=max_beats,
                                                    keep_timing=keep_timing)
-        items2 = check_items(longer, checker)
-        whole = check(longer.trajectory(), checker, longer.yaw_trajectory())
+        items2 = check_items(longer, checker, envelope)
+        whole = check(longer.trajectory(), checker, longer.yaw_trajectory(), envelope=envelope)
         still = tuple(f"{r.item.name}: {r.report.singular or r.report.binding.describe()}"
                       for r in items2 if not r.feasible and r.item.kind == ShowItemKind.SEGMENT)
         return ShowReport(longer, checker, items2, whole, original=report, lengthened=changes,
                           impossible=still + failures)
     fixed, repairs, changes, impossible = repair_show(
         chor, vehicle, margin=margin, mode=mode, compare=compare, max_beats=max_beats,
-        keep_timing=keep_timing, item_reports=items)
-    items2 = check_items(fixed, checker)
-    return ShowReport(fixed, checker, items2, check(fixed.trajectory(), checker, fixed.yaw_trajectory()),
+        keep_timing=keep_timing,
+        # the repairs work on the rotor limits: their verdicts, not the envelope's
+        item_reports=items if envelope.empty else check_items(chor, checker))
+    items2 = check_items(fixed, checker, envelope)
+    return ShowReport(fixed, checker, items2, check(fixed.trajectory(), checker, fixed.yaw_trajectory(),
+                                                    envelope=envelope),
                       repairs=repairs, original=report, lengthened=changes, impossible=impossible)
 
 

@@ -246,11 +246,15 @@ class ShowReport:
             lines.append(f"  {it.kind:<10} {it.name[:22]:<22} {it.beat:>4}..{it.beat + it.beats:<5}"
                          f" {it.t0:>7.3f}..{it.t_end:<8.3f}{cols} {verdict:<10} {rep.thrust_margin:>+9.3f} "
                          f"{rep.motor_margin:>+9.3f}  {b.quantity} {b.bound} at t = {b.time:.3f} s")
+            for m in sorted((m for m in rep.envelope if not m.ok), key=lambda m: m.relative):
+                lines.append(f"  {'':<10} envelope: {m.describe()}")
         if any(seg.yaw is not None for seg in c.segments):
             lines.append("  yaw: " + "; ".join(
                 f"{seg.name or i}: {_describe_yaw(seg.local_yaw(c.bpm, c.yaw))}"
                 for i, seg in enumerate(c.segments)))
         lines.append("  whole show: " + str(self.show).splitlines()[0])
+        if self.show.envelope_binding is not None and self.show.envelope_feasible:
+            lines.append("  envelope: " + self.show.envelope_binding.describe())
         return "\n".join(lines)
 
 
@@ -260,6 +264,7 @@ def _describe_yaw(yaw: Any) -> str:
     return f"{yaw.a0:.4g} rad + Fourier, {yaw.a.size} harmonic(s) of {yaw.omega:.4g} rad/s"
 
 
-def check_items(choreography: Choreography, vehicle: Vehicle) -> tuple[ItemReport, ...]:
-    return tuple(ItemReport(it, check(it.trajectory, vehicle, it.yaw))
+def check_items(choreography: Choreography, vehicle: Vehicle,
+                envelope: Any = None) -> tuple[ItemReport, ...]:
+    return tuple(ItemReport(it, check(it.trajectory, vehicle, it.yaw, envelope=envelope))
                  for it in choreography.items())
