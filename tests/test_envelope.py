@@ -177,3 +177,27 @@ def test_the_envelope_table_of_a_problem_file_through_the_cli(tmp_path, capsys):
     f.write_text(_FILE.format(extra="arena = [1, 0, 0]"))
     assert main(["check", str(f)]) == 2
     assert "envelope.arena" in capsys.readouterr().err
+
+
+#: Central differences with step H of a smooth row: error ~ x''' H^2 / 6 relative ~1e-7 here.
+FD_STEP = 1e-5
+FD_RTOL = 1e-5
+
+
+def test_row_derivatives_match_finite_differences():
+    from quadopt.checking._envelope import envelope_rows
+    from quadopt.trajectories.fourier import as_yaw
+
+    rng = np.random.default_rng(7)
+    p = FourierPrimitive(3.0, [0.1, -0.2, 1.5], 0.2 * rng.normal(size=(2, 3)), 0.2 * rng.normal(size=(2, 3)))
+    yaw = as_yaw(FourierYaw(3.0, 0.3, [0.2, 0.05], [0.1, -0.1]))
+    env = Envelope(horizontal_speed=5, climb_speed=2, descent_speed=2, acceleration=9, tilt=1.2,
+                   body_rate=30, yaw_rate=5, floor=0.0, ceiling=3.0, arena=(-2, 2, -2, 2))
+    t = np.linspace(0.1, 2.0, 7)
+    rows = envelope_rows(p, FMA, t, yaw, 4, env)
+    assert rows[0].shape == (len(env.limits()), t.size)
+    hi = envelope_rows(p, FMA, t + FD_STEP, yaw, 4, env)
+    lo = envelope_rows(p, FMA, t - FD_STEP, yaw, 4, env)
+    for k in (0, 1):
+        fd = (hi[k] - lo[k]) / (2 * FD_STEP)
+        np.testing.assert_allclose(rows[k + 1], fd, rtol=FD_RTOL, atol=FD_RTOL * np.max(np.abs(fd)))

@@ -173,10 +173,64 @@ class Envelope:
         return out
 
 
-def _jets(d: np.ndarray, first: int, order: int) -> tuple[Jet, Jet, Jet]:
-    """Jets (c[k] = x^(k)/k!, k = 0..order) of derivative ``first`` of the path, per axis."""
-    return tuple(Jet([d[first + k][:, i] / math.factorial(k) for k in range(order + 1)])
-                 for i in range(3))  # type: ignore[return-value]
+def envelope_jets(position: Any, yaw: Any, vehicle: Any, envelope: Envelope,
+                  guard: Any = None) -> list[Jet]:
+    """The envelope's rows as jets, from the position's jets: generic in the coefficients.
+
+    Parameters
+    ----------
+    position : 3 Jets of order R >= 3
+        ``c[k] = p^(k) / k!`` of x, y, z (m); the rows come out of order R - 2 (R - 3 for tilt and
+        body rates, which need the attitude's rate: snap and one order more per derivative).
+    yaw : Jet of order R - 2, or float
+        Euler yaw alpha, rad.
+    vehicle : Vehicle
+    envelope : Envelope
+    guard : callable, optional
+        Passed to :func:`quadopt.physics.dynamics.rigid_body` (the numeric paths keep the squared
+        norms off zero).
+
+    Returns
+    -------
+    list of Jet
+        One per entry of :meth:`Envelope.limits`, in order: the slack, or for a norm
+        ``limit^2 - norm^2``. Only ``+ - *`` and the rigid body's own operations are used, so the
+        coefficients may be numpy arrays, CasADi symbols or intervals (the proof's enclosures).
+    """
+    e = envelope
+    vel = tuple(p.dt() for p in position)
+    acc = tuple(v.dt() for v in vel)
+    rows: list[Jet] = []
+    if e.horizontal_speed is not None:
+        rows.append(e.horizontal_speed ** 2 - (vel[0] * vel[0] + vel[1] * vel[1]))
+    if e.climb_speed is not None:
+        rows.append(e.climb_speed - vel[2])
+    if e.descent_speed is not None:
+        rows.append(vel[2] + e.descent_speed)
+    if e.acceleration is not None:
+        rows.append(e.acceleration ** 2 - (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]))
+    if e.needs_attitude():
+        from quadopt.physics.dynamics import rigid_body  # the one physics
+
+        j = rigid_body(acc, yaw, vehicle, guard=guard)
+        if e.tilt is not None:
+            rows.append(j.z_b[2] - math.cos(e.tilt))  # z_b . e3 = cos(tilt)
+        if e.body_rate is not None:
+            rows += [e.body_rate ** 2 - w * w for w in j.body_rates]
+    if e.yaw_rate is not None:
+        if not isinstance(yaw, Jet):
+            raise InvalidInput("yaw", yaw, "a yaw jet when the yaw rate is limited")
+        rate = yaw.dt()
+        rows.append(e.yaw_rate ** 2 - rate * rate)
+    x, y, z = position
+    if e.floor is not None:
+        rows.append(z - e.floor)
+    if e.ceiling is not None:
+        rows.append(e.ceiling - z)
+    if e.arena is not None:
+        x0, x1, y0, y1 = e.arena
+        rows += [x - x0, x1 - x, y - y0, y1 - y]
+    return rows
 
 
 def envelope_rows(trajectory: Any, vehicle: Any, t: np.ndarray, yaw: Any, order: int,
@@ -196,52 +250,28 @@ def envelope_rows(trajectory: Any, vehicle: Any, t: np.ndarray, yaw: Any, order:
     -------
     list of (R, T) arrays
         ``out[k]`` is the k-th time derivative of the R rows of :meth:`Envelope.limits`, in their
-        order. A row is the slack in the limit's unit, or, for a norm, in its square
-        (``limit^2 - norm^2``); :func:`envelope_margins` turns rows into margins.
+        order (:func:`envelope_jets` on numpy jets); :func:`envelope_margins` turns rows into
+        margins.
     """
-    n_der = order - 2  # derivatives 0..n_der of each row
-    d = trajectory.derivatives(t, 2 + n_der + 1)  # position .. the order acceleration needs
-    rows: list[Jet] = []
-    e = envelope
-    if e.horizontal_speed is not None or e.climb_speed is not None or e.descent_speed is not None:
-        vx, vy, vz = _jets(d, 1, n_der)
-        if e.horizontal_speed is not None:
-            rows.append(e.horizontal_speed ** 2 - (vx * vx + vy * vy))
-        if e.climb_speed is not None:
-            rows.append(e.climb_speed - vz)
-        if e.descent_speed is not None:
-            rows.append(vz + e.descent_speed)
-    if e.acceleration is not None:
-        ax, ay, az = _jets(d, 2, n_der)
-        rows.append(e.acceleration ** 2 - (ax * ax + ay * ay + az * az))
-    if e.needs_attitude():
-        from quadopt.physics.dynamics import evaluate  # the one physics, on numpy jets
+    from quadopt.physics.dynamics import SINGULAR_EPS
 
-        j = evaluate(trajectory, vehicle, t, yaw, order=order)
-        if e.tilt is not None:
-            rows.append(j.z_b[2].truncate(n_der) - math.cos(e.tilt))
-        if e.body_rate is not None:
-            for w in j.body_rates:
-                w = w.truncate(n_der)
-                rows.append(e.body_rate ** 2 - w * w)
-    if e.yaw_rate is not None:
-        y = yaw.derivatives(t, n_der + 1)
-        rate = Jet([np.broadcast_to(y[1 + k], t.shape) / math.factorial(k) for k in range(n_der + 1)])
-        rows.append(e.yaw_rate ** 2 - rate * rate)
-    if e.floor is not None or e.ceiling is not None or e.arena is not None:
-        px, py, pz = _jets(d, 0, n_der)
-        if e.floor is not None:
-            rows.append(pz - e.floor)
-        if e.ceiling is not None:
-            rows.append(e.ceiling - pz)
-        if e.arena is not None:
-            x0, x1, y0, y1 = e.arena
-            rows += [px - x0, x1 - px, py - y0, y1 - py]
+    n_der = order - 2
+    top = n_der + 4 if envelope.needs_attitude() else n_der + 2  # attitude rates need snap
+    d = trajectory.derivatives(t, top)
+    pos = tuple(Jet([d[k][:, i] / math.factorial(k) for k in range(top + 1)]) for i in range(3))
+    yaw_order = max(top - 2, n_der + 1)  # the attitude's, and the yaw rate's through n_der
+    if hasattr(yaw, "value") and envelope.yaw_rate is None:
+        yaw_jet: Any = float(yaw.value)  # a constant: the rigid body's cheaper path
+    else:
+        y = yaw.derivatives(t, yaw_order)
+        yaw_jet = Jet([np.broadcast_to(y[k], t.shape) / math.factorial(k) for k in range(yaw_order + 1)])
+    rows = envelope_jets(pos, yaw_jet, vehicle, envelope,
+                         guard=lambda x: np.maximum(x, SINGULAR_EPS ** 2))
     out = []
     for k in range(n_der + 1):
         f = math.factorial(k)
-        out.append(np.vstack([np.broadcast_to(r.c[k] * f if isinstance(r, Jet) else r, t.shape)
-                              for r in rows]) if rows else np.zeros((0, t.size)))
+        out.append(np.vstack([np.broadcast_to(r.c[k] * f, t.shape) for r in rows])
+                   if rows else np.zeros((0, t.size)))
     return out
 
 
