@@ -33,9 +33,14 @@ RTOL_JOIN = 1e-7
 RTOL_TEMPO = 0.01
 
 
+#: Flying height of the test shows: in a show the floor is always a limit (issue 15).
+HEIGHT = (0.0, 0.0, 1.5)
+
+
 def _segments():
-    return (Segment(build("side_to_side", amplitude=0.5, omega=1.0), 4.0, periods=1, name="sway"),
-            Segment(build("circle", radius=0.5, omega=1.0), 4.0, beats=8, name="circle"))
+    return (Segment(build("side_to_side", amplitude=0.5, omega=1.0, centre=HEIGHT), 4.0, periods=1,
+                    name="sway"),
+            Segment(build("circle", radius=0.5, omega=1.0, centre=HEIGHT), 4.0, beats=8, name="circle"))
 
 
 def test_a_constant_grid_is_the_show_at_that_tempo():
@@ -204,7 +209,7 @@ def test_a_turning_segment_on_a_ramp_keeps_its_yaw_smooth():
     from quadopt.trajectories.piecewise import yaw_jumps
 
     beats = synth.ramp_beats(100, 130, 16.0, t_first=0.5)
-    turning = Segment(build("circle", radius=0.5, omega=1.0), 4.0, beats=8, name="turn",
+    turning = Segment(build("circle", radius=0.5, omega=1.0, centre=HEIGHT), 4.0, beats=8, name="turn",
                       yaw=FourierYaw(1.0, 0.0, [0.3], [0.1]))
     chor = Choreography((_segments()[0], turning), None, transition_beats=4, grid=BeatGrid(beats))
     assert np.all(yaw_jumps(chor.yaw_trajectory()) <= RTOL_JOIN)
@@ -222,7 +227,7 @@ def test_repair_on_a_song_is_rechecked_as_flown():
     # a sway too large at the song's tempo: repaired at the fastest tempo it is played at, then the
     # show (warp and all) is certified again; the verdict is the checker's on the flown path
     chor, _ = _ramp_show()
-    too_big = build("side_to_side", amplitude=3.2, omega=1.0)
+    too_big = build("side_to_side", amplitude=3.2, omega=1.0, centre=HEIGHT)
     big = chor.with_segments((chor.segments[0].with_primitive(too_big), chor.segments[1]))
     v = q.Vehicle.preset("fma2011")
     report = run_show(big, v, repair=True)
