@@ -1,12 +1,12 @@
 """Resource limits a user can raise: the sizes beyond which quadopt refuses rather than exhausts memory.
 
-Measured on the reference machine (2 cores; random primitives with harmonics decaying as 1/k^3):
-
-========================  =======================================================
-``check``, N harmonics    N = 100: 0.2 s, 0.07 GB; 300: 0.5 s, 0.19 GB; 600: 1.5 s, 0.57 GB
-                          (memory grows as N^2: N = 2000 took 5 GB, N = 5000 a MemoryError)
-``repair``, N harmonics   N = 10: 9 s, 0.6 GB; N = 25: 290 s, 4.6 GB (N = 500 asked for 537 GB)
-========================  =======================================================
+What each limit guards against (issue 12): ``check`` at N = 2000 harmonics took 5 GB and 25 s, and
+N = 5000 was a MemoryError (the grid grows as N samples per period, each costing N harmonics);
+``repair`` at N = 500 asked for 537 GB, and its time grows steeply with N (IPOPT's samples and
+unknowns both grow with N). ``benchmarks/bench_limits.py`` measures the cost below the defaults in whole
+processes (``benchmarks/results/limits.md``): on the 2-core reference machine, under load, a check at
+N = 500 took 5.6 s and 0.42 GB; a repair at N = 10 took 150 s and at N = 12 940 s, both under 0.15 GB,
+so below repair_harmonics the wait, not the memory, is what grows.
 
 The defaults keep every call under about 1 GB. Raise a limit for one process with
 :func:`set_limits` (``quadopt.set_limits(check_harmonics=2000)``) or, for the command line, with the
@@ -43,8 +43,8 @@ class Limits:
     check_harmonics : int
         Most harmonics N of a primitive :func:`quadopt.check` accepts (memory ~ N^2).
     repair_harmonics : int
-        Most harmonics N of an intent :func:`quadopt.repair` accepts (the NLP grows as N^2 samples
-        times N unknowns).
+        Most harmonics N of an intent :func:`quadopt.repair` accepts (the NLP's samples and unknowns
+        both grow with N).
     check_samples : int
         Most samples of the checker's adaptive grid on one smooth piece of a path; a path that
         needs more is reported as not certified (never feasible), naming this limit. A periodic
