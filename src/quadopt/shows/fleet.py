@@ -312,8 +312,12 @@ class FleetReport:
                 text = (min(bad, key=lambda m: m.relative).describe() if bad and why is not None
                         else rep.singular or rep.binding.describe())
                 lines.append(f"      {ir.item.kind} {ir.item.name!r}: {text}")
-            if r.show.envelope_binding is not None and r.feasible:
-                lines.append(f"      envelope: {r.show.envelope_binding.describe()}")
+            eb = r.show.envelope_binding
+            # standing on the floor at take-off and landing is the plan, not a near miss
+            on_ground = (eb is not None and eb.quantity == "altitude" and eb.bound == "min"
+                         and abs(eb.limit - d.ground) <= 10 * FLOOR_ATOL)
+            if eb is not None and r.feasible and not on_ground:
+                lines.append(f"      envelope: {eb.describe()}")
         lines.append("  separation: " + str(self.separation).replace("\n", "\n  "))
         lines.append("  start (place each drone here; Crazyswarm2's startTrajectory is relative "
                      "by default):")
