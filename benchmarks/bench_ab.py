@@ -5,7 +5,7 @@ measurement is a whole process, alternating baseline and candidate so that the m
 (two shared cores here) falls on both alike; min / median / max over ``--repeats`` runs.
 
 - ``cli repair``: ``quadopt repair problems/repair_fig1_fast.toml`` as a user runs it (cold: imports,
-  solver builds, the repair, the output);
+  solver builds, the repair, the output); ``cli check``: ``quadopt check problems/fig1_check.toml``;
 - ``warm repairs``: in one process, after a warm-up, Fig. 1 at T = 4 s and 3 s (tempo kept) and the
   same at T = 4 s with the tempo free, timed together;
 - ``max_amplitude``: side-to-side and circle at 4 and 8 rad/s, warm;
@@ -69,13 +69,17 @@ print(time.perf_counter() - t)
 }
 
 
+CLI = {"cli repair": ["repair", "problems/repair_fig1_fast.toml"],
+       "cli check": ["check", "problems/fig1_check.toml"]}
+
+
 def run(src: Path, what: str) -> float:
     """Wall time of one measurement with ``src`` first on the path, s."""
     env = {**os.environ, "PYTHONPATH": str(src), "MPLBACKEND": "Agg"}
-    if what == "cli repair":
+    if what in CLI:
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "quadopt", "repair", "problems/repair_fig1_fast.toml"],
-                       cwd=ROOT, env=env, check=True, capture_output=True)
+        subprocess.run([sys.executable, "-m", "quadopt", *CLI[what]], cwd=ROOT, env=env, check=True,
+                       capture_output=True)
         return time.perf_counter() - start
     out = subprocess.run([sys.executable, "-c", WARM[what]], cwd=ROOT, env=env, check=True,
                          capture_output=True, text=True)
@@ -86,13 +90,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", required=True, type=Path, help="the baseline's src directory")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--only", choices=["cli repair", *WARM], action="append")
+    ap.add_argument("--only", choices=[*CLI, *WARM], action="append")
     ap.add_argument("--label", default="this tree")
     ap.add_argument("--output", default="ab.md", help="file name under benchmarks/results/")
     args = ap.parse_args()
     here = ROOT / "src"
     rows = []
-    for what in args.only or ["cli repair", *WARM]:
+    for what in args.only or [*CLI, *WARM]:
         times: dict[str, list[float]] = {"base": [], "new": []}
         for _ in range(args.repeats):
             times["base"].append(run(args.baseline, what))

@@ -116,3 +116,41 @@ def test_the_folder_of_a_killed_build_is_removed_by_the_next(built, tmp_path):
     assert r.returncode == 0 and r.stdout.split() == ["compiled", margin], r.stderr
     assert not stale.exists()
     assert not list(cache.glob("quadopt-build-*"))
+
+
+#: The probe with the source generator disabled: only a cached source can give the evaluator.
+PROBE_NO_TRACE = """
+from quadopt.physics import _kernel
+def traced(orders):
+    raise AssertionError("the evaluator's source was traced again")
+_kernel._source = traced
+""" + PROBE
+
+
+def probe_no_trace(cache: Path) -> subprocess.CompletedProcess:
+    full = dict(os.environ, QUADOPT_CACHE=str(cache), PYTHONPATH=str(ROOT / "src"))
+    full.pop("QUADOPT_BACKEND", None)
+    return subprocess.run([sys.executable, "-c", PROBE_NO_TRACE], capture_output=True, text=True,
+                          env=full, timeout=TIMEOUT_S)
+
+
+def test_a_new_process_reads_the_cached_source_instead_of_tracing_the_physics(built, tmp_path):
+    cache, _, margin = fresh(built, tmp_path)
+    assert len(list(cache.glob("quadopt_rb_*.c"))) == 1
+    r = probe_no_trace(cache)
+    assert r.returncode == 0 and r.stdout.split() == ["compiled", margin], (r.stdout, r.stderr)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage"])
+def test_a_damaged_cached_source_is_generated_again(built, tmp_path, damage):
+    cache, _, margin = fresh(built, tmp_path)
+    (src,) = cache.glob("quadopt_rb_*.c")
+    text = src.read_text()
+    src.write_text(text[: len(text) // 2] if damage == "truncate" else "int x = ;\n" + text)
+    first = probe_no_trace(cache)  # the damaged file is not compiled and trusted: tracing is needed
+    assert first.returncode != 0 and "traced again" in first.stderr, first.stderr
+    assert first.stderr.count("is damaged") == 1, first.stderr
+    r = probe(cache)
+    assert r.returncode == 0 and r.stdout.split() == ["compiled", margin], (r.stdout, r.stderr)
+    assert len(list(cache.glob("quadopt_rb_*.c"))) == 1
+    assert probe_no_trace(cache).returncode == 0  # the source written again is read next time

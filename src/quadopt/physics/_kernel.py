@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadopt.physics._kernel_cache import KernelUnavailable, compiled_library
+from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library
 from quadopt.physics.jet import Jet
 
 log = logging.getLogger(__name__)
@@ -114,6 +114,19 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
     return "\n".join(parts) + "\n" + "\n".join(wrappers)
 
 
+def _source_recipe(orders: tuple[int, ...]) -> list[str]:
+    """What the evaluator's source is made of: the modules that write its expressions (this one
+    holds the C wrapper), CasADi's version and the orders (tracing the graph only to name the
+    cached library cost 40-70 ms per process)."""
+    import casadi as ca
+
+    from quadopt.physics import dynamics, jet, vehicle
+
+    parts = [Path(m.__file__).read_text(encoding="utf-8")  # type: ignore[arg-type]
+             for m in (dynamics, jet, vehicle)]
+    return [*parts, Path(__file__).read_text(encoding="utf-8"), ca.__version__, repr(orders)]
+
+
 def _cache_dir() -> Path:
     env = os.environ.get("QUADOPT_CACHE")
     if env:
@@ -127,7 +140,7 @@ def _build(orders: tuple[int, ...]) -> ctypes.CDLL | None:
     if cc is None:
         log.warning("quadopt: no C compiler found (set CC); the checker uses numpy")
         return None
-    src = _source(orders)
+    src = cached_source(_cache_dir(), "quadopt_rb", _source_recipe(orders), lambda: _source(orders))
     symbols = [f"quadopt_eval_{k}" for k in orders]
     return compiled_library(src, cc, _cache_dir(), symbols, _known_answer)
 

@@ -118,6 +118,37 @@ def _load(path: Path, symbols: Sequence[str], known_answer: Callable[[ctypes.CDL
     return lib
 
 
+def cached_source(cache: Path, stem: str, recipe: Sequence[str], make: Callable[[], str]) -> str:
+    """The C source named by ``recipe`` (the text of everything it is generated from), read from
+    ``cache`` when it was written before, else ``make()``-d now and kept there.
+
+    Generating a kernel's source means tracing the physics with CasADi (tens of ms); only its hash
+    names the library. Keyed by what the source is made of, a new process reads the file instead.
+    The file name carries the SHA-256 of the text too: a truncated or overwritten file is removed
+    and the source generated again. A file that cannot be read or written is no error either.
+    """
+    key = hashlib.sha256("\0".join(recipe).encode()).hexdigest()[:16]
+    for path in sorted(cache.glob(f"{stem}_{key}_*.c")) if cache.is_dir() else ():
+        try:
+            text = path.read_text(encoding="utf-8")
+            if hashlib.sha256(text.encode()).hexdigest()[:16] == path.stem[len(f"{stem}_{key}_"):]:
+                return text
+        except (OSError, UnicodeDecodeError):
+            pass
+        log.warning("quadopt: the cached kernel source %s is damaged; generating it again", path)
+        path.unlink(missing_ok=True)
+    src = make()
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        path = cache / f"{stem}_{key}_{hashlib.sha256(src.encode()).hexdigest()[:16]}.c"
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(src, encoding="utf-8")
+        os.replace(tmp, path)  # atomic: a reader sees the whole file or none
+    except OSError as e:
+        log.debug("quadopt: the kernel source is not cached (%s)", e)
+    return src
+
+
 def _cached(cache: Path, key: str) -> list[Path]:
     return sorted(cache.glob(f"quadopt_rb_{key}*.so"))
 
