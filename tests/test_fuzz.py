@@ -186,7 +186,9 @@ def test_vehicle_arguments_give_a_vehicle_or_invalid_input(name, value):
     try:
         v = q.Vehicle(**dict(VEHICLE, **{name: value}))
     except q.InvalidInput as e:
-        assert e.field == f"Vehicle.{name}", str(e)
+        # f_min <= f_max is one condition on two fields: it is reported on f_min
+        related = {"f_min", "f_max"} if name in ("f_min", "f_max") else {name}
+        assert e.field in {f"Vehicle.{f}" for f in related}, str(e)
         return
     _finite_report(q.check(q.figure1(), v))
 
