@@ -17,7 +17,7 @@ from _common import machine
 
 import quadopt as q
 from quadopt.physics import _kernel
-from quadopt.physics.dynamics import rotor_forces
+from quadopt.physics.signals import rotor_forces
 
 BASELINE_SAMPLES = 2001  # per period
 REPEATS = 200
@@ -63,7 +63,7 @@ def main() -> None:
 
     p = q.figure1()
     t = np.linspace(0.0, p.period, THROUGHPUT_SAMPLES)
-    kern = _kernel.kernel(2)
+    kern = _kernel.kernel(2, _kernel.variant_of(VEHICLE))
     ours = median_time(lambda: rotor_forces(p, VEHICLE, t), repeats=5)
     tb = np.linspace(0.0, p.period, BASELINE_SAMPLES)
     chunks = THROUGHPUT_SAMPLES // BASELINE_SAMPLES

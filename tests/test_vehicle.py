@@ -177,3 +177,87 @@ def test_k_inf_drops_the_yaw_row(u):
         # thrust and roll/pitch torques are still produced exactly
         np.testing.assert_allclose(forward_map(finite, f)[:3], u[:3], rtol=0,
                                    atol=RTOL_MIXER * (1 + np.max(np.abs(u))))
+
+
+# -- value semantics, rotor speeds, margins (issue 10) ---------------------------------------------
+def test_vehicles_hash_and_compare_by_value():
+    a, b = Vehicle.preset("fma2011"), Vehicle.preset("fma2011")
+    assert a == b and hash(a) == hash(b)
+    assert len({a, b, Vehicle.preset("crazyflie2")}) == 2
+    assert a != a.replace(tau=0.01) and a != a.replace(yaw_convention="heading")
+    assert a != a.replace(inertia=(0.0023, 0.0023, 0.0047))
+    assert {a: 1}[b] == 1  # a vehicle keys a cache
+
+
+def test_as_dict_is_json_and_complete():
+    import json
+
+    v = Vehicle.preset("fma2011_k_inf")
+    d = json.loads(json.dumps(v.as_dict()))
+    assert d["k"] == "inf" and d["inertia"] == [0.0023, 0.0023, 0.0046]
+    assert set(d) == {f.name for f in dataclasses.fields(Vehicle)}
+
+
+def test_crazyflie2_carries_rotorpys_motor_model():
+    """rotorpy 3.0.0 crazyflie_params: tau_m = 0.072 s, k_eta = 2.3e-8, k_m = 7.8e-10,
+    rotor speed 0..2500 rad/s, k_d = 10.2506e-7, k_z = 7.553e-7; its SE3Control builds the
+    attitude from the heading."""
+    v = Vehicle.preset("crazyflie2")
+    assert v.tau == 0.072 and v.k_eta == 2.3e-8
+    assert v.k_m == pytest.approx(7.8e-10, rel=RTOL_CONVERSION)
+    assert v.rotor_speed_min == 0.0
+    assert v.rotor_speed_max == pytest.approx(2500.0, rel=RTOL_CONVERSION)
+    assert (v.k_d, v.k_z) == (10.2506e-7, 7.553e-7)
+    assert v.yaw_convention == "heading" and v.has_lag
+    # the paper's vehicle keeps the paper's model, so Figs. 4-6 stay as published
+    f = Vehicle.preset("fma2011")
+    assert f.tau == 0.0 and f.yaw_convention == "euler_zyx" and not f.has_lag and f.k_eta is None
+    assert f.rotor_speed_max is None and f.k_m is None
+
+
+def test_from_rotor_speeds_round_trips_the_speed_limits():
+    v = Vehicle.from_rotor_speeds(mass=0.5, arm_length=0.2, inertia=(3e-3, 3e-3, 5e-3), k_eta=1e-5,
+                                  k_m=2e-7, rotor_speed_min=100.0, rotor_speed_max=900.0,
+                                  name="r", tau=0.03)
+    assert v.f_min == pytest.approx(1e-5 * 100.0**2 / 0.5, rel=RTOL_CONVERSION)
+    assert v.f_max == pytest.approx(1e-5 * 900.0**2 / 0.5, rel=RTOL_CONVERSION)
+    assert v.k == pytest.approx(0.02, rel=RTOL_CONVERSION)
+    assert v.rotor_speed_min == pytest.approx(100.0, rel=RTOL_CONVERSION)
+    assert v.rotor_speed_max == pytest.approx(900.0, rel=RTOL_CONVERSION)
+    np.testing.assert_allclose(v.rotor_speeds([v.f_min, v.f_max]), [100.0, 900.0], rtol=RTOL_CONVERSION)
+    assert math.isinf(Vehicle.from_rotor_speeds(
+        mass=0.5, arm_length=0.2, inertia=3e-3, k_eta=1e-5, k_m=None, rotor_speed_min=0.0,
+        rotor_speed_max=900.0).k)
+
+
+def test_with_margin_narrows_the_band_in_m_s2_or_as_a_fraction():
+    v = Vehicle.preset("fma2011")
+    m = v.with_margin(0.5)
+    assert (m.f_min, m.f_max) == pytest.approx((0.67, 5.5), rel=RTOL_CONVERSION)
+    assert m == v.shrunk(0.5)
+    fr = v.with_margin(fraction=0.1)
+    band = v.f_max - v.f_min
+    assert (fr.f_min, fr.f_max) == pytest.approx((0.17 + 0.1 * band, 6.0 - 0.1 * band), rel=RTOL_CONVERSION)
+    assert v.with_margin(0.0) is v
+    cf = Vehicle.preset("crazyflie2").with_margin(0.2)
+    # the reserve narrows the rotor speed limits too: omega = sqrt(m f / k_eta)
+    assert cf.rotor_speed_max == pytest.approx(math.sqrt(0.03 * (cf.f_max) / 2.3e-8), rel=RTOL_CONVERSION)
+    assert cf.rotor_speed_max < 2500.0 and cf.tau == 0.072
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"margin": 0.1, "fraction": 0.1}, {"margin": -0.1},
+                                    {"margin": 3.0}, {"fraction": 0.6}, {"margin": float("nan")}])
+def test_with_margin_rejects(kwargs):
+    from quadopt.errors import InvalidInput
+
+    with pytest.raises(InvalidInput):
+        Vehicle.preset("fma2011").with_margin(**kwargs)
+
+
+@pytest.mark.parametrize("field,value", [("tau", -0.1), ("tau", float("inf")),
+                                         ("yaw_convention", "xyz"), ("k_eta", 0.0), ("k_d", -1.0)])
+def test_new_fields_are_validated(field, value):
+    from quadopt.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match=field):
+        Vehicle.preset("fma2011").replace(**{field: value})

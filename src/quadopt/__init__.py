@@ -10,6 +10,7 @@ from quadopt.checking._many import check_many
 from quadopt.errors import InvalidInput, ProblemFileError, QuadoptError, SolverFailed
 from quadopt.limits import LimitExceeded, Limits, get_limits, set_limits
 from quadopt.physics.dynamics import NominalInputs, nominal_inputs
+from quadopt.physics.signals import rotor_forces
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.builders import circle, figure1, hover, side_to_side
 from quadopt.trajectories.fourier import ConstantYaw, FourierPrimitive, FourierYaw
@@ -19,7 +20,7 @@ __all__ = [
     "BoundMargin", "ConstantYaw", "Envelope", "FeasibilityReport", "FourierPrimitive", "FourierYaw", "G",
     "InvalidInput", "LimitExceeded", "Limits", "NominalInputs", "ProblemFileError", "QuadoptError",
     "SolverFailed", "Trajectory", "Vehicle", "Yaw", "check", "check_many", "circle", "figure1",
-    "get_limits", "hover", "nominal_inputs", "set_limits", "side_to_side",
+    "get_limits", "hover", "nominal_inputs", "rotor_forces", "set_limits", "side_to_side",
 ]
 __version__ = "0.1.0"
 

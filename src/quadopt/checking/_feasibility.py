@@ -22,8 +22,7 @@ import numpy as np
 from quadopt.checking._envelope import Envelope, EnvelopeMargin, envelope_margins, envelope_rows
 from quadopt.errors import InvalidInput
 from quadopt.limits import Limits, get_limits, within_limit
-from quadopt.physics import _kernel
-from quadopt.physics.dynamics import evaluate
+from quadopt.physics.signals import signals
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.protocols import Trajectory, is_trajectory
@@ -70,18 +69,27 @@ class BoundMargin:
     Attributes
     ----------
     quantity : str
-        ``"thrust"`` (collective, eq. 13) or ``"rotor i"`` (eq. 12, paper numbering).
+        ``"thrust"`` (collective, eq. 13), ``"rotor i"`` (eq. 12, paper numbering) or, for a
+        vehicle with motor lag, ``"rotor i command"`` (the motor command limit).
     bound : str
         ``"max"`` or ``"min"``.
     limit : float
-        The bound, m/s^2 (mass-normalised).
+        The bound, m/s^2 (mass-normalised). For a command bound: ``sqrt(f_i f_max)`` (or
+        ``sqrt(f_i f_min)``) at ``time``.
     margin : float
         Smallest slack, m/s^2: ``limit - value`` for "max", ``value - limit`` for "min";
         negative when the bound is violated.
     time : float
         When the smallest slack occurs, s.
     value : float
-        The thrust or rotor force at that time, m/s^2.
+        The thrust or rotor force at that time, m/s^2; for a command bound
+        ``f_i + (tau/2) f_i'``.
+    kind : str
+        Which limit: ``"thrust"`` (eq. 13), ``"force"`` (the nominal rotor force, eq. 12) or
+        ``"command"`` (the motor command under lag).
+    speed, speed_limit : float or None
+        For a command bound of a vehicle with ``k_eta``: the commanded rotor speed and its limit
+        at ``time``, rad/s.
     """
 
     quantity: str
@@ -90,12 +98,17 @@ class BoundMargin:
     margin: float
     time: float
     value: float
+    kind: str = "force"
+    speed: float | None = None
+    speed_limit: float | None = None
 
     @property
     def ok(self) -> bool:
         return self.margin >= 0.0
 
     def describe(self) -> str:
+        if self.kind == "command":
+            return self._describe_command()
         name = "collective thrust" if self.quantity == "thrust" else self.quantity
         lim = "f_max" if self.bound == "max" else "f_min"
         if self.quantity == "thrust":
@@ -106,6 +119,19 @@ class BoundMargin:
                     f"({self.value:.3f} vs limit {self.limit:.3f} m/s^2)")
         return (f"{name} stays {self.margin:.3g} m/s^2 inside {lim} (closest at t = {self.time:.3f} s, "
                 f"{self.value:.3f} vs limit {self.limit:.3f} m/s^2)")
+
+    def _describe_command(self) -> str:
+        lim = "sqrt(f_i f_max)" if self.bound == "max" else "sqrt(f_i f_min)"
+        speed = ""
+        if self.speed is not None and self.speed_limit is not None:
+            speed = f"; command {self.speed:.0f} vs limit {self.speed_limit:.0f} rad/s"
+        what = f"{self.value:.3f} vs {lim} = {self.limit:.3f} m/s^2{speed}"
+        if self.margin < 0:
+            verb = "exceeds" if self.bound == "max" else "falls below"
+            return (f"{self.quantity} (motor lag: f_i + (tau/2) f_i') {verb} its limit by "
+                    f"{-self.margin:.3g} m/s^2 at t = {self.time:.3f} s ({what})")
+        return (f"{self.quantity} (motor lag) stays {self.margin:.3g} m/s^2 inside its limit "
+                f"(closest at t = {self.time:.3f} s, {what})")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,15 +145,17 @@ class FeasibilityReport:
     thrust_feasible : bool
         Collective thrust within [4 f_min, 4 f_max], eq. (18).
     motors_feasible : bool
-        Every rotor force within [f_min, f_max], eq. (12).
+        Every rotor force within [f_min, f_max], eq. (12), and, for a vehicle with motor lag,
+        every motor command within its limits.
     bounds : tuple of BoundMargin
-        Ten entries: thrust max, thrust min, then rotor 1..4 max and min.
+        Thrust max, thrust min, then rotor 1..4 max and min (ten entries); for a vehicle with
+        motor lag eight more: rotor 1..4 command max and min.
     envelope : tuple of EnvelopeMargin
         One per limit of the ``envelope`` given to :func:`check` (empty if none); they count
         towards ``feasible``.
     singular : str or None
         Why the verdict cannot be "feasible" whatever the margins: the nominal inputs are undefined
-        somewhere (free fall, roll of 90 degrees), or change faster than the checker resolves.
+        somewhere (free fall, an undefined attitude), or change faster than the checker resolves.
     t0, t_end : float
         The interval checked, s.
     vehicle : str
@@ -161,7 +189,8 @@ class FeasibilityReport:
 
     @property
     def binding(self) -> BoundMargin:
-        """The bound with the smallest slack: which rotor (or the thrust), which limit, when."""
+        """The bound with the smallest slack: which limit (thrust, rotor force or motor command),
+        which rotor, which side, when."""
         return min(self.bounds, key=lambda b: b.margin)
 
     @property
@@ -170,7 +199,19 @@ class FeasibilityReport:
 
     @property
     def motor_margin(self) -> float:
+        """Smallest slack of the single-rotor bounds, m/s^2 (forces and, with lag, commands)."""
         return min(b.margin for b in self.bounds if b.quantity != "thrust")
+
+    @property
+    def force_margin(self) -> float:
+        """Smallest slack of the nominal rotor-force bounds (eq. 12) alone, m/s^2."""
+        return min(b.margin for b in self.bounds if b.kind == "force")
+
+    @property
+    def command_margin(self) -> float | None:
+        """Smallest slack of the motor-command bounds, m/s^2 (None without motor lag)."""
+        ms = [b.margin for b in self.bounds if b.kind == "command"]
+        return min(ms) if ms else None
 
     @property
     def violations(self) -> tuple[BoundMargin, ...]:
@@ -206,8 +247,14 @@ class FeasibilityReport:
             lines.append("  tightest: " + self.binding.describe())
         lines.append(f"  collective thrust (eq. 18): {'ok' if self.thrust_feasible else 'VIOLATED'}, "
                      f"margin {self.thrust_margin:+.4g} m/s^2")
-        lines.append(f"  single rotors (eq. 12):     {'ok' if self.motors_feasible else 'VIOLATED'}, "
-                     f"margin {self.motor_margin:+.4g} m/s^2")
+        forces_ok = (self.motors_feasible if self.command_margin is None
+                     else self.force_margin >= 0 and self.singular is None)
+        lines.append(f"  single rotors (eq. 12):     {'ok' if forces_ok else 'VIOLATED'}, "
+                     f"margin {self.force_margin:+.4g} m/s^2")
+        if self.command_margin is not None:
+            ok = self.command_margin >= 0
+            lines.append(f"  motor commands (lag):       {'ok' if ok else 'VIOLATED'}, "
+                         f"margin {self.command_margin:+.4g} m/s^2")
         if self.envelope:
             bad = [m for m in self.envelope if not m.ok]
             lines.append(f"  safety envelope:            {'ok' if not bad else 'VIOLATED'}, "
@@ -217,6 +264,44 @@ class FeasibilityReport:
 
 
 # -- the search for the extrema ----------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class MarginRows:
+    """The rows of :func:`margin_signals` for a vehicle: the bounds first, in the report's order
+    (thrust max, min; rotor 1..4 max, min; with motor lag rotor 1..4 command max, min), then the
+    two singularity monitors (squared thrust, squared attitude monitor)."""
+
+    lag: bool
+
+    @property
+    def n_bounds(self) -> int:
+        return 18 if self.lag else 10
+
+    @property
+    def thrust_monitor(self) -> int:
+        return self.n_bounds
+
+    @property
+    def attitude_monitor(self) -> int:
+        return self.n_bounds + 1
+
+    @property
+    def size(self) -> int:
+        return self.n_bounds + 2
+
+    def bound(self, row: int) -> tuple[str, str, str]:
+        """(quantity, "max"/"min", kind) of a bound row; kind is "thrust", "force" or "command"."""
+        side = "max" if row % 2 == 0 else "min"
+        if row < 2:
+            return "thrust", side, "thrust"
+        if row < 10:
+            return f"rotor {(row - 2) // 2 + 1}", side, "force"
+        return f"rotor {(row - 10) // 2 + 1} command", side, "command"
+
+
+def margin_rows(vehicle: Vehicle) -> MarginRows:
+    return MarginRows(vehicle.has_lag)
+
+
 def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int):
     """The checker's margins at times ``t`` and their time derivatives: what every verdict is made of.
 
@@ -230,10 +315,12 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
 
     Returns
     -------
-    list of (12, T) arrays, m/s^2 (and per s^k)
-        Rows 0-9 are the slack of the ten bounds (thrust max, min, rotor 1 max, min, ...), row 10
-        the squared thrust and row 11 the squared cos(roll) (the singularity monitors). The compiled
-        evaluator of the same physics is used when it is available, the numpy jets otherwise.
+    list of (R, T) arrays, m/s^2 (and per s^k)
+        The rows of :class:`MarginRows`: the slack of each bound (thrust max, min, rotor 1 max,
+        min, ..., and with motor lag the command limits ``sqrt(f_max) r_i - u_i`` and
+        ``u_i - sqrt(f_min) r_i``, see :func:`quadopt.physics.command_jets`), then the squared
+        thrust and the squared attitude monitor. Computed by :func:`quadopt.physics.signals`
+        (the compiled evaluator of the same physics when available, the numpy jets otherwise).
     """
     n = t.size
     pre = _PRECOMPUTED.get()
@@ -243,34 +330,18 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
             if np.array_equal(times, t):
                 del hits[i]  # each batched evaluation serves one request
                 return rows
-    kern = _kernel.kernel(order)
-    if kern is not None:
-        raw = kern(_kernel.acceleration_derivatives(trajectory, t, order),
-                   yaw.derivatives(t, order).T, _kernel.vehicle_params(vehicle)).T  # (6(K-1), T)
-        return _margin_rows(raw, vehicle, order)
-    j = evaluate(trajectory, vehicle, t, yaw, order=order)
-    per_order = []
-    for k in range(order - 1):
-        scale = math.factorial(k)
-        per_order.append((
-            np.broadcast_to(j.thrust.c[k] * scale, (n,)),
-            np.vstack([np.broadcast_to(m.c[k] * scale, (n,)) for m in j.motors]),
-            np.broadcast_to(j.cos_roll.c[k] * scale, (n,))))
-    return _slack_rows(per_order, vehicle, n)
+    return _slack_rows(signals(trajectory, vehicle, t, yaw, order), vehicle, order)
 
 
-def _margin_rows(raw: np.ndarray, vehicle: Vehicle, order: int) -> list[np.ndarray]:
-    """The rows of :func:`margin_signals` from the compiled kernel's output (6(K-1), T)."""
-    per_order = [(raw[6 * k], raw[6 * k + 1: 6 * k + 5], raw[6 * k + 5]) for k in range(order - 1)]
-    return _slack_rows(per_order, vehicle, raw.shape[1])
-
-
-def _slack_rows(per_order: list, vehicle: Vehicle, n: int) -> list[np.ndarray]:
-    """Slacks of the ten bounds and the two squared monitors, per derivative order (elementwise,
-    so a batch of many paths gives each path the values it gets alone)."""
+def _slack_rows(sig: Any, vehicle: Vehicle, order: int) -> list[np.ndarray]:
+    """The rows of :func:`margin_signals` from the signals (:class:`quadopt.physics.Signals`):
+    elementwise, so a batch of many paths gives each path the values it gets alone."""
+    n = sig.data.shape[2]
+    layout = margin_rows(vehicle)
     out = []
-    for k, (f, motors, _cos_roll) in enumerate(per_order):
-        rows = np.empty((12, n))
+    for k in range(order - 1):
+        f, motors = sig.thrust[k], sig.motors[k]
+        rows = np.empty((layout.size, n))
         if k == 0:
             rows[0] = vehicle.thrust_max - f
             rows[1] = f - vehicle.thrust_min
@@ -279,15 +350,18 @@ def _slack_rows(per_order: list, vehicle: Vehicle, n: int) -> list[np.ndarray]:
         else:
             rows[0], rows[1] = -f, f
             rows[2:10:2], rows[3:10:2] = -motors, motors
+        if layout.lag:
+            u, r = sig.commands[k], sig.roots[k]
+            rows[10:18:2] = math.sqrt(vehicle.f_max) * r - u
+            rows[11:18:2] = u - math.sqrt(vehicle.f_min) * r
         out.append(rows)
     # The monitors are squared: |s_ddot + g e3| and cos(roll) are norms with a kink where the
     # vector passes through zero, their squares are smooth, so Newton converges onto a zero.
-    for row, k_sig in ((10, 0), (11, 2)):
-        x = [po[k_sig] for po in per_order]
+    for row, x in ((layout.thrust_monitor, sig.thrust), (layout.attitude_monitor, sig.cos_roll)):
         out[0][row] = x[0] * x[0]
-        if len(x) > 1:
+        if order > 2:
             out[1][row] = 2 * x[0] * x[1]
-        if len(x) > 2:
+        if order > 3:
             out[2][row] = 2 * (x[1] * x[1] + x[0] * x[2])
     return out
 
@@ -363,7 +437,8 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
                    cells: int, signals: Any = None):
-    """Minimum value and its time for each of the 12 signal rows over [t0, t1], and whether the
+    """Minimum value and its time for each signal row (:class:`MarginRows`, then any
+    envelope rows) over [t0, t1], and whether the
     adaptive grid resolved the signals."""
     signals = signals or margin_signals
     t, p, d, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
@@ -435,7 +510,7 @@ def _unresolved(a: float, b: float, scale: float, cells: int) -> str:
 
 def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
           samples_per_feature: int = BASE_SAMPLES_PER_FEATURE,
-          envelope: Envelope | None = None) -> FeasibilityReport:
+          envelope: Envelope | None = None, margin: float | None = None) -> FeasibilityReport:
     """Can ``vehicle`` fly ``trajectory``? Certified over the whole interval.
 
     Parameters
@@ -445,7 +520,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     vehicle : Vehicle or str
         A vehicle or a preset name (``"fma2011"``).
     yaw : float or FourierYaw
-        Euler yaw alpha, rad; constant (the paper's alpha = 0) or a Fourier series.
+        Yaw, rad; constant (the paper's alpha = 0) or a Fourier series (its convention is the
+        vehicle's ``yaw_convention``).
     samples_per_feature : int
         Base grid density per shortest time scale of the path (and of the yaw), before the
         midpoint test and adaptive splitting.
@@ -453,6 +529,9 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
         Speed, acceleration, tilt, body-rate, yaw-rate, altitude and arena limits
         (:class:`~quadopt.checking.Envelope`), certified as extra margin rows on the same grid
         and refinement as the rotor limits.
+    margin : float, optional
+        A reserve for feedback, m/s^2 per rotor: the limits are those of
+        ``vehicle.with_margin(margin)``.
 
     Returns
     -------
@@ -461,9 +540,14 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     Notes
     -----
     Bounds: collective thrust, eq. (18), ``4 f_min <= ||s_ddot + g e3|| <= 4 f_max``; rotors,
-    eq. (12), ``f_min <= f_i <= f_max`` with the f_i from the nominal inputs (eqs. 7-11).
+    eq. (12), ``f_min <= f_i <= f_max`` with the f_i from the nominal inputs (eqs. 7-11); for a
+    vehicle with motor lag (``tau > 0``) the motor commands,
+    ``sqrt(f_i f_min) <= f_i + (tau/2) f_i' <= sqrt(f_i f_max)``
+    (:func:`quadopt.physics.command_jets`).
     """
     vehicle = as_vehicle(vehicle)
+    if margin is not None:
+        vehicle = vehicle.with_margin(margin)
     yaw = as_yaw(yaw)
     if not isinstance(samples_per_feature, (int, np.integer)) or samples_per_feature < 2:
         raise InvalidInput("samples_per_feature", samples_per_feature, "an integer >= 2")
@@ -480,8 +564,9 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     if envelope is not None and not envelope.empty:
         signals = functools.partial(_with_envelope, envelope)
         n_env = len(envelope.limits())
-    best_v = np.full(12 + n_env, np.inf)
-    best_t = np.full(12 + n_env, float(trajectory.t0))
+    rows = margin_rows(vehicle)
+    best_v = np.full(rows.size + n_env, np.inf)
+    best_t = np.full(rows.size + n_env, float(trajectory.t0))
     unresolved: str | None = None
     for piece, a, b in _pieces(trajectory):
         # a piecewise yaw (a show) may say how fast it changes on this piece alone
@@ -494,32 +579,14 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
         better = v < best_v
         best_v[better], best_t[better] = v[better], t[better]
-
-    limits = [vehicle.thrust_max, vehicle.thrust_min] + [vehicle.f_max, vehicle.f_min] * 4
-    bounds = []
-    for i in range(10):
-        quantity = _QUANTITIES[i // 2]
-        kind = "max" if i % 2 == 0 else "min"
-        value = limits[i] - best_v[i] if kind == "max" else best_v[i] + limits[i]
-        bounds.append(BoundMargin(quantity, kind, limits[i], float(best_v[i]), float(best_t[i]),
-                                  float(value)))
-    singular = None
-    # the smallest thrust seen by either the squared monitor or the lower-bound margin
-    thrust_low = min(math.sqrt(max(best_v[10], 0.0)), best_v[1] + vehicle.thrust_min)
-    if best_t[1] != best_t[10] and thrust_low < math.sqrt(max(best_v[10], 0.0)):
-        best_t[10] = best_t[1]
-    if thrust_low < SINGULAR_LIMIT:
-        singular = (f"free fall at t = {best_t[10]:.3f} s: the path asks for zero thrust, so the "
-                    f"attitude is undefined there")
-    elif best_v[11] < SINGULAR_LIMIT**2:
-        singular = (f"roll reaches 90 degrees at t = {best_t[11]:.3f} s: the thrust points along "
-                    f"the heading's lateral axis and the Euler attitude (eq. 3) is undefined there")
+    bounds = _bounds(trajectory, vehicle, yaw, rows, best_v, best_t)
+    singular = _singular(vehicle, rows, best_v, best_t)
     if singular is None and unresolved is not None:
         singular = unresolved
     thrust_ok = bounds[0].ok and bounds[1].ok
     # where the attitude is undefined, so are the body rates and the rotor forces
     motors_ok = all(b.ok for b in bounds[2:]) and singular is None
-    env = envelope_margins(envelope, best_v[12:], best_t[12:]) if n_env else ()
+    env = envelope_margins(envelope, best_v[rows.size:], best_t[rows.size:]) if n_env else ()
     return FeasibilityReport(
         feasible=bool(thrust_ok and motors_ok and singular is None and all(m.ok for m in env)),
         thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok), bounds=tuple(bounds),
@@ -533,3 +600,53 @@ def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle,
     return [np.vstack([a, b]) for a, b in zip(margin_signals(trajectory, vehicle, t, yaw, order),
                                               envelope_rows(trajectory, vehicle, t, yaw, order,
                                                             envelope))]
+
+
+def _bounds(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, rows: MarginRows,
+            best_v: np.ndarray, best_t: np.ndarray) -> list[BoundMargin]:
+    """The report's bounds from the smallest slack of each row and its time."""
+    limits = [vehicle.thrust_max, vehicle.thrust_min] + [vehicle.f_max, vehicle.f_min] * 4
+    out = []
+    for i in range(10):
+        quantity, side, kind = rows.bound(i)
+        value = limits[i] - best_v[i] if side == "max" else best_v[i] + limits[i]
+        out.append(BoundMargin(quantity, side, limits[i], float(best_v[i]), float(best_t[i]),
+                               float(value), kind="thrust" if i < 2 else "force"))
+    if not rows.lag:
+        return out
+    # a command limit sqrt(f_i f_lim) moves with f_i: evaluate it at the located times
+    idx = np.arange(10, rows.n_bounds)
+    sig = signals(trajectory, vehicle, best_t[idx], yaw, 2)
+    for j, i in enumerate(idx):
+        quantity, side, kind = rows.bound(int(i))
+        rotor = (int(i) - 10) // 2
+        root = float(sig.roots[0][rotor, j])
+        limit = root * math.sqrt(vehicle.f_max if side == "max" else vehicle.f_min)
+        value = limit - best_v[i] if side == "max" else best_v[i] + limit
+        speed = speed_limit = None
+        if vehicle.k_eta is not None and root > 0:
+            scale = math.sqrt(vehicle.mass / vehicle.k_eta)
+            speed = scale * value / root  # omega_cmd = sqrt(m / k_eta) u / sqrt(f)
+            speed_limit = vehicle.rotor_speed_max if side == "max" else vehicle.rotor_speed_min
+        out.append(BoundMargin(quantity, side, float(limit), float(best_v[i]), float(best_t[i]),
+                               float(value), kind="command", speed=speed, speed_limit=speed_limit))
+    return out
+
+
+def _singular(vehicle: Vehicle, rows: MarginRows, best_v: np.ndarray, best_t: np.ndarray) -> str | None:
+    """Why the nominal inputs are undefined somewhere, or None."""
+    tm, am = rows.thrust_monitor, rows.attitude_monitor
+    # the smallest thrust seen by either the squared monitor or the lower-bound margin
+    thrust_low = min(math.sqrt(max(best_v[tm], 0.0)), best_v[1] + vehicle.thrust_min)
+    if best_t[1] != best_t[tm] and thrust_low < math.sqrt(max(best_v[tm], 0.0)):
+        best_t[tm] = best_t[1]
+    if thrust_low < SINGULAR_LIMIT:
+        return (f"free fall at t = {best_t[tm]:.3f} s: the path asks for zero thrust, so the "
+                f"attitude is undefined there")
+    if best_v[am] < SINGULAR_LIMIT**2:
+        if vehicle.yaw_convention == "heading":
+            return (f"the thrust points along the heading at t = {best_t[am]:.3f} s: b2 = b3 x c1 "
+                    f"vanishes and the heading attitude is undefined there")
+        return (f"roll reaches 90 degrees at t = {best_t[am]:.3f} s: the thrust points along "
+                f"the heading's lateral axis and the Euler attitude (eq. 3) is undefined there")
+    return None

@@ -21,6 +21,7 @@ import numpy as np
 from quadopt.checking import _feasibility as feas
 from quadopt.errors import InvalidInput
 from quadopt.physics import _kernel
+from quadopt.physics.signals import acceleration_derivatives, path_order, signals_from_derivatives
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.protocols import is_trajectory
@@ -59,10 +60,10 @@ def _evaluate_batch(requests: list[tuple[Any, Any, np.ndarray]], vehicle: Vehicl
                     kern: Any) -> dict:
     """One kernel call for all requests (piece, yaw, times); the margin rows of each, keyed for
     ``margin_signals``."""
-    d = np.concatenate([_kernel.acceleration_derivatives(p, t, order) for p, _, t in requests])
-    y = np.concatenate([yw.derivatives(t, order).T for _, yw, t in requests])
-    raw = kern(d, y, _kernel.vehicle_params(vehicle)).T
-    rows = feas._margin_rows(raw, vehicle, order)
+    jet_order = path_order(vehicle, order)  # one more with motor lag
+    d = np.concatenate([acceleration_derivatives(p, t, jet_order) for p, _, t in requests])
+    y = np.concatenate([yw.derivatives(t, jet_order).T for _, yw, t in requests])
+    rows = feas._slack_rows(signals_from_derivatives(d, y, vehicle, order), vehicle, order)
     cache: dict = {}
     start = 0
     for piece, yw, t in requests:
@@ -103,7 +104,7 @@ def check_many(trajectories: Iterable[Any], vehicle: Vehicle, yaw: Any = 0.0, *,
     trajectories = list(trajectories)
     vehicle = as_vehicle(vehicle)
     yaws = _yaws(yaw, len(trajectories))
-    kern = _kernel.kernel(feas.GRID_ORDER)
+    kern = _kernel.kernel(feas.GRID_ORDER, _kernel.variant_of(vehicle))
     cache: dict = {}
     if kern is not None and isinstance(samples_per_feature, (int, np.integer)) and samples_per_feature >= 2:
         batch: list[tuple[Any, Any, np.ndarray]] = []

@@ -50,7 +50,7 @@ def _grow_active(cand: FourierPrimitive, veh: Vehicle, yaw: Any, phases: np.ndar
     """Mark active (in place) every sample at which some rotor's slack at ``cand`` is below
     ``fraction`` of f_max - f_min (the rotor forces through the one copy of the physics; see
     :attr:`RepairSettings.active_fraction`). True when the set grew."""
-    from quadopt.physics.dynamics import rotor_forces
+    from quadopt.physics.signals import rotor_forces
 
     f = rotor_forces(cand, veh, phases / cand.omega, yaw)  # (S, 4); phase = omega t
     slack = np.minimum(f - veh.f_min, veh.f_max - f).min(axis=1)
@@ -196,7 +196,7 @@ def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any, rep: Feasi
     bound, and a second peak of the same bound would otherwise cost a re-solve of its own. The
     grid only proposes samples; the checker still decides.
     """
-    from quadopt.physics.dynamics import rotor_forces
+    from quadopt.physics.signals import rotor_forces
 
     times = [b.time for b in sorted(rep.violations, key=lambda b: b.margin)]
     periods = max(1.0, cand.duration / cand.period)

@@ -8,14 +8,14 @@ of :func:`max_amplitude`.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from quadopt.optimisation._context import _Problem, _sample_times
-from quadopt.physics import _kernel
-from quadopt.physics.dynamics import SINGULAR_EPS, rigid_body
-from quadopt.physics.jet import Jet
+from quadopt.physics._kernel import Layout
+from quadopt.physics.signals import acceleration_derivatives, path_order, signals_from_derivatives
 from quadopt.trajectories.fourier import FourierPrimitive
 
 
@@ -23,55 +23,57 @@ def screen(pb: _Problem, prim: FourierPrimitive, amplitudes: np.ndarray, t: np.n
     """Classify each amplitude of "A times ``prim``" by sampled margins against ``pb``'s vehicle and
     yaw: +1 surely inside, -1 surely violated, 0 unsure.
 
-    Returns ``(thrust_class, motor_class)``, each (len(amplitudes),) int arrays.
+    Returns ``(thrust_class, motor_class)``, each (len(amplitudes),) int arrays; the motor class
+    covers the rotor forces (eq. 12) and, for a vehicle with motor lag, the motor commands.
     """
     cfg = pb.settings
     if t is None:
         t = _sample_times(prim, cfg.screen_samples_per_feature, 2 * cfg.screen_samples_per_feature, True)
     amps = np.asarray(amplitudes, dtype=float)
-    vals = _values(pb, prim, amps, t)  # (n, S, 6): thrust, f1..f4, cos(roll)
+    sig = _values(pb, prim, amps, t)  # (n, S, width): the Layout's columns
     v = pb.vehicle
-    low = vals.min(axis=1)  # (n, 6)
-    high = vals[:, :, :5].max(axis=1)
-    unsure = (low[:, 0] < cfg.screen_singular) | (low[:, 5] < cfg.screen_singular)
-    upper = np.array([v.thrust_max] + [v.f_max] * 4)
-    lower = np.array([v.thrust_min] + [v.f_min] * 4)
-    lowest = np.minimum(upper - high, low[:, :5] - lower)  # (n, 5): smallest slack of each
+    thrust, motors = sig[:, :, Layout.thrust], sig[:, :, Layout.motors]
+    cos_roll = sig[:, :, Layout.cos_roll]
+    unsure = (thrust.min(axis=1) < cfg.screen_singular) | (cos_roll.min(axis=1) < cfg.screen_singular)
+
+    def band(q: np.ndarray, lo: float, hi: float) -> np.ndarray:  # smallest slack of each quantity
+        return np.minimum(hi - q.max(axis=1), q.min(axis=1) - lo)
+
+    groups = [[(thrust[:, :, None], band(thrust[:, :, None], v.thrust_min, v.thrust_max))],
+              [(motors, band(motors, v.f_min, v.f_max))]]
+    if v.has_lag:
+        u, r = sig[:, :, Layout.commands], sig[:, :, Layout.roots]
+        slack = np.concatenate([math.sqrt(v.f_max) * r - u, u - math.sqrt(v.f_min) * r], axis=2)
+        groups[1].append((slack, slack.min(axis=1)))
     classes = []
-    for cols in (slice(0, 1), slice(1, 5)):
+    for group in groups:
+        q = np.concatenate([g[0] for g in group], axis=2)
+        lowest = np.concatenate([g[1] for g in group], axis=1)  # (n, Q)
         # a surely violated amplitude needs no error bound: second differences (the slack of
         # "max" and "min" of one quantity have the same) only for the others
-        need = np.flatnonzero(np.all(lowest[:, cols] >= 0, axis=1))
-        curvature = np.full((amps.size, cols.stop - cols.start), np.inf)
+        need = np.flatnonzero(np.all(lowest >= 0, axis=1))
+        curvature = np.full(lowest.shape, np.inf)
         if t.size > 2 and need.size:
-            q = vals[need, :, cols]
-            curvature[need] = np.abs(q[:, 2:] - 2.0 * q[:, 1:-1] + q[:, :-2]).max(axis=1)
-        classes.append(_classify(lowest[:, cols], curvature, unsure, cfg.screen_safety))
+            qn = q[need]
+            curvature[need] = np.abs(qn[:, 2:] - 2.0 * qn[:, 1:-1] + qn[:, :-2]).max(axis=1)
+        classes.append(_classify(lowest, curvature, unsure, cfg.screen_safety))
     return classes[0], classes[1]
 
 
 def _values(pb: _Problem, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Thrust, rotor forces f1..f4 (m/s^2) and cos(roll) of "A times ``prim``" for each of the
-    n amplitudes at the S times, as an (n, S, 6) array: the compiled rigid body when it is
-    available (the checker's fast path, ~5x the numpy jets on a map column), else the jets."""
+    """The :class:`~quadopt.physics._kernel.Layout` columns (thrust, rotor forces, cos(roll)[,
+    commands, roots]) of "A times ``prim``" for each of the n amplitudes at the S times, as an
+    (n, S, width) array, through :mod:`quadopt.physics.signals` (the compiled rigid body when
+    it is available, ~5x the numpy jets on a map column)."""
     n, s = amps.size, t.size
-    kern = _kernel.kernel(2)
-    if kern is not None:
-        unit = _kernel.acceleration_derivatives(prim, t, 2)  # (S, 9), at A = 1
-        d = (amps[:, None, None] * unit[None]).reshape(n * s, 9)
-        y = np.tile(pb.yaw.derivatives(t, 2).T, (n, 1))
-        return kern(d, y, _kernel.vehicle_params(pb.vehicle)).reshape(n, s, 6)
-    d = prim.derivatives(t, 4)
-    acc = tuple(Jet.from_derivatives([(amps[:, None] * d[2 + r][None, :, i]).ravel()
-                                      for r in range(3)]) for i in range(3))
-    if pb.const_yaw is not None:
-        yaw_jet: Any = pb.const_yaw
-    else:
-        yd = pb.yaw.derivatives(t, 2)
-        yaw_jet = Jet.from_derivatives([np.broadcast_to(yd[r], (n, s)).ravel() for r in range(3)])
-    rb = rigid_body(acc, yaw_jet, pb.vehicle, guard=lambda x: np.maximum(x, SINGULAR_EPS))
-    return np.stack([np.broadcast_to(x.c[0], (n * s,)).reshape(n, s)
-                     for x in (rb.thrust, *rb.motors, rb.cos_roll)], axis=2)
+    order = path_order(pb.vehicle, 2)
+    unit = acceleration_derivatives(prim, t, order)  # (S, 3 (J + 1)), at A = 1: linear in A
+    d = (amps[:, None, None] * unit[None]).reshape(n * s, unit.shape[1])
+    yaw: Any = pb.const_yaw
+    if yaw is None:
+        yaw = np.tile(pb.yaw.derivatives(t, order).T, (n, 1))
+    sig = signals_from_derivatives(d, yaw, pb.vehicle, 2)
+    return sig.data[0].T.reshape(n, s, sig.layout.width)
 
 
 def _classify(lowest: np.ndarray, curvature: np.ndarray, unsure: np.ndarray, safety: float) -> np.ndarray:

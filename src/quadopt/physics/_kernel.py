@@ -1,16 +1,20 @@
-"""A compiled evaluator of the same physics: :func:`quadopt.dynamics.rigid_body`, traced once with
-CasADi SX symbols, emitted as C by CasADi's code generator, compiled with the system C compiler and
+"""A compiled evaluator of the same physics: :func:`quadopt.physics.dynamics.rigid_body` (and, for
+a vehicle with motor lag, :func:`~quadopt.physics.dynamics.command_jets`), traced once with CasADi
+SX symbols, emitted as C by CasADi's code generator, compiled with the system C compiler and
 called through ctypes over whole sample arrays.
 
 It is the same expression graph as the numeric and the symbolic paths (nothing is re-derived), and
-it is optional: without a C compiler, or with ``QUADOPT_BACKEND=numpy``, the checker uses the
-numpy jets. The shared libraries are cached in ``$QUADOPT_CACHE`` (default
-``$XDG_CACHE_HOME/quadopt`` or ``~/.cache/quadopt``), keyed by a hash of their source.
+it is optional: without a C compiler, or with ``QUADOPT_BACKEND=numpy``, the numpy jets are used
+(:mod:`quadopt.physics.signals` picks the back-end; nothing else calls this module). The shared
+libraries are cached in :func:`quadopt._cache.cache_dir`, keyed by a hash of their source, one
+per variant (yaw convention, with or without the command terms), and verified before use
+(:mod:`quadopt.physics._kernel_cache`).
 """
 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import logging
 import math
 import os
@@ -22,25 +26,76 @@ from pathlib import Path
 
 import numpy as np
 
+from quadopt._cache import cache_dir
 from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library
+from quadopt.physics.dynamics import SINGULAR_EPS, command_jets, rigid_body
 from quadopt.physics.jet import Jet
 
 log = logging.getLogger(__name__)
 
 #: Above this many samples the evaluation is split over two threads (ctypes releases the GIL).
 PARALLEL_MIN_SAMPLES = 20000
-_N_PARAMS = 3 + 16  # inertia / mass, then the mixer row by row
+#: Margin orders K compiled: the outputs are the signals and their derivatives 0..K-2.
+ORDERS = (2, 3, 4)
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """The columns of one derivative level of the evaluated signals (compiled and numpy alike).
+
+    Columns: ``thrust`` (m/s^2), ``motors`` f1..f4 (m/s^2), ``cos_roll`` (the attitude monitor),
+    and with motor lag ``commands`` u_i = f_i + (tau/2) f_i' (m/s^2) and ``roots`` sqrt(f_i).
+    """
+
+    lag: bool = False
+
+    thrust = 0
+    motors = slice(1, 5)
+    cos_roll = 5
+    commands = slice(6, 10)
+    roots = slice(10, 14)
+
+    @property
+    def width(self) -> int:
+        return 14 if self.lag else 6
+
+    def pack(self, thrust, motors, cos_roll, commands=None, roots=None) -> list:
+        """One level's values in column order."""
+        out = [thrust, *motors, cos_roll]
+        if self.lag:
+            out += [*commands, *roots]
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """What a compiled library is specialised to: the yaw convention and the command terms."""
+
+    yaw_convention: str = "euler_zyx"
+    lag: bool = False
+
+    @property
+    def extra(self) -> int:
+        """Extra path derivatives the command terms need (f_i' needs the 5th)."""
+        return 1 if self.lag else 0
+
+    @property
+    def n_params(self) -> int:
+        return 3 + 16 + self.extra  # inertia / mass, the mixer row by row[, tau]
 
 
 class _Kernel:
-    """One compiled order K: inputs (n, 3(K+1)) acceleration derivatives, (n, K+1) yaw derivatives;
-    output (n, 6(K-1)): for k = 0..K-2 the k-th derivative of [thrust, f1, f2, f3, f4, cos_roll]."""
+    """One compiled margin order K of one variant: inputs (n, 3 (K + 1 + e)) acceleration
+    derivatives and (n, K + 1 + e) yaw derivatives (e = 1 with lag); output (n, (K - 1) width):
+    for k = 0..K-2 the k-th derivative of the :class:`Layout` columns."""
 
-    def __init__(self, order: int, lib: ctypes.CDLL):
+    def __init__(self, order: int, variant: Variant, lib: ctypes.CDLL):
         self.order = order
-        self.n_in = 3 * (order + 1)
-        self.n_yaw = order + 1
-        self.n_out = 6 * (order - 1)
+        self.variant = variant
+        self.layout = Layout(variant.lag)
+        self.n_in = 3 * (order + 1 + variant.extra)
+        self.n_yaw = order + 1 + variant.extra
+        self.n_out = self.layout.width * (order - 1)
         self._fn = lib[f"quadopt_eval_{order}"]
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
@@ -66,32 +121,41 @@ class _Kernel:
             raise RuntimeError(f"quadopt: the compiled evaluator of order {self.order} failed")
 
 
-def _source(orders: tuple[int, ...]) -> str:
+class _SymbolicVehicle:
+    """The vehicle as kernel parameters: inertia / mass, mixer, tau (mass 1: J = I / m is given)."""
+
+    mass = 1.0
+
+    def __init__(self, p, variant: Variant):
+        self.inertia = [p[0], p[1], p[2]]
+        self.mixer = [[p[3 + 4 * i + j] for j in range(4)] for i in range(4)]
+        self.yaw_convention = variant.yaw_convention
+        self.tau = p[19] if variant.lag else 0.0
+
+
+def _source(variant: Variant, orders: tuple[int, ...] = ORDERS) -> str:
     import casadi as ca
 
-    from quadopt.physics.dynamics import SINGULAR_EPS, rigid_body
-
-    class _SymbolicVehicle:
-        mass = 1.0
-
-        def __init__(self, p):
-            self.inertia = [p[0], p[1], p[2]]
-            self.mixer = [[p[3 + 4 * i + j] for j in range(4)] for i in range(4)]
-
+    layout = Layout(variant.lag)
+    guard = lambda x: ca.fmax(x, SINGULAR_EPS**2)  # noqa: E731  (the numeric paths' guard)
     parts = []
     wrappers = []
     for order in orders:
-        d = ca.SX.sym("d", 3 * (order + 1))
-        y = ca.SX.sym("y", order + 1)
-        p = ca.SX.sym("p", _N_PARAMS)
-        acc = tuple(Jet.from_derivatives([d[3 * k + i] for k in range(order + 1)]) for i in range(3))
-        yaw = Jet.from_derivatives([y[k] for k in range(order + 1)])
-        rb = rigid_body(acc, yaw, _SymbolicVehicle(p),  # type: ignore[arg-type]
-                        guard=lambda x: ca.fmax(x, SINGULAR_EPS**2))
+        jet_order = order + variant.extra
+        d = ca.SX.sym("d", 3 * (jet_order + 1))
+        y = ca.SX.sym("y", jet_order + 1)
+        p = ca.SX.sym("p", variant.n_params)
+        veh = _SymbolicVehicle(p, variant)
+        acc = tuple(Jet.from_derivatives([d[3 * k + i] for k in range(jet_order + 1)]) for i in range(3))
+        yaw = Jet.from_derivatives([y[k] for k in range(jet_order + 1)])
+        rb = rigid_body(acc, yaw, veh, guard=guard)  # type: ignore[arg-type]
+        commands = roots = None
+        if variant.lag:
+            commands, roots = command_jets(rb.motors, veh.tau, guard=guard)
         outs = []
         for k in range(order - 1):
             fk = math.factorial(k)
-            outs += [rb.thrust.c[k] * fk] + [m.c[k] * fk for m in rb.motors] + [rb.cos_roll.c[k] * fk]
+            outs += [x.c[k] * fk for x in layout.pack(rb.thrust, rb.motors, rb.cos_roll, commands, roots)]
         name = f"quadopt_rb_{order}"
         f = ca.Function(name, [d, y, p], [ca.vertcat(*outs)])
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False, "prefix": f"{name}_"})
@@ -104,8 +168,8 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
   casadi_int iw[{max(f.sz_iw(), 1)}];
   casadi_real w[{max(f.sz_w(), 1)}];
   for (long i = 0; i < n; ++i) {{
-    arg[0] = d + i * {3 * (order + 1)}; arg[1] = y + i * {order + 1}; arg[2] = p;
-    res[0] = out + i * {6 * (order - 1)};
+    arg[0] = d + i * {3 * (jet_order + 1)}; arg[1] = y + i * {jet_order + 1}; arg[2] = p;
+    res[0] = out + i * {layout.width * (order - 1)};
     if ({name}(arg, res, iw, w, 0)) return 1;
   }}
   return 0;
@@ -114,89 +178,91 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
     return "\n".join(parts) + "\n" + "\n".join(wrappers)
 
 
-def _source_recipe(orders: tuple[int, ...]) -> list[str]:
+def _source_recipe(variant: Variant) -> list[str]:
     """What the evaluator's source is made of: the modules that write its expressions (this one
-    holds the C wrapper), CasADi's version and the orders (tracing the graph only to name the
-    cached library cost 40-70 ms per process)."""
+    holds the C wrapper), CasADi's version, the orders and the variant (tracing the graph only to
+    name the cached library cost 40-70 ms per process)."""
     import casadi as ca
 
     from quadopt.physics import dynamics, jet, vehicle
 
     parts = [Path(m.__file__).read_text(encoding="utf-8")  # type: ignore[arg-type]
              for m in (dynamics, jet, vehicle)]
-    return [*parts, Path(__file__).read_text(encoding="utf-8"), ca.__version__, repr(orders)]
+    return [*parts, Path(__file__).read_text(encoding="utf-8"), ca.__version__, repr(ORDERS),
+            repr(variant)]
 
 
-def _cache_dir() -> Path:
-    env = os.environ.get("QUADOPT_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "quadopt"
-
-
-def _build(orders: tuple[int, ...]) -> ctypes.CDLL | None:
+def _build(variant: Variant) -> ctypes.CDLL | None:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         log.warning("quadopt: no C compiler found (set CC); the checker uses numpy")
         return None
-    src = cached_source(_cache_dir(), "quadopt_rb", _source_recipe(orders), lambda: _source(orders))
-    symbols = [f"quadopt_eval_{k}" for k in orders]
-    return compiled_library(src, cc, _cache_dir(), symbols, _known_answer)
+    symbols = [f"quadopt_eval_{k}" for k in ORDERS]
+    src = cached_source(cache_dir(), "quadopt_rb", _source_recipe(variant), lambda: _source(variant))
+    return compiled_library(src, cc, cache_dir(), symbols,
+                            lambda lib: _known_answer(lib, variant))
 
 
 #: A constant acceleration a e1 with no jerk, snap or yaw needs no torque: the thrust is
-#: sqrt(a^2 + g^2) and each rotor carries a quarter of it (eqs. 8, 11). The cached evaluator must
-#: give this to rounding before it is trusted.
+#: sqrt(a^2 + g^2) and each rotor carries a quarter of it (eqs. 8, 11); with motor lag the rotor
+#: forces do not change, so each command term is the force and each root its square root. The
+#: cached evaluator must give this to rounding before it is trusted.
 _KNOWN_ACCELERATION = 3.0
 RTOL_KNOWN_ANSWER = 1e-12
 
 
-def _known_answer(lib: ctypes.CDLL) -> bool:
+def _known_answer(lib: ctypes.CDLL, variant: Variant) -> bool:
     from quadopt.physics.vehicle import G
 
-    kern = _Kernel(2, lib)
+    kern = _Kernel(2, variant, lib)
     d = np.zeros((1, kern.n_in))
     d[0, 0] = _KNOWN_ACCELERATION  # rigid_body adds g e3 itself
-    params = np.zeros(_N_PARAMS)
+    params = np.zeros(variant.n_params)
     params[:3] = 1.0  # inertia / mass
-    params[3:] = np.array([[0.25, 0.0, -2.94, 15.6], [0.25, 2.94, 0.0, -15.6],
-                           [0.25, 0.0, 2.94, 15.6], [0.25, -2.94, 0.0, -15.6]]).ravel()
+    params[3:19] = np.array([[0.25, 0.0, -2.94, 15.6], [0.25, 2.94, 0.0, -15.6],
+                             [0.25, 0.0, 2.94, 15.6], [0.25, -2.94, 0.0, -15.6]]).ravel()
+    if variant.lag:
+        params[19] = 0.05  # tau, s
     out = kern(d, np.zeros((1, kern.n_yaw)), params, parallel=False)[0]
     thrust = np.hypot(_KNOWN_ACCELERATION, G)
-    want = np.array([thrust] + [thrust / 4] * 4)
-    return bool(np.all(np.isfinite(out)) and np.allclose(out[:5], want, rtol=RTOL_KNOWN_ANSWER, atol=0))
+    want = [thrust] + [thrust / 4] * 4
+    got = list(out[:5])
+    if variant.lag:
+        want += [thrust / 4] * 4 + [math.sqrt(thrust / 4)] * 4
+        got += list(out[kern.layout.commands]) + list(out[kern.layout.roots])
+    return bool(np.all(np.isfinite(out)) and np.allclose(got, want, rtol=RTOL_KNOWN_ANSWER, atol=0))
 
 
 _LOCK = threading.Lock()
-_KERNELS: dict[int, _Kernel] | None = None
-_ORDERS = (2, 3, 4)
+_KERNELS: dict[Variant, dict[int, _Kernel]] = {}
 
 
-def kernel(order: int) -> _Kernel | None:
-    """The compiled evaluator of this order, or None when unavailable (numpy is used instead)."""
-    global _KERNELS
-    if os.environ.get("QUADOPT_BACKEND", "").lower() == "numpy" or order not in _ORDERS:
+def kernel(order: int, variant: Variant = Variant()) -> _Kernel | None:
+    """The compiled evaluator of this margin order and variant, or None when unavailable."""
+    if os.environ.get("QUADOPT_BACKEND", "").lower() == "numpy" or order not in ORDERS:
         return None
-    if _KERNELS is None:
+    if variant not in _KERNELS:
         with _LOCK:
-            if _KERNELS is None:
+            if variant not in _KERNELS:
                 try:
-                    lib = _build(_ORDERS)
+                    lib = _build(variant)
                 except (OSError, subprocess.SubprocessError, KernelUnavailable) as e:
-                    # said once per process (the result is kept): the numpy path is slower, not wrong
+                    # said once per variant and process (the result is kept): numpy is slower, not wrong
                     log.warning("quadopt: the compiled evaluator is unavailable (%s); the checker "
                                 "uses numpy", e)
                     lib = None
-                _KERNELS = {} if lib is None else {k: _Kernel(k, lib) for k in _ORDERS}
-    return _KERNELS.get(order)
+                _KERNELS[variant] = {} if lib is None else {k: _Kernel(k, variant, lib) for k in ORDERS}
+    return _KERNELS[variant].get(order)
+
+
+def variant_of(vehicle) -> Variant:
+    return Variant(vehicle.yaw_convention, vehicle.has_lag)
 
 
 def vehicle_params(vehicle) -> np.ndarray:
-    return np.concatenate([np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
-                           np.asarray(vehicle.mixer, dtype=float).ravel()])
-
-
-def acceleration_derivatives(trajectory, t: np.ndarray, order: int) -> np.ndarray:
-    """Derivatives 2..order+2 of the position, (T, 3 (order + 1)), in the kernel's input layout."""
-    return trajectory.derivatives_flat(t, 2, order + 2)
+    """The kernel's parameter vector of a vehicle: inertia / mass, the mixer row by row[, tau]."""
+    parts = [np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
+             np.asarray(vehicle.mixer, dtype=float).ravel()]
+    if vehicle.has_lag:
+        parts.append([vehicle.tau])
+    return np.concatenate(parts)

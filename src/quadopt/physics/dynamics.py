@@ -12,16 +12,17 @@ Notes
 -----
 The paper's eq. (9) is not the body-rate map of its own attitude parametrisation, eq. (3), when the
 roll angle is non-zero (README: "A note on the paper's eq. (9)"). quadopt never uses eq. (9): the
-body rates are ``w = vee(R^T R_dot)`` with R built from the thrust direction and the Euler yaw.
+body rates are ``w = vee(R^T R_dot)`` with R built from the thrust direction and the yaw, by
+the paper's Z-Y-X Euler angles or by the heading as the flight stacks do
+(``Vehicle.yaw_convention``). With motor lag the command terms (:func:`command_jets`) need one
+more derivative of the path (order 5).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
-from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -62,7 +63,8 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
         Taylor coefficients of the acceleration s_ddot (m/s^2) and its derivatives: K = 2 needs the
         path through snap, which is what the rotor forces depend on.
     yaw : Jet of order K, or float
-        Euler yaw alpha, rad (a float is a constant yaw).
+        Yaw psi, rad (a float is a constant yaw): the Euler yaw alpha of eq. (3), or the heading
+        angle, as ``vehicle.yaw_convention`` says.
     vehicle : Vehicle
     guard : callable, optional
         Applied to the squared thrust and the squared cos(roll) before their square roots; the
@@ -75,6 +77,10 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     Attitude R = Rz(alpha) Ry(beta) Rx(gamma), eq. (3): its body x axis lies in the vertical plane
     of the heading ``x_c = (cos alpha, sin alpha, 0)``, so ``x_b = (y_c x z_b) / |y_c x z_b|`` with
     ``y_c = (-sin alpha, cos alpha, 0)`` and ``y_b = z_b x x_b``; ``|y_c x z_b| = cos(gamma)``.
+    Heading convention (geometric SE(3) controllers, :data:`~quadopt.physics.vehicle.YAW_CONVENTIONS`):
+    ``y_b = (z_b x c1) / |z_b x c1|`` with ``c1 = (cos psi, sin psi, 0)``, ``x_b = y_b x z_b``; the
+    monitor ``cos_roll`` is then ``|z_b x c1|``. The two agree when z_b lies in the vertical
+    plane of c1.
     Body rates ``w = vee(R^T R_dot)``: ``w_x = z_b . y_b'``, ``w_y = x_b . z_b'``, ``w_z = y_b . x_b'``.
     Torque per unit mass (eq. 11): ``tau/m = J w_dot + w x J w`` with ``J = I / m``; rotor forces
     from the vehicle's mixer (eqs. 8, 11).
@@ -82,17 +88,24 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     a = (acc[0], acc[1], acc[2] + G)
     thrust = _guarded_norm(dot(a, a), guard)
     z_b = scale(a, 1.0 / thrust)
+    heading = getattr(vehicle, "yaw_convention", "euler_zyx") == "heading"
 
     if isinstance(yaw, Jet):
         s, c = yaw.sincos()
-        # y_c x z_b with y_c = (-s, c, 0)
-        n = (c * z_b[2], s * z_b[2], -(s * z_b[1]) - c * z_b[0])
+        if heading:  # z_b x c1 with c1 = (c, s, 0)
+            n = (-(z_b[2] * s), z_b[2] * c, z_b[0] * s - z_b[1] * c)
+        else:  # y_c x z_b with y_c = (-s, c, 0)
+            n = (c * z_b[2], s * z_b[2], -(s * z_b[1]) - c * z_b[0])
     else:
         s, c = math.sin(yaw), math.cos(yaw)
-        n = _heading_cross(s, c, z_b)
+        n = _heading_cross(s, c, z_b, heading)
     cos_roll = _guarded_norm(dot(n, n), guard)
-    x_b = scale(n, 1.0 / cos_roll)
-    y_b = cross(z_b, x_b)
+    if heading:  # b2 = normalize(b3 x c1), b1 = b2 x b3
+        y_b = scale(n, 1.0 / cos_roll)
+        x_b = cross(y_b, z_b)
+    else:  # the body x axis in the vertical plane of the heading, eq. (3)
+        x_b = scale(n, 1.0 / cos_roll)
+        y_b = cross(z_b, x_b)
 
     w = (dot(z_b, vdt(y_b)), dot(x_b, vdt(z_b)), dot(y_b, vdt(x_b)))
     w_dot = vdt(w)
@@ -126,20 +139,99 @@ def _guarded_norm(square: Jet, guard: Callable[[Any], Any] | None) -> Jet:
     return square.sqrt()
 
 
-def _heading_cross(s: float, c: float, z: Vec) -> Vec:
-    """``y_c x z`` for a constant heading, skipping the terms that are exactly zero."""
+def _heading_cross(s: float, c: float, z: Vec, heading: bool = False) -> Vec:
+    """For a constant yaw: ``y_c x z`` (Euler Z-Y-X) or ``z x c1`` (heading), skipping the terms
+    that are exactly zero (the paper's yaw 0 makes several)."""
     def lin(p: float, u: Jet, q: float, v: Jet):
         if p == 0.0:
             return v * q
         if q == 0.0:
             return u * p
         return u * p + v * q
+    if heading:  # (-z2 s, z2 c, z0 s - z1 c)
+        return (z[2] * -s if s != 0.0 else z[2] * 0.0, z[2] * c, lin(s, z[0], -c, z[1]))
     return (z[2] * c, z[2] * s if s != 0.0 else z[2] * 0.0, lin(-s, z[1], -c, z[0]))
 
 
+def command_jets(motors: Sequence[Jet], tau: Any, guard: Callable[[Any], Any] | None = None):
+    """The motor-command terms of the lag limits, one order below the rotor-force jets.
+
+    Parameters
+    ----------
+    motors : 4 Jets of order K
+        Mass-normalised rotor forces f_i, m/s^2.
+    tau : float or symbol
+        Motor time constant, s.
+    guard : callable, optional
+        Applied to f_i before its square root (the numeric paths keep it >= SINGULAR_EPS^2).
+
+    Returns
+    -------
+    (commands, roots) : two tuples of 4 Jets of order K - 1
+        ``u_i = f_i + (tau/2) f_i'`` (m/s^2) and ``r_i = sqrt(f_i)`` (sqrt(m/s^2)).
+
+    Notes
+    -----
+    With thrust ``F_i = k_eta omega_i^2`` and the lag ``omega_i' = (omega_cmd,i - omega_i) / tau``,
+    the command is ``omega_cmd,i = omega_i + tau omega_i'``. With ``omega_i = sqrt(m f_i / k_eta)``,
+    ``omega_i' = sqrt(m / k_eta) f_i' / (2 sqrt(f_i))``, so
+    ``omega_cmd,i = sqrt(m / k_eta) (f_i + (tau/2) f_i') / sqrt(f_i)``. The speed limits
+    ``omega_min <= omega_cmd,i <= omega_max`` with ``f_lim = k_eta omega_lim^2 / m``, multiplied by
+    ``sqrt(f_i) > 0``, read ``sqrt(f_min) r_i <= u_i <= sqrt(f_max) r_i``, i.e.
+    ``sqrt(f_i f_min) <= f_i + (tau/2) f_i' <= sqrt(f_i f_max)``: independent of k_eta, and linear
+    in (u_i, r_i), so their derivatives follow from the jets'. With f_min = 0 the lower limit is
+    ``u_i >= 0`` (omega_cmd >= 0): written as ``sqrt(f_min) r_i`` it needs no special case, and no
+    division by sqrt(f_i), which vanishes where a rotor stops. tau = 0 gives u_i = f_i and
+    limits equivalent to eq. (12).
+    """
+    lo = motors[0].order - 1
+    commands, roots = [], []
+    for f in motors:
+        commands.append(f.truncate(lo) + f.dt() * (0.5 * tau))
+        sq = f.truncate(lo)
+        if guard is not None:
+            sq = Jet([guard(sq.c[0])] + sq.c[1:])
+        roots.append(sq.sqrt())
+    return tuple(commands), tuple(roots)
+
+
 # -- numeric front ---------------------------------------------------------------------------------
-def _np_guard(x: np.ndarray) -> np.ndarray:
-    return np.maximum(x, SINGULAR_EPS**2)  # applied to squared norms
+def numeric_guard(x: np.ndarray) -> np.ndarray:
+    """The one singularity guard of the numeric paths: squared norms (and the rotor forces under
+    a square root) are kept >= SINGULAR_EPS^2, so singular points give finite numbers."""
+    return np.maximum(x, SINGULAR_EPS**2)
+
+
+def numeric_jets(acc_derivatives: np.ndarray, yaw: Any, vehicle: Vehicle, order: int):
+    """:func:`rigid_body` (and, with motor lag, :func:`command_jets`) on numpy arrays.
+
+    Parameters
+    ----------
+    acc_derivatives : (T, 3 (order + 1)) array
+        Position derivatives 2..order+2 in the compiled kernel's input layout (x, y, z of each
+        order in turn), m/s^2, m/s^3, ...
+    yaw : float or (T, order + 1) array
+        A constant yaw (rad) or its derivatives 0..order at each sample.
+    vehicle : Vehicle
+    order : int
+        Jet order K of the acceleration (>= 2).
+
+    Returns
+    -------
+    (RigidBodyJets, commands, roots); the last two are None without motor lag.
+    """
+    d = np.asarray(acc_derivatives, dtype=float)
+    acc = tuple(Jet.from_derivatives([d[:, 3 * k + i] for k in range(order + 1)]) for i in range(3))
+    if isinstance(yaw, (int, float)):
+        yaw_jet: Jet | float = float(yaw)
+    else:
+        y = np.asarray(yaw, dtype=float)
+        yaw_jet = Jet.from_derivatives([y[:, k] for k in range(order + 1)])
+    rb = rigid_body(acc, yaw_jet, vehicle, guard=numeric_guard)  # type: ignore[arg-type]
+    if not vehicle.has_lag:
+        return rb, None, None
+    commands, roots = command_jets(rb.motors, vehicle.tau, guard=numeric_guard)
+    return rb, commands, roots
 
 
 def evaluate(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0,
@@ -153,7 +245,7 @@ def evaluate(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0,
         yaw_jet: Jet | float = float(yaw.constant)
     else:
         yaw_jet = Jet.from_derivatives(list(yaw.derivatives(t, order)))
-    return rigid_body(acc, yaw_jet, vehicle, guard=_np_guard)  # type: ignore[arg-type]
+    return rigid_body(acc, yaw_jet, vehicle, guard=numeric_guard)  # type: ignore[arg-type]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -166,7 +258,8 @@ class NominalInputs:
     thrust : (T,) array, m/s^2
         Mass-normalised collective thrust f, eq. (17).
     attitude : (T, 3, 3) array
-        Rotation matrix R (body to inertial), eq. (3): columns are the body axes.
+        Rotation matrix R (body to inertial), eq. (3) or the heading convention of the vehicle
+        (``Vehicle.yaw_convention``): columns are the body axes.
     body_rates : (T, 3) array, rad/s
         w = vee(R^T R_dot), the body-frame angular velocity (inputs of Fig. 3).
     angular_acceleration : (T, 3) array, rad/s^2
@@ -174,7 +267,16 @@ class NominalInputs:
     motor_forces : (T, 4) array, m/s^2
         Mass-normalised rotor forces f1..f4 in the paper's numbering (eq. 11).
     cos_roll : (T,) array
-        cos(gamma); the attitude parametrisation is singular where it reaches 0.
+        The attitude's singularity monitor: cos(gamma) for Z-Y-X Euler (eq. 3), |b3 x c1| for
+        the heading convention; the attitude is undefined where it reaches 0.
+    motor_force_rates : (T, 4) array, m/s^3
+        df_i/dt: the rotor forces' rate, exact from the path's 5th derivative.
+    rotor_speeds : (T, 4) array, rad/s, or None
+        ``omega_i = sqrt(m f_i / k_eta)``; None when the vehicle has no ``k_eta``.
+    rotor_speed_commands : (T, 4) array, rad/s, or None
+        ``omega_i + tau d(omega_i)/dt``: the commands that make lagging motors (time constant
+        ``Vehicle.tau``) produce these rotor speeds; equal to ``rotor_speeds`` when tau = 0. None
+        without ``k_eta``.
     """
 
     t: np.ndarray
@@ -184,6 +286,9 @@ class NominalInputs:
     angular_acceleration: np.ndarray
     motor_forces: np.ndarray
     cos_roll: np.ndarray
+    motor_force_rates: np.ndarray
+    rotor_speeds: np.ndarray | None = None
+    rotor_speed_commands: np.ndarray | None = None
 
     @property
     def euler(self) -> np.ndarray:
@@ -206,20 +311,23 @@ def _times(trajectory: Any, t: Any) -> np.ndarray:
 
 
 def nominal_inputs(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0) -> NominalInputs:
-    """Thrust, attitude, body rates, angular acceleration and rotor forces at times ``t``.
+    """Thrust, attitude, body rates, angular acceleration, rotor forces and rates at times ``t``.
 
     Parameters
     ----------
     trajectory : Trajectory
-        E.g. a :class:`~quadopt.FourierPrimitive`.
-    vehicle : Vehicle
+        E.g. a :class:`~quadopt.FourierPrimitive`; derivatives through order 5 are used.
+    vehicle : Vehicle or str
+        A vehicle or a preset name. With ``k_eta`` the result carries rotor speeds and, for a
+        lagging motor (``tau``), the speed commands, in rad/s.
     t : array_like, s
     yaw : float or FourierYaw
-        Euler yaw alpha (rad): a constant (the paper's alpha = 0) or a scalar Fourier series.
+        Yaw psi (rad): a constant (the paper's alpha = 0) or a scalar Fourier series; how it
+        builds the attitude is ``vehicle.yaw_convention``.
     """
     t = _times(trajectory, t)
     vehicle = as_vehicle(vehicle)
-    j = evaluate(trajectory, vehicle, t, yaw, order=2)
+    j = evaluate(trajectory, vehicle, t, yaw, order=3)
     n = t.size
 
     def col(x: Jet, k: int = 0) -> np.ndarray:
@@ -229,84 +337,67 @@ def nominal_inputs(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 
     for i, axis in enumerate((j.x_b, j.y_b, j.z_b)):
         for r in range(3):
             att[:, r, i] = col(axis[r])
+    forces = np.column_stack([col(m) for m in j.motors])
+    rates = np.column_stack([col(m, 1) for m in j.motors])
+    speeds = commands = None
+    if vehicle.k_eta is not None:
+        speeds = vehicle.rotor_speeds(forces)
+        # omega + tau omega' = sqrt(m / k_eta) (f + (tau/2) f') / sqrt(f)  (command_jets, Notes)
+        root = np.sqrt(numeric_guard(forces))
+        commands = math.sqrt(vehicle.mass / vehicle.k_eta) * (forces + 0.5 * vehicle.tau * rates) / root
     return NominalInputs(
         t=t,
         thrust=col(j.thrust),
         attitude=att,
         body_rates=np.column_stack([col(w) for w in j.body_rates]),
         angular_acceleration=np.column_stack([col(w) for w in j.angular_acceleration]),
-        motor_forces=np.column_stack([col(m) for m in j.motors]),
+        motor_forces=forces,
         cos_roll=col(j.cos_roll),
+        motor_force_rates=rates,
+        rotor_speeds=speeds,
+        rotor_speed_commands=commands,
     )
 
 
 # -- symbolic front (CasADi) -------------------------------------------------------------------------
-def casadi_rigid_body(vehicle: Vehicle, yaw: float | None = 0.0):
-    """A CasADi Function of one sample: ``(acc, jerk, snap[, yaw]) -> (thrust, motors (4,), cos_roll)``,
-    built from :func:`rigid_body` with SX symbols.
+def casadi_rigid_body(vehicle: Vehicle, yaw: float | None = 0.0, *, commands: bool = False):
+    """A CasADi Function of one sample, built from :func:`rigid_body` (and :func:`command_jets`
+    for a vehicle with motor lag) with SX symbols.
 
-    ``yaw`` is a constant Euler yaw (rad); ``None`` adds an input ``yaw = (alpha, alpha_dot,
-    alpha_ddot)`` for a yaw that varies.
+    By default: ``(acc, jerk, snap[, yaw]) -> (thrust, motors (4,), cos_roll)``. With
+    ``commands=True`` and a vehicle with motor lag (``vehicle.tau > 0``), what the optimisers
+    pass, the path's 5th derivative ``crackle`` is an input too (and the yaw input has one more
+    derivative), and two outputs follow: ``commands`` (4,), the terms
+    ``u_i = f_i + (tau/2) f_i'``, and ``roots`` (4,), ``r_i = sqrt(f_i)``, whose limits are
+    ``sqrt(f_min) r_i <= u_i <= sqrt(f_max) r_i``.
+
+    ``yaw`` is a constant yaw (rad); ``None`` adds the input ``yaw`` with its derivatives 0..2
+    (0..3 with lag) for a yaw that varies.
 
     ``Function.map(n)`` evaluates it over n samples (columns). This is the same physics the checker
-    uses: the optimisers pose eqs. (12)-(13) through it.
+    uses: the optimisers pose eqs. (12)-(13) and the command limits through it.
     """
     import casadi as ca
 
-    acc = ca.SX.sym("acc", 3)
-    jerk = ca.SX.sym("jerk", 3)
-    snap = ca.SX.sym("snap", 3)
-    jets = tuple(Jet.from_derivatives([acc[i], jerk[i], snap[i]]) for i in range(3))
-    args = [acc, jerk, snap]
+    lag = commands and vehicle.has_lag
+    names = ["acc", "jerk", "snap"] + (["crackle"] if lag else [])
+    args = [ca.SX.sym(nm, 3) for nm in names]
+    jets = tuple(Jet.from_derivatives([a[i] for a in args]) for i in range(3))
     yaw_jet: Jet | float
     if yaw is None:
-        y = ca.SX.sym("yaw", 3)
-        yaw_jet = Jet.from_derivatives([y[0], y[1], y[2]])
+        y = ca.SX.sym("yaw", len(names))
+        yaw_jet = Jet.from_derivatives([y[k] for k in range(len(names))])
         args.append(y)
+        names.append("yaw")
     else:
         yaw_jet = float(yaw)
     rb = rigid_body(jets, yaw_jet, vehicle)  # type: ignore[arg-type]
-    motors = ca.vertcat(*[m.c[0] for m in rb.motors])
-    names = ["acc", "jerk", "snap"] + (["yaw"] if yaw is None else [])
-    return ca.Function("rigid_body", args, [rb.thrust.c[0], motors, rb.cos_roll.c[0]],
-                       names, ["thrust", "motors", "cos_roll"])
-
-
-#: Samples per chunk of :func:`rotor_forces` (small enough to stay in cache, large enough that the
-#: per-call overhead vanishes).
-ROTOR_CHUNK = 16384
-
-
-def rotor_forces(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0) -> np.ndarray:
-    """Mass-normalised rotor forces f1..f4 at times ``t``: (T, 4) array, m/s^2, paper numbering.
-
-    The fast path for many samples: the compiled evaluator of :func:`rigid_body` when a C compiler
-    is available (see :mod:`quadopt._kernel`), the numpy jets otherwise. Same numbers as
-    :func:`nominal_inputs` ``.motor_forces``.
-    """
-    from quadopt.physics import _kernel
-
-    t = _times(trajectory, t)
-    vehicle = as_vehicle(vehicle)
-    kern = _kernel.kernel(2)
-    if kern is None:
-        return nominal_inputs(trajectory, vehicle, t, yaw).motor_forces
-    yaw = as_yaw(yaw)
-    params = _kernel.vehicle_params(vehicle)
-    out = np.empty((t.size, 4))
-
-    def run(chunk: slice) -> None:
-        tc = t[chunk]
-        raw = kern(_kernel.acceleration_derivatives(trajectory, tc, 2), yaw.derivatives(tc, 2).T,
-                   params, parallel=False)
-        out[chunk] = raw[:, 1:5]
-
-    # the whole pipeline (derivatives, then the kernel) chunk by chunk on every core: numpy and
-    # ctypes release the GIL, and a chunk stays in cache between the two stages
-    chunks = [slice(i, i + ROTOR_CHUNK) for i in range(0, t.size, ROTOR_CHUNK)]
-    if len(chunks) > 1 and (os.cpu_count() or 1) > 1:
-        with ThreadPoolExecutor(min(os.cpu_count() or 1, 4)) as pool:
-            list(pool.map(run, chunks))
-    else:
-        run(slice(0, t.size))
-    return out
+    outs = [rb.thrust.c[0], ca.vertcat(*[m.c[0] for m in rb.motors]), rb.cos_roll.c[0]]
+    out_names = ["thrust", "motors", "cos_roll"]
+    if lag:
+        # a floor under sqrt(f_i): IPOPT may step through f_i <= 0, where the nominal rows are
+        # violated anyway, and the derivative of sqrt must stay finite there
+        us, roots = command_jets(rb.motors, vehicle.tau, guard=lambda x: ca.fmax(x, SINGULAR_EPS**2))
+        outs += [ca.vertcat(*[u.c[0] for u in us]), ca.vertcat(*[r.c[0] for r in roots])]
+        out_names += ["commands", "roots"]
+    return ca.Function("rigid_body", args, outs, names, out_names)

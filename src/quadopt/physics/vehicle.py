@@ -31,9 +31,25 @@ ROTOR_AZIMUTHS = {
 ROTOR_SPIN = (1.0, -1.0, 1.0, -1.0)
 
 
+#: Yaw conventions: how the attitude is built from the thrust direction and the yaw psi.
+#: "euler_zyx": the paper's R = Rz(psi) Ry(beta) Rx(gamma), eq. (3): the body x axis lies in the
+#: vertical plane of the heading. "heading": the geometric SE(3) controllers' (Lee et al.;
+#: Mellinger and Kumar, ICRA 2011): b3 along the thrust, b2 = normalize(b3 x c1) with
+#: c1 = (cos psi, sin psi, 0), b1 = b2 x b3, so the body y axis is horizontal. The second is what
+#: rotorpy's SE3Control (rotorpy 3.0.0, controllers/quadrotor_control.py, ``b2_des =
+#: normalize(cross(b3_des, c1_des))``) and the Crazyflie's Mellinger controller
+#: (bitcraze crazyflie-firmware, src/modules/src/controller_mellinger.c, ``y_axis_desired =
+#: vnormalize(vcross(z_axis_desired, x_c_des))``) fly. They agree when the thrust stays in the
+#: vertical plane of the heading (side-to-side along x with psi = 0), and differ otherwise.
+YAW_CONVENTIONS = ("euler_zyx", "heading")
+#: Longest motor time constant accepted, s: a motor slower than this flies no primitive (rotorpy's
+#: Crazyflie has 0.072 s), and larger values only make the command terms overflow.
+TAU_MAX = 10.0
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Vehicle:
-    """A quadrotor as the paper models it (eqs. 7-13).
+    """A quadrotor as the paper models it (eqs. 7-13), with the terms a flown vehicle adds.
 
     Parameters
     ----------
@@ -52,6 +68,24 @@ class Vehicle:
         Frame layout. "plus" is the paper's (rotors on the body axes).
     name : str
         Free text shown in reports.
+    tau : float
+        Motor time constant, s, >= 0: the rotor speeds follow their commands by
+        ``d(omega_i)/dt = (omega_cmd,i - omega_i) / tau`` (rotorpy's motor model). The limits then
+        hold for the commands, ``sqrt(f_i f_min) <= f_i + (tau/2) f_i' <= sqrt(f_i f_max)``
+        (:func:`quadopt.physics.dynamics.command_jets`). 0 is the paper's model (instant rotors).
+    yaw_convention : {"euler_zyx", "heading"}
+        How the attitude is built from the thrust direction and the yaw (:data:`YAW_CONVENTIONS`).
+    k_eta : float or None
+        Thrust coefficient, N s^2/rad^2: ``F_i = k_eta omega_i^2``. Optional; with it the rotor
+        speeds are known in rad/s (:attr:`rotor_speed_max`, ``nominal_inputs(...).rotor_speeds``).
+    k_d, k_z : float or None
+        rotorpy's rotor drag coefficients (in-plane and induced inflow), kg/rad, carried for
+        simulators. quadopt's physics does not model rotor drag (they are not used by the checker).
+
+    Notes
+    -----
+    Vehicles compare and hash by value, so a vehicle can key a cache. :meth:`from_rotor_speeds`
+    builds one from k_eta, k_m and rotor speed limits; :meth:`with_margin` narrows the band.
     """
 
     mass: float
@@ -62,6 +96,11 @@ class Vehicle:
     f_max: float
     configuration: str = "plus"
     name: str = "custom"
+    tau: float = 0.0
+    yaw_convention: str = "euler_zyx"
+    k_eta: float | None = None
+    k_d: float | None = None
+    k_z: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -84,6 +123,8 @@ class Vehicle:
         if not isinstance(self.configuration, str) or self.configuration not in ROTOR_AZIMUTHS:
             raise InvalidInput("Vehicle.configuration", self.configuration,
                                "one of " + ", ".join(repr(c) for c in ROTOR_AZIMUTHS))
+        if not isinstance(self.name, str):
+            raise InvalidInput("Vehicle.name", self.name, "a string")
         if not 4 * self.f_max > G:
             raise InvalidInput("Vehicle.f_max", self.f_max,
                                f"4 f_max > g = {G} m/s^2 so that the vehicle can hover")
@@ -91,7 +132,44 @@ class Vehicle:
             raise InvalidInput("Vehicle.f_min", self.f_min,
                                f"4 f_min < g = {G} m/s^2 so that the vehicle can hover")
         _within_ranges(self)
+        set_(self, "tau", finite_float("Vehicle.tau", self.tau, nonnegative=True))
+        if self.tau > TAU_MAX:
+            raise InvalidInput("Vehicle.tau", self.tau, f"a motor time constant in [0, {TAU_MAX:g}] s")
+        if not isinstance(self.yaw_convention, str) or self.yaw_convention not in YAW_CONVENTIONS:
+            raise InvalidInput("Vehicle.yaw_convention", self.yaw_convention,
+                               "one of " + ", ".join(repr(c) for c in YAW_CONVENTIONS))
+        for field in ("k_eta", "k_d", "k_z"):
+            value = getattr(self, field)
+            if value is not None:
+                set_(self, field, finite_float(f"Vehicle.{field}", value,
+                                               positive=field == "k_eta", nonnegative=True))
         set_(self, "_mixer", _mixer(self))
+
+    # -- value semantics: a vehicle can key a cache ------------------------------------------------
+    def _key(self) -> tuple:
+        return tuple(tuple(float(x) for x in v) if isinstance(v, np.ndarray) else v
+                     for v in (getattr(self, f.name) for f in dataclasses.fields(self)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Vehicle):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every field as plain JSON-able values (``k = inf`` as the string ``"inf"``): a stable
+        key for disk caches and files (``hash()`` of strings changes between processes)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                v = [float(x) for x in v]
+            elif isinstance(v, float) and math.isinf(v):
+                v = "inf"
+            out[f.name] = v
+        return out
 
     # -- derived quantities ------------------------------------------------------------------------
     @property
@@ -109,12 +187,108 @@ class Vehicle:
         """(4, 4) array M with ``f_rotors = M @ (f, tau_x/m, tau_y/m, tau_z/m)`` (eqs. 8, 11)."""
         return self._mixer  # type: ignore[attr-defined]
 
+    @property
+    def has_lag(self) -> bool:
+        """True when the motors lag (tau > 0): the command limits apply besides eq. (12)."""
+        return self.tau > 0.0
+
+    @property
+    def k_m(self) -> float | None:
+        """Yaw-moment coefficient k_m = k k_eta, N m s^2/rad^2 (None without k_eta)."""
+        return None if self.k_eta is None else self.k * self.k_eta
+
+    @property
+    def rotor_speed_min(self) -> float | None:
+        """Lowest rotor speed, rad/s: ``sqrt(m f_min / k_eta)`` (None without k_eta)."""
+        return None if self.k_eta is None else math.sqrt(self.mass * self.f_min / self.k_eta)
+
+    @property
+    def rotor_speed_max(self) -> float | None:
+        """Highest rotor speed, rad/s: ``sqrt(m f_max / k_eta)`` (None without k_eta)."""
+        return None if self.k_eta is None else math.sqrt(self.mass * self.f_max / self.k_eta)
+
+    @classmethod
+    def from_rotor_speeds(cls, *, mass: float, arm_length: float, inertia: Any, k_eta: float,
+                          k_m: float | None, rotor_speed_min: float, rotor_speed_max: float,
+                          **fields: Any) -> "Vehicle":
+        """A vehicle given by its rotors as simulators give it (rotorpy's quad_params).
+
+        Parameters
+        ----------
+        k_eta : float
+            Thrust coefficient, N s^2/rad^2 (``F_i = k_eta omega_i^2``), > 0.
+        k_m : float or None
+            Yaw-moment coefficient, N m s^2/rad^2 (``M_i = k_m omega_i^2``); None means yaw torque
+            costs no rotor force (k = inf).
+        rotor_speed_min, rotor_speed_max : float
+            Rotor speed limits, rad/s, 0 <= min < max.
+        **fields
+            Any other :class:`Vehicle` field (``configuration``, ``name``, ``tau``, ...).
+
+        Notes
+        -----
+        ``k = k_m / k_eta`` (eq. 10), ``f_min = k_eta omega_min^2 / m``, ``f_max = k_eta omega_max^2 / m``.
+        """
+        k_eta = finite_float("k_eta", k_eta, positive=True)
+        mass = finite_float("mass", mass, positive=True)
+        w_lo = finite_float("rotor_speed_min", rotor_speed_min, nonnegative=True)
+        w_hi = finite_float("rotor_speed_max", rotor_speed_max, positive=True)
+        if not w_lo < w_hi:
+            raise InvalidInput("rotor_speed_min", rotor_speed_min,
+                               f"a speed < rotor_speed_max = {w_hi:g} rad/s")
+        k = math.inf if k_m is None else finite_float("k_m", k_m, positive=True) / k_eta
+        return cls(mass=mass, arm_length=arm_length, inertia=inertia, k=k,
+                   f_min=k_eta * w_lo**2 / mass, f_max=k_eta * w_hi**2 / mass, k_eta=k_eta, **fields)
+
+    def rotor_speeds(self, forces: Any) -> np.ndarray:
+        """Rotor speeds, rad/s, of mass-normalised rotor forces (m/s^2): ``sqrt(m f / k_eta)``.
+
+        Forces below zero (which no rotor gives) map to 0. Needs :attr:`k_eta`.
+        """
+        if self.k_eta is None:
+            raise InvalidInput("Vehicle.k_eta", None, "a thrust coefficient (N s^2/rad^2) to "
+                               "convert rotor forces to rotor speeds")
+        return np.sqrt(self.mass * np.maximum(np.asarray(forces, dtype=float), 0.0) / self.k_eta)
+
     def with_limits(self, f_min: float | None = None, f_max: float | None = None) -> "Vehicle":
         return dataclasses.replace(self, f_min=self.f_min if f_min is None else f_min,
                                    f_max=self.f_max if f_max is None else f_max)
 
+    def with_margin(self, margin: float | None = None, *, fraction: float | None = None) -> "Vehicle":
+        """The same vehicle with [f_min, f_max] narrowed at each end: a reserve for feedback.
+
+        Parameters
+        ----------
+        margin : float, optional
+            m/s^2 per rotor, >= 0.
+        fraction : float, optional
+            Instead of ``margin``: this fraction of the band, ``margin = fraction (f_max - f_min)``,
+            0 <= fraction < 1/2.
+
+        Every limit follows the narrowed band: eq. (12), eq. (13) and, with motor lag, the command
+        limits (the rotor speed limits ``sqrt(m f / k_eta)`` of the narrowed forces).
+        """
+        if (margin is None) == (fraction is None):
+            raise InvalidInput("margin", margin, "either a margin (m/s^2) or fraction=, not both")
+        if fraction is not None:
+            fraction = finite_float("fraction", fraction, nonnegative=True)
+            m = fraction * (self.f_max - self.f_min)
+            field, value = "fraction", fraction
+        else:
+            m = finite_float("margin", margin, nonnegative=True)
+            field, value = "margin", m
+        if m == 0.0:
+            return self
+        lo, hi = self.f_min + m, self.f_max - m
+        if not (lo < hi and 4 * lo < G < 4 * hi):
+            raise InvalidInput(field, value,
+                               f"a reserve leaving 4 (f_min + m) < g < 4 (f_max - m) (m = {m:g} m/s^2, "
+                               f"band [{self.f_min:g}, {self.f_max:g}] m/s^2)")
+        return dataclasses.replace(self, f_min=lo, f_max=hi)
+
     def shrunk(self, margin: float) -> "Vehicle":
-        """The same vehicle with [f_min, f_max] narrowed by ``margin`` m/s^2 at each end."""
+        """The same vehicle with [f_min, f_max] narrowed by ``margin`` m/s^2 at each end
+        (:meth:`with_margin`)."""
         margin = finite_float("margin", margin, nonnegative=True)
         lo, hi = self.f_min + margin, self.f_max - margin
         if lo > hi:
@@ -133,9 +307,14 @@ class Vehicle:
         return PRESETS[name]()
 
     def __repr__(self) -> str:
+        extra = ""
+        if self.tau > 0:
+            extra += f", tau={self.tau:g} s"
+        if self.yaw_convention != "euler_zyx":
+            extra += f", yaw {self.yaw_convention}"
         return (f"Vehicle({self.name!r}, m={self.mass:g} kg, L={self.arm_length:g} m, "
                 f"I={self.inertia.tolist()}, k={self.k:g} m, f_i in [{self.f_min:g}, {self.f_max:g}] "
-                f"m/s^2, {self.configuration})")
+                f"m/s^2, {self.configuration}{extra})")
 
 
 #: Ranges of the fields (SI, rotor limits mass-normalised), from a 1 g insect robot to a 1 t
@@ -199,20 +378,23 @@ def _fma2011_k_inf() -> Vehicle:
 
 
 def _crazyflie2() -> Vehicle:
-    # Crazyflie 2.x following rotorpy's parameter file (rotorpy/vehicles/crazyflie_params.py,
-    # Folk et al., which cites Forster 2015, "System Identification of the Crazyflie 2.0 Nano
-    # Quadrocopter", ETH Zurich):
+    # Crazyflie 2.x following rotorpy's parameter file (rotorpy 3.0.0,
+    # rotorpy/vehicles/crazyflie_params.py, Folk et al., which cites Forster 2015, "System
+    # Identification of the Crazyflie 2.0 Nano Quadrocopter", ETH Zurich):
     #   mass 0.03 kg; Ixx = Iyy = 1.43e-5, Izz = 2.89e-5 kg m^2; rotors at d = 0.043 m on the
     #   diagonals ("x" frame); thrust coefficient k_eta = 2.3e-8 N/(rad/s)^2; yaw-moment
-    #   coefficient k_m = 7.8e-10 N m/(rad/s)^2; rotor speed 0..2500 rad/s.
+    #   coefficient k_m = 7.8e-10 N m/(rad/s)^2; rotor speed 0..2500 rad/s; motor response time
+    #   tau_m = 0.072 s; rotor drag k_d = 10.2506e-7, induced inflow k_z = 7.553e-7 kg/rad.
     # Converted: k = k_m / k_eta = 0.0339 m (Forster's own identification gives about 0.006 m;
     # the sources disagree several-fold, so treat yaw-limited verdicts for this preset with care);
     # F_max = k_eta * 2500^2 = 0.14375 N per rotor, f_max = F_max / m = 4.79 m/s^2; f_min = 0
     # (rotor speed 0). Thrust-to-weight 4 * 4.79 / 9.81 = 1.95.
-    mass = 0.03
-    k_eta, k_m, w_max = 2.3e-8, 7.8e-10, 2500.0
-    return Vehicle(mass=mass, arm_length=0.043, inertia=(1.43e-5, 1.43e-5, 2.89e-5), k=k_m / k_eta,
-                   f_min=0.0, f_max=k_eta * w_max**2 / mass, configuration="x", name="crazyflie2")
+    # Yaw: the attitude its flight stacks fly (rotorpy's SE3Control, the firmware's Mellinger
+    # controller) is built from the heading, not from Z-Y-X Euler angles (YAW_CONVENTIONS).
+    return Vehicle.from_rotor_speeds(
+        mass=0.03, arm_length=0.043, inertia=(1.43e-5, 1.43e-5, 2.89e-5), k_eta=2.3e-8,
+        k_m=7.8e-10, rotor_speed_min=0.0, rotor_speed_max=2500.0, configuration="x",
+        name="crazyflie2", tau=0.072, yaw_convention="heading", k_d=10.2506e-7, k_z=7.553e-7)
 
 
 PRESETS = {"fma2011": _fma2011, "fma2011_k_inf": _fma2011_k_inf, "crazyflie2": _crazyflie2}

@@ -25,6 +25,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from quadopt._cache import cache_dir
 from quadopt._validate import finite_float
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
@@ -129,15 +130,6 @@ def _get(name: str) -> Builder:
 
 
 # -- feasible regions, cached ---------------------------------------------------------------------------
-def cache_dir() -> Path:
-    """``$QUADOPT_CACHE``, else ``$XDG_CACHE_HOME/quadopt``, else ``~/.cache/quadopt``."""
-    env = os.environ.get("QUADOPT_CACHE")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "quadopt"
-
-
 #: The layers whose code decides a cached answer: a change to any file in them invalidates the
 #: cache, so a cached "certified" number is never one the current checker would not give.
 _CODE_PACKAGES = ("trajectories", "physics", "checking", "optimisation")

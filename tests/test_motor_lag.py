@@ -1,0 +1,266 @@
+"""Motor lag and the flight stack's yaw (issue 10) against references that do not use the jets.
+
+- A forward simulation of the rigid body *with* first-order motor lag (rotorpy's motor model,
+  ``omega_i' = (omega_cmd,i - omega_i) / tau``, thrust ``k_eta omega_i^2``), driven only by the
+  computed rotor speed commands, integrated with scipy's DOP853: it flies the primitive.
+- Finite differences of the rotor forces and speeds: the rates and the commands.
+- The heading attitude written as rotorpy's SE3Control writes it (b3, c1, b2, b1).
+- ``tau = 0`` gives today's numbers, recorded from commit 5275130 (before this work).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from quadopt import FourierPrimitive, FourierYaw, Vehicle, circle, figure1, side_to_side
+from quadopt.checking import check, margin_signals
+from quadopt.optimisation import max_amplitude
+from quadopt.physics.dynamics import nominal_inputs
+from quadopt.trajectories.fourier import as_yaw
+
+G = 9.81  # the paper's gravity (Sec. III-A)
+
+#: The issue's requirement: the flown position within 1e-6 m of the primitive over a period.
+#: DOP853 at rtol = atol = SIM_TOL keeps its own error far below that.
+ATOL_FLOWN_POSITION = 1e-6
+SIM_TOL = 1e-12
+#: The issue's requirement for heading vs Z-Y-X Euler on the side-to-side motion.
+ATOL_SAME_CONVENTION = 1e-9
+#: Central differences with step FD_H on signals whose third derivative is O(1e4) per s^3 in
+#: their units (rotor speeds ~2e3 rad/s): truncation ~ FD_H^2 / 6 * 1e4, rounding ~ 1e-13 / FD_H.
+FD_H = 1e-5
+RTOL_FINITE_DIFFERENCE = 1e-6
+#: Values recorded from commit 5275130 and the numbers computed now: same arithmetic, same order.
+RTOL_RECORDED = 1e-13
+#: Closed forms and rotation matrices in double precision.
+ATOL_ROTATION = 1e-12
+
+CF2 = Vehicle.preset("crazyflie2")  # tau = 0.072 s, heading
+CF2_EULER = CF2.replace(yaw_convention="euler_zyx")
+FMA = Vehicle.preset("fma2011")
+# the paper's vehicle with a lagging motor and a made-up thrust coefficient (the lag limits in
+# the normalised forces do not depend on k_eta; the rad/s numbers do)
+FMA_LAG = FMA.replace(tau=0.05, k_eta=1e-5, name="fma2011_lag")
+
+coef = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False).map(
+    lambda x: 0.0 if abs(x) < 1e-100 else x)
+
+
+GENTLE_OMEGAS = st.floats(1.0, 4.0)
+
+
+@st.composite
+def gentle_primitives(draw, omegas=GENTLE_OMEGAS) -> FourierPrimitive:
+    """Random eq. (2) primitives with |s_ddot| <= 0.3 g, so every rotor keeps pushing."""
+    n = draw(st.integers(1, 2))
+    omega = draw(omegas)
+    a = np.array(draw(st.lists(coef, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
+    b = np.array(draw(st.lists(coef, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
+    k = np.arange(1, n + 1)
+    bound = float(np.sum((k * omega) ** 2 * (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))))
+    if bound > 0:
+        s = min(1.0, 0.3 * G / bound)
+        a, b = a * s, b * s
+    return FourierPrimitive(omega, np.zeros(3), a, b, t0=draw(st.floats(-2.0, 2.0)))
+
+
+yaws = st.one_of(st.floats(-math.pi, math.pi),
+                 st.builds(lambda w, a0, a1, b1: FourierYaw(w, a0, [a1], [b1]), st.floats(1.0, 3.0),
+                           st.floats(-math.pi, math.pi), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
+
+
+def hat(w):
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def rotor_torque(vehicle: Vehicle, F: np.ndarray) -> np.ndarray:
+    """Torque (N m) of rotor thrusts F (N) from the rotor geometry (eqs. 10-11; "x" turned by
+    +45 degrees, rotor 1 between +x and +y)."""
+    L = vehicle.arm_length
+    if vehicle.configuration == "plus":
+        tx, ty = L * (F[1] - F[3]), L * (F[2] - F[0])
+    else:
+        c = L / math.sqrt(2.0)
+        tx, ty = c * (F[0] + F[1] - F[2] - F[3]), c * (-F[0] + F[1] + F[2] - F[3])
+    return np.array([tx, ty, vehicle.k * (F[0] - F[1] + F[2] - F[3])])
+
+
+def simulate_with_lag(p, vehicle, yaw, n_eval=33):
+    """Fly the rigid body with lagging motors, open loop, over one duration of ``p``.
+
+    State: position, velocity, R (row-major 9), w, rotor speeds (4, rad/s). The motors follow
+    ``omega' = (cmd - omega) / tau``; thrust ``F_i = k_eta omega_i^2`` along body z; torques from
+    the rotor geometry with drag torque k F_i; ``I w' = tau - w x I w``. Only the commands come from
+    quadopt (and the initial state, the nominal one at t0).
+    """
+    inertia = np.asarray(vehicle.inertia, dtype=float)
+    t0 = p.t0
+    init = nominal_inputs(p, vehicle, [t0], yaw=yaw)
+    x0 = np.concatenate([p.derivative(t0, 0), p.derivative(t0, 1), init.attitude[0].ravel(),
+                         init.body_rates[0], init.rotor_speeds[0]])
+
+    def rhs(t, x):
+        cmd = nominal_inputs(p, vehicle, [t], yaw=yaw).rotor_speed_commands[0]
+        r = x[6:15].reshape(3, 3)
+        w, speeds = x[15:18], x[18:22]
+        F = vehicle.k_eta * speeds**2
+        acc = r[:, 2] * np.sum(F) / vehicle.mass - np.array([0.0, 0.0, G])
+        wdot = (rotor_torque(vehicle, F) - np.cross(w, inertia * w)) / inertia
+        return np.concatenate([x[3:6], acc, (r @ hat(w)).ravel(), wdot, (cmd - speeds) / vehicle.tau])
+
+    t_eval = np.linspace(t0, t0 + p.duration, n_eval)
+    sol = solve_ivp(rhs, (t0, t0 + p.duration), x0, method="DOP853", rtol=SIM_TOL, atol=SIM_TOL,
+                    t_eval=t_eval)
+    assert sol.success, sol.message
+    return t_eval, sol.y.T
+
+
+@pytest.mark.parametrize("vehicle", [CF2, CF2_EULER, FMA_LAG], ids=["cf2-heading", "cf2-euler", "fma-lag"])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(p=gentle_primitives(), yaw=yaws)
+def test_forward_simulation_with_motor_lag_flies_the_primitive(vehicle, p, yaw):
+    t = np.linspace(p.t0, p.t0 + p.duration, 64)
+    assume(np.min(nominal_inputs(p, vehicle, t, yaw).motor_forces) > 0.2)  # rotors keep turning
+    t, x = simulate_with_lag(p, vehicle, yaw)
+    err = np.max(np.abs(x[:, :3] - p.derivative(t, 0)))
+    assert err <= ATOL_FLOWN_POSITION, f"flown position off by {err:.3g} m"
+
+
+def test_forward_simulation_with_lag_notices_uncommanded_lag():
+    """The reference is not vacuous: driven by the rotor speeds themselves (as if tau = 0), the
+    lagging motors fall behind and the flown circle leaves the primitive by far more."""
+    p = circle(0.3, 4.0)
+    fake = CF2.replace(tau=1e-9)  # its commands are the speeds, but the simulated lag is CF2's
+
+    def sim():
+        inertia = np.asarray(CF2.inertia)
+        init = nominal_inputs(p, CF2, [p.t0])
+        x0 = np.concatenate([p.derivative(p.t0, 0), p.derivative(p.t0, 1), init.attitude[0].ravel(),
+                             init.body_rates[0], init.rotor_speeds[0]])
+
+        def rhs(t, x):
+            cmd = nominal_inputs(p, fake, [t]).rotor_speed_commands[0]
+            r, w, speeds = x[6:15].reshape(3, 3), x[15:18], x[18:22]
+            F = CF2.k_eta * speeds**2
+            acc = r[:, 2] * np.sum(F) / CF2.mass - np.array([0.0, 0.0, G])
+            wdot = (rotor_torque(CF2, F) - np.cross(w, inertia * w)) / inertia
+            return np.concatenate([x[3:6], acc, (r @ hat(w)).ravel(), wdot, (cmd - speeds) / CF2.tau])
+
+        sol = solve_ivp(rhs, (p.t0, p.t0 + 0.5), x0, method="DOP853", rtol=1e-10, atol=1e-10,
+                        t_eval=[p.t0 + 0.5])
+        return sol.y[:3, -1]
+
+    assert np.max(np.abs(sim() - p.derivative(p.t0 + 0.5, 0))) > 1e3 * ATOL_FLOWN_POSITION
+
+
+# -- rates and commands against finite differences ---------------------------------------------------
+@pytest.mark.parametrize("vehicle", [CF2, FMA_LAG], ids=lambda v: v.name)
+@settings(max_examples=10, deadline=None)
+@given(p=gentle_primitives(), yaw=yaws, u=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=5))
+def test_rates_and_commands_are_the_derivatives(vehicle, p, yaw, u):
+    t = p.t0 + p.duration * np.array(u)
+    ni = nominal_inputs(p, vehicle, t, yaw)
+    assume(np.min(ni.motor_forces) > 0.2)
+    up, down = nominal_inputs(p, vehicle, t + FD_H, yaw), nominal_inputs(p, vehicle, t - FD_H, yaw)
+    rate = (up.motor_forces - down.motor_forces) / (2 * FD_H)
+    scale = np.max(np.abs(ni.motor_force_rates)) + 1.0
+    np.testing.assert_allclose(ni.motor_force_rates, rate, rtol=0, atol=RTOL_FINITE_DIFFERENCE * scale)
+    speed_rate = (up.rotor_speeds - down.rotor_speeds) / (2 * FD_H)
+    cmd = ni.rotor_speeds + vehicle.tau * speed_rate  # omega_cmd = omega + tau omega'
+    np.testing.assert_allclose(ni.rotor_speed_commands, cmd, rtol=0,
+                               atol=RTOL_FINITE_DIFFERENCE * np.max(ni.rotor_speeds))
+    np.testing.assert_allclose(ni.rotor_speeds, np.sqrt(vehicle.mass * ni.motor_forces / vehicle.k_eta),
+                               rtol=1e-14)
+
+
+@settings(max_examples=10, deadline=None)
+@given(p=gentle_primitives(omegas=st.floats(4.0, 12.0)), yaw=yaws,
+       u=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6))
+def test_command_margins_are_the_speed_limits(p, yaw, u):
+    """The checker's command rows ``sqrt(f_max) sqrt(f) - u`` and ``u - sqrt(f_min) sqrt(f)`` have the
+    sign of ``omega_max - omega_cmd`` and ``omega_cmd - omega_min`` (rad/s, from nominal_inputs),
+    and equal ``sqrt(f) (omega_lim - omega_cmd) / sqrt(m / k_eta)`` (the derivation's last step)."""
+    veh = CF2.with_margin(0.3)  # f_min > 0, so both sides of the band are exercised
+    t = p.t0 + p.duration * np.array(u)
+    ni = nominal_inputs(p, veh, t, yaw)
+    assume(np.min(ni.motor_forces) > 0.05)
+    rows = margin_signals(p, veh, t, as_yaw(yaw), 2)[0]
+    root = np.sqrt(ni.motor_forces).T
+    s = math.sqrt(veh.mass / veh.k_eta)
+    np.testing.assert_allclose(rows[10:18:2], root * (veh.rotor_speed_max - ni.rotor_speed_commands.T) / s,
+                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(rows[11:18:2], root * (ni.rotor_speed_commands.T - veh.rotor_speed_min) / s,
+                               rtol=1e-9, atol=1e-9)
+
+
+# -- the flight stack's yaw -----------------------------------------------------------------------------
+def se3_attitude(acc: np.ndarray, psi: float) -> np.ndarray:
+    """rotorpy's SE3Control (controllers/quadrotor_control.py): b3 = normalize(F_des), c1 =
+    (cos psi, sin psi, 0), b2 = normalize(b3 x c1), b1 = b2 x b3, R = [b1 b2 b3]."""
+    b3 = (acc + [0.0, 0.0, G]) / np.linalg.norm(acc + [0.0, 0.0, G])
+    c1 = np.array([math.cos(psi), math.sin(psi), 0.0])
+    b2 = np.cross(b3, c1) / np.linalg.norm(np.cross(b3, c1))
+    return np.column_stack([np.cross(b2, b3), b2, b3])
+
+
+@settings(max_examples=20, deadline=None)
+@given(p=gentle_primitives(), psi=st.floats(-math.pi, math.pi), u=st.floats(0.0, 1.0))
+def test_heading_attitude_is_rotorpys(p, psi, u):
+    t = p.t0 + p.duration * u
+    ni = nominal_inputs(p, CF2, [t], psi)
+    np.testing.assert_allclose(ni.attitude[0], se3_attitude(p.derivative(t, 2), psi), rtol=0,
+                               atol=ATOL_ROTATION)
+
+
+@pytest.mark.parametrize("vehicle", [CF2, FMA.replace(yaw_convention="heading")], ids=["cf2", "fma"])
+def test_heading_equals_euler_for_side_to_side_and_differs_for_the_circle(vehicle):
+    euler = vehicle.replace(yaw_convention="euler_zyx")
+    t = np.linspace(0.0, 2.0, 401)
+    s2s = side_to_side(0.4, 5.0)
+    np.testing.assert_allclose(nominal_inputs(s2s, vehicle, t).motor_forces,
+                               nominal_inputs(s2s, euler, t).motor_forces, rtol=0, atol=ATOL_SAME_CONVENTION)
+    np.testing.assert_allclose(nominal_inputs(s2s, vehicle, t).attitude,
+                               nominal_inputs(s2s, euler, t).attitude, rtol=0, atol=ATOL_SAME_CONVENTION)
+    c = circle(0.4, 5.0)
+    diff = np.max(np.abs(nominal_inputs(c, vehicle, t).motor_forces
+                         - nominal_inputs(c, euler, t).motor_forces))
+    # the Euler yaw 0 turns the body about z (w_z = -sin(gamma) beta' != 0, PHYSICS.md), the
+    # heading holds b1 in the heading's plane: different yaw torque, different rotor forces
+    assert diff > 1e-2, diff
+
+
+# -- tau = 0 is today's model -------------------------------------------------------------------------
+#: check(...).margin and bounds, max_amplitude and nominal rotor forces at commit 5275130.
+RECORDED = {
+    "figure1": (2.2115205485299705, [13.208185194641318, 8.866725184174411, 3.294645919499976,
+                                     2.2115205485299705]),
+    "circle": (1.3241451907724198, [11.341560127725058, 11.97843987227494, 1.3612311075723227,
+                                    1.5204510437097931]),
+    "s2s": (-3.8569463038528293, [6.3272497895771735, 9.13, 0.0694460918141413, -3.856946303852828]),
+}
+
+
+@pytest.mark.parametrize("name,p,yaw", [("figure1", figure1(), 0.0), ("circle", circle(0.5, 4.0), 0.0),
+                                        ("s2s", side_to_side(0.3, 7.0), 0.4)])
+def test_tau_zero_reproduces_the_recorded_numbers(name, p, yaw):
+    r = check(p, FMA.replace(tau=0.0), yaw)
+    margin, first = RECORDED[name]
+    assert r.margin == pytest.approx(margin, rel=RTOL_RECORDED)
+    np.testing.assert_allclose([b.margin for b in r.bounds[:4]], first, rtol=RTOL_RECORDED)
+    assert len(r.bounds) == 10 and r.command_margin is None
+
+
+def test_tau_zero_reproduces_the_recorded_amplitudes_and_forces():
+    assert max_amplitude(side_to_side(1.0, 8.0), FMA) == pytest.approx(0.3051320059847118, rel=1e-9)
+    assert max_amplitude(circle(1.0, 6.0), FMA) == pytest.approx(0.20196627182236576, rel=1e-9)
+    np.testing.assert_allclose(nominal_inputs(circle(0.5, 4.0), FMA, [0.1, 0.3]).motor_forces,
+                               [[2.424836554492116, 3.7430451770909454, 2.6678789127907425,
+                                 3.8226792279011366],
+                                [1.855110747643871, 4.160512196132879, 2.064639277651427,
+                                 4.578177650846764]], rtol=RTOL_RECORDED)
