@@ -3,8 +3,8 @@ layers or stays in its own, and the module import graph has no cycle.
 
 Layers, bottom to top (issue 9; docs: the layout in PROTOCOL/README):
 trajectories -> physics -> checking -> optimisation -> shows -> front (problem files, CLI, demo,
-plots). ``errors``, ``_validate`` and ``limits`` are the base every layer may use. A module of a new package
-must be given a layer in :data:`LAYERS` before it is merged.
+plots). ``errors``, ``_validate``, ``limits`` and ``_cache`` are the base every layer may use. A module
+of a new package must be given a layer in :data:`LAYERS` before it is merged.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ LAYERS = {
     "quadopt.errors": 0,
     "quadopt._validate": 0,
     "quadopt.limits": 0,  # resource limits, read by the checker and the optimisers
+    "quadopt._cache": 0,
     "quadopt.trajectories": 1,
     "quadopt.physics": 2,
     "quadopt.checking": 3,
@@ -44,11 +45,7 @@ LAYERS = {
 #: (then remove it here) as much as when a new one appears.
 KNOWN_UPWARD: dict[tuple[str, str], str] = {}
 #: Import cycles left today (the modules of each), each with why and whose it is.
-KNOWN_CYCLES: dict[frozenset[str], str] = {
-    frozenset({"quadopt.physics.dynamics", "quadopt.physics._kernel"}):
-        "the kernel generates its C from dynamics.rigid_body and dynamics picks the kernel as its "
-        "back-end; the `physics` helper puts the back-end choice behind one function (issue 9)",
-}
+KNOWN_CYCLES: dict[frozenset[str], str] = {}
 
 
 def _modules(root: Path) -> dict[str, Path]:

@@ -86,7 +86,9 @@ def test_every_shipped_file_end_to_end(capsys, tmp_path, path):
         assert rows[0] == ["amplitude_m", "omega_rad_s", "class"] and len(rows) == fmap.size + 1
     if task == "boundary":
         w = np.array(doc["omegas"])
-        np.testing.assert_allclose(doc["thrust_limit"], THRUST_BOUND / w**2, rtol=RTOL_THRUST_CURVE)
+        # eq. (22)/(32) for the file's vehicle (Table I: THRUST_BOUND)
+        bound = math.sqrt(load_problem(path).vehicle.thrust_max**2 - 9.81**2)
+        np.testing.assert_allclose(doc["thrust_limit"], bound / w**2, rtol=RTOL_THRUST_CURVE)
         assert np.all(np.array(doc["motor_limit"]) <= np.array(doc["thrust_limit"]))
     if task == "repair":
         assert doc["result"]["feasible"]
@@ -265,3 +267,43 @@ def test_tempo_answers_what_may_i_do_at_120_bpm(capsys):
     assert code == 0 and "side_to_side" in text and "certified" in text
     code, _, err = run(capsys, "tempo", "120", "--vehicle", "nope")
     assert code == 2 and "--vehicle" in err
+
+
+# -- issue 10: a reserve on every command, and both boundaries for a lagging vehicle -------------------
+def test_margin_option_narrows_every_limit(capsys):
+    fig1 = ROOT / "problems" / "fig1_check.toml"
+    _, plain, _ = run(capsys, "check", fig1, "--json")
+    code, reserved, _ = run(capsys, "check", fig1, "--json", "--margin", "0.5")
+    m0, m1 = (json.loads(d)["report"]["margin"] for d in (plain, reserved))
+    assert code == 0
+    assert m1 == pytest.approx(m0 - 0.5, abs=1e-9)  # Fig. 1 is bound by a rotor: 0.5 m/s^2 less
+    code, _, err = run(capsys, "check", fig1, "--margin", "3.0")  # 4 (f_min + 3) > g: no band
+    assert code == 2 and "margin" in err and err.count("\n") == 1
+
+
+def test_problem_file_margin_narrows_the_vehicle(tmp_path):
+    from quadopt.errors import ProblemFileError
+    from quadopt.problem import loads_problem
+
+    text = (ROOT / "problems" / "fig1_check.toml").read_text()
+    p = loads_problem("margin = 0.25\n" + text)
+    assert p.margin == 0.25 and p.vehicle == q.Vehicle.preset("fma2011").with_margin(0.25)
+    with pytest.raises(ProblemFileError, match="margin"):
+        loads_problem("margin = 2.5\n" + text)
+    line = 'preset = "fma2011"  # Table I'
+    assert line in text
+    lag = loads_problem(text.replace(line, line + '\ntau = 0.05\nyaw_convention = "heading"\nk_eta = 1e-5'))
+    assert (lag.vehicle.tau, lag.vehicle.yaw_convention, lag.vehicle.k_eta) == (0.05, "heading", 1e-5)
+    with pytest.raises(ProblemFileError, match="yaw_convention"):
+        loads_problem(text.replace(line, line + '\nyaw_convention = "xyz"'))
+
+
+def test_boundary_of_a_lagging_vehicle_gives_both_curves(capsys, tmp_path):
+    code, out, _ = run(capsys, "boundary", ROOT / "problems" / "crazyflie_circle_lag.toml", "--json",
+                       "-o", tmp_path / "b.png")
+    doc = json.loads(out)
+    lag, paper = np.array(doc["motor_limit"]), np.array(doc["paper_motor_limit"])
+    assert code == 0 and np.all(lag < paper)
+    # the gap grows with the tempo: the command is f + (tau/2) f', and f' grows with omega
+    ratio = lag / paper
+    assert ratio[-1] < ratio[0] - 0.1

@@ -264,3 +264,78 @@ def test_tau_zero_reproduces_the_recorded_amplitudes_and_forces():
                                  3.8226792279011366],
                                 [1.855110747643871, 4.160512196132879, 2.064639277651427,
                                  4.578177650846764]], rtol=RTOL_RECORDED)
+
+
+# -- the lag-aware boundary, certified --------------------------------------------------------------
+#: The certified boundaries agree with the checker to this (max_amplitude's RTOL_CERTIFY).
+RTOL_CERTIFY = 1e-6
+#: Dense brute force (nominal_inputs, numpy jets: not the checker's kernel) on BRUTE_SAMPLES
+#: samples: its minimum overestimates the true one by at most max|m''| h^2 / 8 ~ 1e-7 m/s^2 here.
+BRUTE_SAMPLES = 200_001
+ATOL_BRUTE = 1e-6
+
+
+def command_slack_brute(p, vehicle, yaw=0.0):
+    """Smallest command slack over a dense grid, from the rotor forces and their rates alone."""
+    t = np.linspace(p.t0, p.t0 + p.duration, BRUTE_SAMPLES)
+    ni = nominal_inputs(p, vehicle, t, yaw)
+    f, u = ni.motor_forces, ni.motor_forces + 0.5 * vehicle.tau * ni.motor_force_rates
+    return min(float(np.min(np.sqrt(f * vehicle.f_max) - u)), float(np.min(u - np.sqrt(f * vehicle.f_min))))
+
+
+@pytest.mark.parametrize("shape", [side_to_side(1.0, 10.0), circle(1.0, 10.0), figure1().with_omega(3.0)],
+                         ids=["side_to_side", "circle", "figure1"])
+def test_lag_boundary_is_certified_on_both_sides(shape):
+    a = max_amplitude(shape, CF2)
+    inside, outside = check(shape.scaled(a), CF2), check(shape.scaled(a * (1 + RTOL_CERTIFY)), CF2)
+    assert inside.feasible and not outside.feasible
+    assert outside.binding.kind == "command", str(outside)
+    # the paper's model of the same vehicle allows more: the lag is what binds
+    assert max_amplitude(shape, CF2.replace(tau=0.0)) > a * 1.05
+    # the checker's command margin is the dense brute force's (an independent path)
+    brute = command_slack_brute(shape.scaled(a * (1 + RTOL_CERTIFY)), CF2)
+    assert outside.command_margin == pytest.approx(brute, abs=ATOL_BRUTE)
+
+
+def test_lag_violation_between_samples_is_found():
+    """Fig. 1's shape at 3 rad/s: 64 samples a period (any phase) pass amplitudes up to ~2 % above
+    the lag-aware boundary; the checker rejects them, at the command limit."""
+    shape = figure1().with_omega(3.0)
+    a = max_amplitude(shape, CF2)
+    a_mid = a * 1.01
+    t = shape.t0 + shape.duration * (np.arange(64) + 0.37) / 64
+    sampled = margin_signals(shape.scaled(a_mid), CF2, t, as_yaw(0.0), 2)[0][:18]
+    assert np.min(sampled) > 0, "the samples see no violation"
+    rep = check(shape.scaled(a_mid), CF2)
+    assert not rep.feasible and rep.binding.kind == "command"
+    assert rep.binding.margin == pytest.approx(command_slack_brute(shape.scaled(a_mid), CF2), abs=ATOL_BRUTE)
+    assert rep.binding.speed > CF2.rotor_speed_max  # the command asks for more than 2500 rad/s
+    assert "motor lag" in str(rep) and "rad/s" in str(rep)
+
+
+def test_vertical_bounce_lower_command_limit_closed_form():
+    """z = A cos(W t): every rotor at f = (g - A W^2 cos)/4 with f' = A W^3 sin / 4, so
+    u = f + (tau/2) f' has its minimum (g - A W^2 sqrt(1 + (tau W / 2)^2)) / 4: with f_min = 0 the
+    command limit u >= 0 (omega_cmd >= 0) gives A = g / (W^2 sqrt(1 + (tau W / 2)^2)), below the
+    free fall at A = g / W^2 that bounds the paper's model."""
+    veh = CF2.with_limits(f_max=12.0)  # a strong vehicle: the lower limit binds first
+    for w in (3.0, 8.0, 15.0):
+        shape = FourierPrimitive(w, np.zeros(3), [[0.0, 0.0, 1.0]], [[0.0, 0.0, 0.0]])
+        expected = G / (w**2 * math.sqrt(1.0 + (veh.tau * w / 2) ** 2))
+        a = max_amplitude(shape, veh)
+        assert a == pytest.approx(expected, rel=2 * RTOL_CERTIFY)
+        rep = check(shape.scaled(a * (1 + RTOL_CERTIFY)), veh)
+        assert rep.binding.kind == "command" and rep.binding.bound == "min", str(rep)
+        assert rep.force_margin > 0  # every rotor still pushes: only the command fails
+
+
+# -- a reserve on every entry point -----------------------------------------------------------------
+def test_margin_on_check_and_max_amplitude_is_the_narrowed_vehicle():
+    p = circle(0.4, 4.0)
+    assert check(p, FMA, margin=0.3).bounds == check(p, FMA.with_margin(0.3)).bounds
+    assert check(p, FMA, margin=0.3).force_margin == pytest.approx(check(p, FMA).force_margin - 0.3, abs=1e-9)
+    shape = side_to_side(1.0, 8.0)
+    a = max_amplitude(shape, CF2, margin=0.2)
+    assert a == max_amplitude(shape, CF2.with_margin(0.2))
+    assert check(shape.scaled(a), CF2.with_margin(0.2)).feasible
+    assert a < max_amplitude(shape, CF2)

@@ -110,14 +110,26 @@ def _save(fig: Any, path: str) -> Path:
     return save_figure(fig, path)
 
 
-def _load(path: str, tasks: tuple[str, ...], command: str):
+def _load(path: str, tasks: tuple[str, ...], command: str, margin: float | None = None):
     from quadopt.problem import load_problem
 
     problem = load_problem(path)
+    if margin is not None:  # --margin: the reserve for every limit, instead of the file's
+        import dataclasses
+
+        base = problem.vehicle if problem.margin is None else load_problem_vehicle(problem)
+        problem = dataclasses.replace(problem, vehicle=base.with_margin(margin), margin=margin)
     if problem.task not in tasks:
         raise _Fail(f"{path}: task = {problem.task!r}, but `quadopt {command}` needs a file with task "
                     + " or ".join(repr(t) for t in tasks))
     return problem
+
+
+def load_problem_vehicle(problem: Any):
+    """The problem's vehicle as its file writes it, before the file's ``margin``."""
+    from quadopt.problem import parse_vehicle
+
+    return parse_vehicle(problem.vehicle_table, problem.path, "vehicle")
 
 
 def _module(name: str):
@@ -171,7 +183,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from quadopt import check, nominal_inputs
     from quadopt.checking._feasibility import BASE_SAMPLES_PER_FEATURE
 
-    problem = _load(args.file, ("check", "repair"), "check")
+    problem = _load(args.file, ("check", "repair"), "check", args.margin)
     samples = getattr(problem.options, "samples_per_feature", BASE_SAMPLES_PER_FEATURE)
     report = check(problem.primitive, problem.vehicle, problem.yaw, samples_per_feature=samples,
                    envelope=getattr(problem, "envelope", None))
@@ -208,10 +220,20 @@ def _note(args: argparse.Namespace, text: str) -> None:
     print(text, file=sys.stderr if getattr(args, "json", False) else sys.stdout)
 
 
-def _boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
+def _boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool, paper: bool = False):
+    """The boundary of the problem's vehicle; ``paper``: of the same vehicle without motor lag."""
     boundary = _module("optimisation")
-    return _call_with_progress(boundary.trace_boundary, problem.primitive, problem.vehicle, omegas,
+    vehicle = problem.vehicle.replace(tau=0.0) if paper else problem.vehicle
+    return _call_with_progress(boundary.trace_boundary, problem.primitive, vehicle, omegas,
                                yaw=problem.yaw, progress=_progress(show_progress, "boundary"))
+
+
+def _paper_boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
+    """For a vehicle with motor lag, the boundary of the paper's model (tau = 0) to draw beside
+    the flight-realistic one; None otherwise."""
+    if not problem.vehicle.has_lag:
+        return None
+    return _boundary_of(problem, omegas, show_progress, paper=True)
 
 
 def format_boundary_table(b: Any) -> str:
@@ -224,24 +246,32 @@ def format_boundary_table(b: Any) -> str:
 
 
 def cmd_boundary(args: argparse.Namespace) -> int:
-    problem = _load(args.file, ("boundary", "map"), "boundary")
+    problem = _load(args.file, ("boundary", "map"), "boundary", args.margin)
     omegas = problem.options.omegas
     b = _boundary_of(problem, omegas, _show_progress(args))
+    paper = _paper_boundary_of(problem, omegas, _show_progress(args))
     if args.json:
-        _print_json({"command": "boundary", "file": problem.path, "title": problem.name,
-                     "vehicle": problem.vehicle.name, "omegas": b.omegas,
-                     "thrust_limit": b.thrust_limit, "motor_limit": b.motor_limit})
+        doc = {"command": "boundary", "file": problem.path, "title": problem.name,
+               "vehicle": problem.vehicle.name, "omegas": b.omegas,
+               "thrust_limit": b.thrust_limit, "motor_limit": b.motor_limit}
+        if paper is not None:
+            doc["paper_motor_limit"] = paper.motor_limit
+        _print_json(doc)
     else:
         print(_header(problem))
         print("largest feasible amplitude of the shape at each frequency:")
         print(format_boundary_table(b))
+        if paper is not None:
+            print(f"with motor lag (tau = {problem.vehicle.tau:g} s); the paper's model (tau = 0) "
+                  "allows, in m:")
+            print("  " + "  ".join(f"{w:.3g}: {a:.4f}" for w, a in zip(paper.omegas, paper.motor_limit)))
     if args.csv:
         args.out.write(args.csv, lambda p: _write_csv(p, ["omega_rad_s", "thrust_limit_m", "motor_limit_m"],
                                                       zip(b.omegas, b.thrust_limit, b.motor_limit)))
     if args.output:
         from quadopt.plot import plot_boundary
 
-        fig = plot_boundary(b, title=problem.name).figure
+        fig = plot_boundary(b, title=problem.name, paper_boundary=paper).figure
         args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
 
@@ -266,7 +296,7 @@ def format_map(amplitudes: np.ndarray, omegas: np.ndarray, fmap: np.ndarray, wid
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    problem = _load(args.file, ("map",), "map")
+    problem = _load(args.file, ("map",), "map", args.margin)
     opts = problem.options
     boundary = _module("optimisation")
     show = _show_progress(args)
@@ -275,6 +305,7 @@ def cmd_map(args: argparse.Namespace) -> int:
                                progress=_progress(show, "map"))
     fmap = np.asarray(fmap, dtype=int)
     b = _boundary_of(problem, opts.omegas, show) if opts.boundary else None
+    paper = _paper_boundary_of(problem, opts.omegas, show) if opts.boundary else None
     counts = {name: int(np.sum(fmap == k)) for k, name in
               enumerate(("feasible", "infeasible_motors", "infeasible_thrust"))}
     if args.json:
@@ -286,6 +317,8 @@ def cmd_map(args: argparse.Namespace) -> int:
         if b is not None:
             doc["boundary"] = {"omegas": b.omegas, "thrust_limit": b.thrust_limit,
                                "motor_limit": b.motor_limit}
+            if paper is not None:
+                doc["boundary"]["paper_motor_limit"] = paper.motor_limit
         _print_json(doc)
     else:
         print(_header(problem))
@@ -298,15 +331,16 @@ def cmd_map(args: argparse.Namespace) -> int:
                 for j, w in enumerate(opts.omegas))
         args.out.write(args.csv, lambda p: _write_csv(p, ["amplitude_m", "omega_rad_s", "class"], rows))
     if args.output:
-        fig = _map_figure(problem, fmap, b)
+        fig = _map_figure(problem, fmap, b, paper)
         args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
 
 
-def _map_figure(problem: Any, fmap: np.ndarray, boundary: Any):
+def _map_figure(problem: Any, fmap: np.ndarray, boundary: Any, paper: Any = None):
     maps = _module("plot.maps")
     ax = maps.plot_feasibility_map(problem.options.amplitudes, problem.options.omegas, fmap,
-                                   boundary=boundary, title=problem.name)
+                                   boundary=boundary, title=problem.name, paper_boundary=paper,
+                                   tau=problem.vehicle.tau)
     return ax.figure
 
 
@@ -321,7 +355,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
     from quadopt import check
     from quadopt.problem import problem_to_toml
 
-    problem = _load(args.file, ("repair", "check"), "repair")
+    problem = _load(args.file, ("repair", "check"), "repair", args.margin)
     if problem.task == "check":
         from quadopt.problem import RepairOptions
 
@@ -377,9 +411,9 @@ def _replace_options(problem: Any, options: Any):
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from quadopt.problem import load_problem
+    from quadopt.problem import TASKS
 
-    problem = load_problem(args.file)
+    problem = _load(args.file, TASKS, "plot", args.margin)
     fig = make_figure(problem, show_progress=_show_progress(args))
     args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
@@ -393,7 +427,8 @@ def make_figure(problem: Any, show_progress: bool = False):
         return plot.plot_check(problem.primitive, problem.vehicle, problem.yaw, title=problem.name)
     if problem.task == "boundary":
         b = _boundary_of(problem, problem.options.omegas, show_progress)
-        return plot.plot_boundary(b, title=problem.name).figure
+        paper = _paper_boundary_of(problem, problem.options.omegas, show_progress)
+        return plot.plot_boundary(b, title=problem.name, paper_boundary=paper).figure
     if problem.task == "map":
         boundary = _module("optimisation")
         o = problem.options
@@ -401,7 +436,8 @@ def make_figure(problem: Any, show_progress: bool = False):
                                    o.amplitudes, o.omegas, yaw=problem.yaw,
                                    progress=_progress(show_progress, "map"))
         b = _boundary_of(problem, o.omegas, show_progress) if o.boundary else None
-        return _map_figure(problem, np.asarray(fmap, dtype=int), b)
+        paper = _paper_boundary_of(problem, o.omegas, show_progress) if o.boundary else None
+        return _map_figure(problem, np.asarray(fmap, dtype=int), b, paper)
     if problem.task == "repair":
         result = _repair_of(problem)
         return plot.plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
@@ -711,6 +747,9 @@ def build_parser() -> argparse.ArgumentParser:
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         if file:
             p.add_argument("file", metavar="FILE", help="problem file (.toml)")
+            p.add_argument("--margin", type=float, metavar="M", default=None,
+                           help="reserve for feedback, m/s^2 per rotor: every limit narrowed by M "
+                                "(overrides the file's margin)")
         p.set_defaults(func=fn)
         return p
 

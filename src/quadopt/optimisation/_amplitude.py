@@ -156,7 +156,7 @@ def _hover_ok(pb: _Problem, prim: FourierPrimitive) -> None:
 
 
 def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float | None = None,
-                  limit: Limit | str = "motors", yaw: Any = 0.0, *,
+                  limit: Limit | str = "motors", yaw: Any = 0.0, *, margin: float | None = None,
                   settings: BoundarySettings | None = None) -> float:
     """The largest amplitude A such that "A times ``shape``" is feasible for every A' in [0, A].
 
@@ -174,6 +174,9 @@ def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float 
     yaw : float or FourierYaw
         Euler yaw alpha, rad (the paper's alpha = 0); a FourierYaw is a function of time and is not
         retimed with omega.
+    margin : float, optional
+        A reserve for feedback, m/s^2 per rotor: every limit is that of
+        ``vehicle.with_margin(margin)``.
     settings : BoundarySettings, optional
         Tuning knobs (defaults: ``BoundarySettings()``); none of them changes what is certified.
 
@@ -196,7 +199,7 @@ def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float 
     so the checker's worst times are added and the NLP re-solved until the checker agrees.
     """
     prim = _shape_at(shape, omega)
-    pb = _Problem(_vehicle(vehicle), yaw, _limit(limit), boundary_settings(settings))
+    pb = _Problem(_vehicle(vehicle, margin), yaw, _limit(limit), boundary_settings(settings))
     _hover_ok(pb, prim)
     try:
         return _first_boundary(pb, prim).lo

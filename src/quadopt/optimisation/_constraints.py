@@ -9,6 +9,7 @@ samples. Sampled constraints are a means of optimising only: every result is cer
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -27,15 +28,21 @@ class SampledLimits:
     thrust : (1, S) expression, m/s^2
     motors : (4, S) expression, m/s^2 (paper numbering)
     cos_roll : (1, S) expression
+    commands, roots : (4, S) expressions or None
+        With motor lag: ``u_i = f_i + (tau/2) f_i'`` (m/s^2) and ``sqrt(f_i)``
+        (:func:`quadopt.physics.command_jets`); None without.
     """
 
     thrust: Any
     motors: Any
     cos_roll: Any
+    commands: Any = None
+    roots: Any = None
 
     def rows(self, vehicle: Vehicle, limit: str = "motors"):
         """``(g, lbg, ubg)`` for ``lbg <= g <= ubg``: thrust (eq. 13) and, for
-        ``limit="motors"``, the four rotors (eq. 12) at every sample."""
+        ``limit="motors"``, the four rotors (eq. 12) at every sample, and with motor lag the
+        command limits ``sqrt(f_max) r_i - u_i >= 0``, ``u_i - sqrt(f_min) r_i >= 0``."""
         import casadi as ca
 
         s = self.thrust.shape[1]
@@ -46,6 +53,11 @@ class SampledLimits:
             g.append(ca.vec(self.motors))
             lb.append(np.full(4 * s, vehicle.f_min))
             ub.append(np.full(4 * s, vehicle.f_max))
+            if self.commands is not None:
+                g.append(ca.vec(math.sqrt(vehicle.f_max) * self.roots - self.commands))
+                g.append(ca.vec(self.commands - math.sqrt(vehicle.f_min) * self.roots))
+                lb.append(np.zeros(8 * s))
+                ub.append(np.full(8 * s, np.inf))
         elif limit != "thrust":
             raise ValueError(f"limit = {limit!r}: expected 'motors' or 'thrust'")
         return ca.vertcat(*g), np.concatenate(lb), np.concatenate(ub)
@@ -81,19 +93,23 @@ def sampled_limits(vehicle: Vehicle, coefficients: Any, omega: Any, phases: np.n
     """
     import casadi as ca
 
-    acc, jerk, snap = (fourier_derivatives(coefficients, omega, phases, n_harmonics, r)
-                       for r in (2, 3, 4))
+    lag = vehicle.has_lag
+    acc, jerk, snap, *more = (fourier_derivatives(coefficients, omega, phases, n_harmonics, r)
+                              for r in range(2, 6 if lag else 5))
+    crackle = more[0] if lag else None
     yaw = as_yaw(yaw)
     if yaw.constant is not None:
-        return limits_at(vehicle, acc, jerk, snap, float(yaw.constant))
+        return limits_at(vehicle, acc, jerk, snap, float(yaw.constant), crackle=crackle)
     if not isinstance(omega, (int, float)):
         raise ValueError("a varying yaw needs a fixed omega in the sampled constraints")
-    d = yaw.derivatives(np.asarray(phases) / float(omega), 2)  # (3, S)
-    return limits_at(vehicle, acc, jerk, snap, ca.DM(d))
+    d = yaw.derivatives(np.asarray(phases) / float(omega), 3 if lag else 2)  # (3 or 4, S)
+    return limits_at(vehicle, acc, jerk, snap, ca.DM(d), crackle=crackle)
 
 
-def limits_at(vehicle: Vehicle, acc: Any, jerk: Any, snap: Any, yaw: Any = 0.0) -> SampledLimits:
-    """Thrust and rotor forces at S samples whose path derivatives are given directly.
+def limits_at(vehicle: Vehicle, acc: Any, jerk: Any, snap: Any, yaw: Any = 0.0, *,
+              crackle: Any = None) -> SampledLimits:
+    """Thrust and rotor forces (and with motor lag the command terms) at S samples whose path
+    derivatives are given directly.
 
     Parameters
     ----------
@@ -101,13 +117,22 @@ def limits_at(vehicle: Vehicle, acc: Any, jerk: Any, snap: Any, yaw: Any = 0.0) 
         Position derivatives of order 2, 3, 4 at each sample, m/s^2, m/s^3, m/s^4. They may be
         symbols or parameters of an NLP, so one built solver serves any set of sample times.
     yaw : float or (3, S) expression
-        A constant Euler yaw (rad), or (alpha, alpha_dot, alpha_ddot) at each sample.
+        A constant yaw (rad), or the yaw and its first two derivatives at each sample (and the
+        third too, a fourth row, with motor lag).
+    crackle : (3, S) expression
+        The 5th derivative, m/s^5: needed (and only used) when the vehicle has motor lag.
     """
     s = int(acc.shape[1])
+    lag = vehicle.has_lag
+    if lag and crackle is None:
+        raise ValueError("a vehicle with motor lag needs the path's 5th derivative (crackle)")
+    args = [acc, jerk, snap] + ([crackle] if lag else [])
     if isinstance(yaw, (int, float)):
-        out = casadi_rigid_body(vehicle, yaw=float(yaw)).map(s)(acc, jerk, snap)
+        out = casadi_rigid_body(vehicle, yaw=float(yaw), commands=True).map(s)(*args)
     else:
-        out = casadi_rigid_body(vehicle, yaw=None).map(s)(acc, jerk, snap, yaw)
+        out = casadi_rigid_body(vehicle, yaw=None, commands=True).map(s)(*args, yaw)
+    if lag:
+        return SampledLimits(thrust=out[0], motors=out[1], cos_roll=out[2], commands=out[3], roots=out[4])
     return SampledLimits(thrust=out[0], motors=out[1], cos_roll=out[2])
 
 

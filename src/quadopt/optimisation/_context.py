@@ -86,19 +86,24 @@ class _Problem:
 
         from quadopt.optimisation._constraints import limits_at
 
+        m = len(self._orders())  # path derivatives 2..4 (..5 with motor lag)
         amp = ca.SX.sym("A")
-        p = ca.SX.sym("p", (9 if self.const_yaw is not None else 12) * n)
-        d2, d3, d4 = (ca.reshape(p[3 * n * i: 3 * n * (i + 1)], 3, n) for i in range(3))
-        yaw = self.const_yaw if self.const_yaw is not None else ca.reshape(p[9 * n:], 3, n)
-        lim = limits_at(self.vehicle, amp * d2, amp * d3, amp * d4, yaw)
+        p = ca.SX.sym("p", (3 * m + (0 if self.const_yaw is not None else m)) * n)
+        d = [ca.reshape(p[3 * n * i: 3 * n * (i + 1)], 3, n) * amp for i in range(m)]
+        yaw = self.const_yaw if self.const_yaw is not None else ca.reshape(p[3 * m * n:], m, n)
+        lim = limits_at(self.vehicle, d[0], d[1], d[2], yaw, crackle=d[3] if m > 3 else None)
         g, lbg, ubg = lim.rows(self.vehicle, self.limit)
         return make_ipopt(amp, -amp, g, params=p, options=dict(self.settings.ipopt_options)), lbg, ubg
 
+    def _orders(self) -> tuple[int, ...]:
+        return (2, 3, 4, 5) if self.vehicle.has_lag else (2, 3, 4)
+
     def params(self, prim: FourierPrimitive, t: np.ndarray) -> np.ndarray:
-        d = prim.derivatives(t, 4)  # (5, S, 3), unit amplitude, exact (eq. 2)
-        parts = [d[r].T.ravel(order="F") for r in (2, 3, 4)]
+        orders = self._orders()
+        d = prim.derivatives(t, orders[-1])  # (K + 1, S, 3), unit amplitude, exact (eq. 2)
+        parts = [d[r].T.ravel(order="F") for r in orders]
         if self.const_yaw is None:
-            parts.append(self.yaw.derivatives(t, 2).ravel(order="F"))
+            parts.append(self.yaw.derivatives(t, len(orders) - 1).ravel(order="F"))
         return np.concatenate(parts)
 
     def solve(self, prim: FourierPrimitive, t: np.ndarray, guess: float, cap: float):

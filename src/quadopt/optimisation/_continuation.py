@@ -267,7 +267,7 @@ def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bra
 
 def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any, yaw: Any = 0.0,
                    progress: Callable[[int, int], None] | None = None, *,
-                   settings: BoundarySettings | None = None) -> Boundary:
+                   margin: float | None = None, settings: BoundarySettings | None = None) -> Boundary:
     """Thrust and single-rotor boundaries of "A times ``shape``" at each omega, by continuation.
 
     Parameters
@@ -278,6 +278,9 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     yaw : float or FourierYaw
     progress : callable, optional
         ``progress(done, total)`` after each omega.
+    margin : float, optional
+        A reserve for feedback, m/s^2 per rotor: every limit is that of
+        ``vehicle.with_margin(margin)``.
     settings : BoundarySettings, optional
         Tuning knobs (defaults: ``BoundarySettings()``).
 
@@ -299,7 +302,7 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     depend on the path only through s_ddot = A W^2 x shape'' (W t)), when the interval starts at 0
     or spans whole periods.
     """
-    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
+    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress, margin)
     cfg = boundary_settings(settings)
     motors = _Problem(v, yaw, Limit.MOTORS, cfg)
     _hover_ok(motors, shape)

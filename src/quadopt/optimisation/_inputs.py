@@ -36,18 +36,22 @@ def _shape_at(shape: Any, omega: Any) -> FourierPrimitive:
     return shape.with_omega(finite_float("omega", omega, positive=True))
 
 
-def _sweep_inputs(shape: Any, vehicle: Any, omegas: Any, progress: Any):
-    """The validated omega grid, vehicle and progress callback of a sweep over omega."""
+def _sweep_inputs(shape: Any, vehicle: Any, omegas: Any, progress: Any, margin: Any = None):
+    """The validated omega grid, vehicle (narrowed by ``margin``) and progress callback of a sweep
+    over omega."""
     if not isinstance(shape, FourierPrimitive):
         raise InvalidInput("shape", shape, "a quadopt.FourierPrimitive (the unit-amplitude shape)")
-    return _grid("omegas", omegas, positive=True), _vehicle(vehicle), _progress(progress)
+    return _grid("omegas", omegas, positive=True), _vehicle(vehicle, margin), _progress(progress)
 
 
-def _vehicle(vehicle: Any) -> Vehicle:
+def _vehicle(vehicle: Any, margin: Any = None) -> Vehicle:
+    """A vehicle or a preset name, narrowed by ``margin`` (m/s^2 per rotor) when one is given."""
     if isinstance(vehicle, str):
-        return Vehicle.preset(vehicle)
+        vehicle = Vehicle.preset(vehicle)
     if not isinstance(vehicle, Vehicle):
         raise InvalidInput("vehicle", vehicle, "a quadopt.Vehicle or a preset name such as 'fma2011'")
+    if margin is not None:
+        vehicle = vehicle.with_margin(margin)
     return vehicle
 
 

@@ -24,7 +24,7 @@ __all__ = ["feasibility_map"]
 
 def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes: Any, omegas: Any,
                     yaw: Any = 0.0, progress: Callable[[int, int], None] | None = None, *,
-                    settings: BoundarySettings | None = None) -> np.ndarray:
+                    margin: float | None = None, settings: BoundarySettings | None = None) -> np.ndarray:
     """Feasibility of "A times ``shape``" on a grid: what Figs. 4-6 shade.
 
     Parameters
@@ -36,6 +36,9 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     yaw : float or FourierYaw
     progress : callable, optional
         ``progress(done, total)`` after each omega column.
+    margin : float, optional
+        A reserve for feedback, m/s^2 per rotor: every limit is that of
+        ``vehicle.with_margin(margin)``.
     settings : BoundarySettings, optional
         Tuning knobs (defaults: ``BoundarySettings()``).
 
@@ -56,7 +59,7 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     decides the cells in between.
     """
     amps = _grid("amplitudes", amplitudes, positive=False)
-    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress)
+    omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress, margin)
     cfg = boundary_settings(settings)
     pb = _Problem(v, yaw, Limit.MOTORS, cfg)
     out = np.empty((amps.size, omegas.size), dtype=int)

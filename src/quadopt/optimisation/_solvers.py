@@ -14,6 +14,8 @@ from typing import Any, Callable, Hashable
 
 import numpy as np
 
+from quadopt.physics.vehicle import G
+
 
 class Status(enum.Enum):
     """What an optimiser achieved (before certification by the checker)."""
@@ -187,9 +189,9 @@ class SolverCache:
 SOLVERS = SolverCache(maxsize=64)
 
 
-def vehicle_key(vehicle: Any, limits: bool = True) -> tuple:
-    """What of a vehicle a built solver depends on: its geometry, and the rotor limits if they are
-    built into the solver's bounds (``limits``) rather than passed per solve."""
-    geometry = (vehicle.mass, vehicle.arm_length, tuple(float(i) for i in vehicle.inertia), vehicle.k,
-                vehicle.configuration)
-    return geometry + ((vehicle.f_min, vehicle.f_max) if limits else ())
+def vehicle_key(vehicle: Any, limits: bool = True) -> Any:
+    """What of a vehicle a built solver depends on: every field (vehicles compare and hash by
+    value: geometry, motor lag, yaw convention) but its name, and the rotor limits only if they
+    are built into the solver's bounds (``limits``) rather than passed per solve."""
+    v = vehicle.replace(name="")
+    return v if limits else v.replace(f_min=0.0, f_max=G)

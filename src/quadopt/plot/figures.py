@@ -246,7 +246,7 @@ def plot_check(trajectory: Any, vehicle: Vehicle, yaw: Any = 0.0,
     return fig
 
 
-def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None,
+def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None, paper_boundary: Any = None,
                   amplitude_max: float | None = None):
     """The largest feasible amplitude against frequency: collective thrust and single rotors.
 
@@ -254,6 +254,9 @@ def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None,
     ----------
     boundary : quadopt.boundary.Boundary
         ``omegas`` (rad/s), ``thrust_limit`` and ``motor_limit`` (m).
+    paper_boundary : quadopt.boundary.Boundary, optional
+        For a vehicle with motor lag, the paper's model of it (tau = 0): its single-rotor curve is
+        drawn dotted beside the flight-realistic one.
 
     Notes
     -----
@@ -275,6 +278,10 @@ def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None,
                         lw=0, label="infeasible: single rotors")
         ax.plot(w, np.minimum(thrust, top), color="black", lw=1.2)
         ax.plot(w, np.minimum(motor, top), color="black", lw=1.2, ls="--")
+        if paper_boundary is not None:
+            ax.plot(np.asarray(paper_boundary.omegas, dtype=float),
+                    np.minimum(np.asarray(paper_boundary.motor_limit, dtype=float), top), color="black",
+                    lw=1.0, ls=":", label="single rotors, paper's model (no motor lag)")
         ax.set_xlim(w[0], w[-1])
         ax.set_ylim(0, top)
         ax.set_xlabel(r"frequency $\Omega$ [rad/s]")

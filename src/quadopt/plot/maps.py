@@ -22,7 +22,7 @@ def _edges(x: np.ndarray) -> np.ndarray:
 
 
 def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any = None, ax: Any = None,
-                         title: str | None = None):
+                         title: str | None = None, paper_boundary: Any = None, tau: float = 0.0):
     """Draw a map from :func:`quadopt.feasibility_map`: white feasible, light gray infeasible by single
     rotors (eq. 12), dark gray infeasible by collective thrust (eq. 18).
 
@@ -37,6 +37,11 @@ def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any 
     ax : matplotlib Axes, optional
         A new figure (outside pyplot) when omitted.
     title : str, optional
+    paper_boundary : quadopt.Boundary, optional
+        For a vehicle with motor lag: the boundary of the paper's model (the same vehicle with
+        tau = 0), drawn dotted beside the flight-realistic one of ``boundary``.
+    tau : float
+        The motor time constant of the map's vehicle, s (for the legend).
 
     Returns
     -------
@@ -67,9 +72,15 @@ def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any 
         if boundary is not None:
             bw = np.asarray(boundary.omegas, dtype=float)
             (lt,) = ax.plot(bw, boundary.thrust_limit, color="black", lw=1.2, label="thrust limit (eq. 18)")
-            (lm,) = ax.plot(bw, boundary.motor_limit, color="black", lw=1.2, ls="--",
-                            label="single-rotor limit (eq. 12)")
+            label = ("single-rotor limit (eq. 12)" if paper_boundary is None else
+                     f"single-rotor limit, motor lag tau = {tau * 1e3:g} ms")
+            (lm,) = ax.plot(bw, boundary.motor_limit, color="black", lw=1.2, ls="--", label=label)
             handles += [lt, lm]
+        if paper_boundary is not None:
+            (lp,) = ax.plot(np.asarray(paper_boundary.omegas, dtype=float), paper_boundary.motor_limit,
+                            color="black", lw=1.0, ls=":",
+                            label="single-rotor limit, paper's model (tau = 0)")
+            handles.append(lp)
         ax.set_xlim(_edges(w)[0], _edges(w)[-1])
         ax.set_ylim(max(0.0, _edges(amps)[0]), _edges(amps)[-1])
         ax.set_xlabel(r"frequency $\Omega$ [rad/s]")

@@ -8,7 +8,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from quadopt.errors import InvalidInput, ProblemFileError
-from quadopt.physics.vehicle import PRESETS, Vehicle
+from quadopt.physics.vehicle import PRESETS, YAW_CONVENTIONS, Vehicle
 from quadopt.problem._reader import _from_invalid, _matrix, _number, _Table, _vector
 from quadopt.trajectories.builders import BUILDERS, UNITS, Builder
 from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw
@@ -16,7 +16,8 @@ from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw
 __all__ = ["BUILDERS", "MAX_GRID", "REPAIR_FIXABLE", "REPAIR_WEIGHTS", "parse_grid", "parse_primitive",
            "parse_vehicle", "parse_yaw"]
 
-_VEHICLE_FIELDS = ("mass", "arm_length", "inertia", "k", "f_min", "f_max", "configuration", "name")
+_VEHICLE_FIELDS = ("mass", "arm_length", "inertia", "k", "f_min", "f_max", "configuration", "name",
+                   "tau", "yaw_convention", "k_eta")
 #: Largest grid a problem file may ask for (cells); larger sweeps are almost surely a typo.
 MAX_GRID = 100_000
 
@@ -56,6 +57,12 @@ def parse_vehicle(value: Any, source: str, key: str = "vehicle") -> Vehicle:
         fields["inertia"] = t.vector("inertia", 3, unit="kg m^2")
     if t.has("configuration"):
         fields["configuration"] = t.string("configuration", choices=("plus", "x"))
+    if t.has("tau"):
+        fields["tau"] = t.number("tau", nonnegative=True, unit="s")
+    if t.has("yaw_convention"):
+        fields["yaw_convention"] = t.string("yaw_convention", choices=YAW_CONVENTIONS)
+    if t.has("k_eta"):
+        fields["k_eta"] = t.number("k_eta", positive=True, unit="N s^2/rad^2")
     if t.has("name"):
         fields["name"] = t.string("name")
     elif t.has("preset") and any(t.has(f) for f in _VEHICLE_FIELDS if f != "name"):

@@ -127,6 +127,9 @@ class Problem:
         The ``[envelope]`` table (:mod:`quadopt._problem_envelope`), else None.
     vehicle_table : dict
         The vehicle as it was written (a preset stays a preset when the file is rewritten).
+    margin : float or None
+        The file's top-level ``margin`` (m/s^2 per rotor): a reserve for feedback. ``vehicle`` is
+        already narrowed by it (``Vehicle.with_margin``), so every task honours it.
     """
 
     path: str
@@ -141,13 +144,14 @@ class Problem:
     vehicle_table: Any = None
     fleet: Any = None
     envelope: Any = None
+    margin: float | None = None
 
     @property
     def name(self) -> str:
         return self.title or Path(self.path).stem
 
 
-_TOP_KEYS = (("task", "title", "description", "vehicle", "primitive", "yaw") + TASKS
+_TOP_KEYS = (("task", "title", "description", "vehicle", "margin", "primitive", "yaw") + TASKS
              + ("drones", "fleet", "envelope"))
 
 
@@ -163,6 +167,13 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
                                    f"(expected [{task}] or no options table)")
     vehicle_table = top.raw("vehicle")
     vehicle = parse_vehicle(vehicle_table, source, "vehicle")
+    reserve = None  # the top-level margin; [repair] has a margin of its own
+    if top.has("margin"):
+        reserve = top.number("margin", nonnegative=True, unit="m/s^2")
+        try:
+            vehicle = vehicle.with_margin(reserve)
+        except InvalidInput as e:
+            raise top.error("margin", f"{reserve:g} m/s^2 leaves no band: {e.expected}") from e
     yaw = parse_yaw(top.raw("yaw"), source, "yaw") if top.has("yaw") else 0.0
     top.used.add("yaw")
     primitive = None
@@ -241,7 +252,7 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
         envelope = parse_envelope(top.raw("envelope"), source, vehicle.name)
     top.done(_TOP_KEYS)
     return Problem(source, task, title, description, vehicle, primitive, yaw, options, show,
-                   vehicle_table, fleet, envelope)
+                   vehicle_table, fleet, envelope, reserve)
 
 
 #: Largest problem file read, bytes: a problem is a few kB; more is almost surely the wrong file.

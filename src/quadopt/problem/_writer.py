@@ -40,9 +40,16 @@ def vehicle_to_table(vehicle: Vehicle) -> dict[str, Any]:
         if all(np.array_equal(np.asarray(getattr(base, f)), np.asarray(getattr(vehicle, f)))
                for f in _VEHICLE_FIELDS):
             return {"preset": vehicle.name}
-    return {"mass": vehicle.mass, "arm_length": vehicle.arm_length,
-            "inertia": [float(x) for x in vehicle.inertia], "k": vehicle.k, "f_min": vehicle.f_min,
-            "f_max": vehicle.f_max, "configuration": vehicle.configuration, "name": vehicle.name}
+    table = {"mass": vehicle.mass, "arm_length": vehicle.arm_length,
+             "inertia": [float(x) for x in vehicle.inertia], "k": vehicle.k, "f_min": vehicle.f_min,
+             "f_max": vehicle.f_max, "configuration": vehicle.configuration, "name": vehicle.name}
+    if vehicle.tau:
+        table["tau"] = vehicle.tau
+    if vehicle.yaw_convention != "euler_zyx":
+        table["yaw_convention"] = vehicle.yaw_convention
+    if vehicle.k_eta is not None:
+        table["k_eta"] = vehicle.k_eta
+    return table
 
 
 def yaw_to_table(yaw: Any) -> Any:

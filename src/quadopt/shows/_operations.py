@@ -129,6 +129,8 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     chor = _choreography_of(problem_or_choreography)
     if vehicle is None and not isinstance(problem_or_choreography, Choreography):
         vehicle = getattr(problem_or_choreography, "vehicle", None)
+    if isinstance(vehicle, str):  # a preset name
+        vehicle = Vehicle.preset(vehicle)
     if not isinstance(vehicle, Vehicle):
         raise InvalidInput("run_show.vehicle", vehicle, "a Vehicle (e.g. Vehicle.preset('fma2011'))")
     margin = finite_float("run_show.margin", margin, nonnegative=True)

@@ -146,12 +146,6 @@ def _code_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
-def _vehicle_key(v: Vehicle) -> dict[str, Any]:
-    return {"mass": v.mass, "arm_length": v.arm_length, "inertia": [float(i) for i in v.inertia],
-            "k": "inf" if math.isinf(v.k) else v.k, "f_min": v.f_min, "f_max": v.f_max,
-            "configuration": v.configuration}
-
-
 def _shape_key(entry: LibraryEntry, shape: dict[str, Any]) -> dict[str, Any]:
     import inspect
 
@@ -241,7 +235,7 @@ def feasible_region(name: str, vehicle: Vehicle, omegas: Sequence[float] = DEFAU
     omegas_arr = np.array([finite_float("omegas", w, positive=True) for w in omegas])
     key = {"version": CACHE_VERSION, "code": _code_fingerprint(), "name": name,
            "shape": _shape_key(entry, shape),
-           "vehicle": _vehicle_key(vehicle), "omegas": omegas_arr.tolist()}
+           "vehicle": vehicle.as_dict(), "omegas": omegas_arr.tolist()}
     path = _cache_path("region", name, key)
     data = _cache_read(path, key) if use_cache else None
     if data is not None:
@@ -327,7 +321,7 @@ def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period:
     shape_nc = {k: v for k, v in shape.items() if k != "centre"}
     key = {"version": CACHE_VERSION, "code": _code_fingerprint(), "name": name,
            "shape": _shape_key(entry, shape_nc),
-           "vehicle": _vehicle_key(vehicle), "omega": omega, "yaw": yaw}
+           "vehicle": vehicle.as_dict(), "omega": omega, "yaw": yaw}
     path = _cache_path("tempo", name, key)
     data = _cache_read(path, key) if use_cache else None
     if data is not None:
