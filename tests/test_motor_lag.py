@@ -339,3 +339,18 @@ def test_margin_on_check_and_max_amplitude_is_the_narrowed_vehicle():
     assert a == max_amplitude(shape, CF2.with_margin(0.2))
     assert check(shape.scaled(a), CF2.with_margin(0.2)).feasible
     assert a < max_amplitude(shape, CF2)
+
+
+def test_repair_poses_the_command_limits_and_is_certified():
+    """Fig. 1's shape at 3 rad/s, 0.14 m: feasible for the paper's model of the Crazyflie, not with
+    its 72 ms motors. The repair's NLP carries the command rows: its answer is certified by the
+    checker against the lagging vehicle and is no farther than the best pure scaling."""
+    from quadopt.optimisation import repair
+
+    intent = figure1().with_omega(3.0).scaled(0.14)
+    assert check(intent, CF2.replace(tau=0.0)).feasible and not check(intent, CF2).feasible
+    r = repair(intent, CF2, fixed=("omega",))
+    scaled = repair(intent, CF2, fixed=("shape",))
+    assert r.status == "repaired" and check(r.primitive, CF2).feasible
+    assert r.report.binding.kind == "command"
+    assert r.distance <= scaled.distance * (1 + 1e-9)

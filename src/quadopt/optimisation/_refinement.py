@@ -48,12 +48,9 @@ def _slot_tier(samples: int, sizes: tuple[int, ...]) -> int:
 def _grow_active(cand: FourierPrimitive, veh: Vehicle, yaw: Any, phases: np.ndarray,
                  active: np.ndarray, fraction: float) -> bool:
     """Mark active (in place) every sample at which some rotor's slack at ``cand`` is below
-    ``fraction`` of f_max - f_min (the rotor forces through the one copy of the physics; see
-    :attr:`RepairSettings.active_fraction`). True when the set grew."""
-    from quadopt.physics.signals import rotor_forces
-
-    f = rotor_forces(cand, veh, phases / cand.omega, yaw)  # (S, 4); phase = omega t
-    slack = np.minimum(f - veh.f_min, veh.f_max - f).min(axis=1)
+    ``fraction`` of f_max - f_min (the rotor forces, and with motor lag the commands, through the
+    one copy of the physics; see :attr:`RepairSettings.active_fraction`). True when the set grew."""
+    slack = _rotor_slacks(cand, veh, phases / cand.omega, yaw).min(axis=0)  # phase = omega t
     new = (slack < fraction * (veh.f_max - veh.f_min)) & ~active
     active |= new
     return bool(new.any())
@@ -114,17 +111,19 @@ def _solve_active(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, sam
     rms2 = 0.5 * float(np.sum(w * c0**2))
     p = [phases, c0.T.ravel(), w.T.ravel(), [intent.omega], [settings.omega_tie * rms2]]
     if nlp.varying_yaw:
-        p.append(yaw.derivatives(phases / intent.omega, 2).T.ravel())
+        p.append(yaw.derivatives(phases / intent.omega, 3 if veh.has_lag else 2).T.ravel())
     lbg, ubg, _ = _bounds(veh, on, backoff)
+    blocks = 2 if veh.has_lag else 1  # rotor rows, then (with lag) command rows, 4 per slot each
     lam0 = None
     if warm:  # the multipliers of the samples carried over
-        lam0 = np.zeros((slots, 4))
+        lam0 = np.zeros((blocks, slots, 4))
         for j, i in enumerate(kept):
-            lam0[j] = lam.get(int(i), 0.0)
+            lam0[:, j] = np.reshape(lam.get(int(i), 0.0) * np.ones(4 * blocks), (blocks, 4))
         lam0 = lam0.ravel()
     res: NlpResult = solve_ipopt(nlp.solver, x, lbx=bounds_x[0], ubx=bounds_x[1], lbg=lbg, ubg=ubg,
                                  p=np.concatenate([np.ravel(v) for v in p]), lam_g0=lam0)
-    return res, {int(i): res.lam_g[4 * j: 4 * j + 4] for j, i in enumerate(kept)}
+    per = res.lam_g.reshape(blocks, slots, 4)
+    return res, {int(i): per[:, j].ravel() for j, i in enumerate(kept)}
 
 
 def _variable_bounds(nlp_for, size: int, omega_bounds: tuple[float, float]):
@@ -196,19 +195,32 @@ def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any, rep: Feasi
     bound, and a second peak of the same bound would otherwise cost a re-solve of its own. The
     grid only proposes samples; the checker still decides.
     """
-    from quadopt.physics.signals import rotor_forces
-
     times = [b.time for b in sorted(rep.violations, key=lambda b: b.margin)]
     periods = max(1.0, cand.duration / cand.period)
     m = int(math.ceil(periods * settings.grid_per_harmonic * cand.n_harmonics))
     t = cand.t0 + np.linspace(0.0, cand.duration, m, endpoint=False)
-    f = rotor_forces(cand, veh, t, yaw)  # (m, 4)
-    slack = np.concatenate([veh.f_max - f, f - veh.f_min], axis=1).T  # (8, m)
+    slack = _rotor_slacks(cand, veh, t, yaw)  # (8 or 16, m)
     left, right = np.roll(slack, 1, axis=1), np.roll(slack, -1, axis=1)  # periodic grid
     r, c = np.nonzero((slack <= left) & (slack < right) & (slack < settings.near_active))
     order = np.argsort(slack[r, c], kind="stable")
     times += [float(t[k]) for k in c[order]]
     return times
+
+
+def _rotor_slacks(cand: FourierPrimitive, veh: Vehicle, t: np.ndarray, yaw: Any) -> np.ndarray:
+    """The single-rotor slacks at times ``t`` (m/s^2), (8, T): f_max - f_i, f_i - f_min; with motor
+    lag (16, T), the command slacks too: sqrt(f_max) r_i - u_i, u_i - sqrt(f_min) r_i. Through
+    :func:`quadopt.physics.signals` (the one copy of the physics)."""
+    from quadopt.physics.signals import signals
+    from quadopt.trajectories.fourier import as_yaw
+
+    sig = signals(cand, veh, np.asarray(t, dtype=float), as_yaw(yaw), 2)
+    f = sig.motors[0]  # (4, T)
+    parts = [veh.f_max - f, f - veh.f_min]
+    if veh.has_lag:
+        u, r = sig.commands[0], sig.roots[0]
+        parts += [math.sqrt(veh.f_max) * r - u, u - math.sqrt(veh.f_min) * r]
+    return np.concatenate(parts, axis=0)
 
 
 def _candidate(intent: FourierPrimitive, nlp: Any, x: np.ndarray):

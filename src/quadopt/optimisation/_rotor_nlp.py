@@ -83,17 +83,22 @@ def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, ya
         objective = objective + tie * ((omega - omega0) / omega0) ** 2
     else:
         omega = omega0
-    acc, jerk, snap = (_symbolic_derivatives(coef, omega, phases, n, r) for r in (2, 3, 4))
+    lag = vehicle.has_lag
+    derivs = [_symbolic_derivatives(coef, omega, phases, n, r) for r in range(2, 6 if lag else 5)]
     if yaw_value is None:
-        yaw_d = ca.MX.sym("yaw", 3, slots)
+        yaw_d = ca.MX.sym("yaw", len(derivs), slots)
         params.append(ca.vec(yaw_d))
-        out = casadi_rigid_body(vehicle, yaw=None).map(slots)(acc, jerk, snap, yaw_d)
+        out = casadi_rigid_body(vehicle, yaw=None, commands=True).map(slots)(*derivs, yaw_d)
     else:
-        out = casadi_rigid_body(vehicle, yaw=yaw_value).map(slots)(acc, jerk, snap)
+        out = casadi_rigid_body(vehicle, yaw=yaw_value, commands=True).map(slots)(*derivs)
     # Rotors only, slot by slot: the rotor forces sum to the thrust (the mixer inverts eq. 8,
     # sum f_i = f), so 4 f_min <= f <= 4 f_max (eq. 13) follows from eq. (12) at every sample, and
     # the thrust rows would only make every IPOPT iteration dearer (its cost grows with the rows).
+    # With motor lag, the command rows u_i / sqrt(f_i) in [sqrt(f_min), sqrt(f_max)] follow: the
+    # ratio (omega_cmd in units of sqrt(m/k_eta)) keeps the limits as bounds, passed per solve.
     g = ca.vec(out[1])
+    if lag:
+        g = ca.vertcat(g, ca.vec(out[3] / out[4]))
     solver = make_ipopt(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params),
                         options=options)
     return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None)
@@ -116,9 +121,14 @@ class _NlpFamily:
 
 
 def _bounds(vehicle: Vehicle, active: np.ndarray, backoff: float):
-    """lbg, ubg for the rotor rows of :func:`_rotor_nlp`: inactive slots are unbounded."""
+    """lbg, ubg for the rotor rows of :func:`_rotor_nlp` (and the command rows of a vehicle with
+    motor lag, on the backed-off band): inactive slots are unbounded."""
     slots = active.size
-    lb_m = np.repeat(np.where(active, vehicle.f_min + backoff, -np.inf), 4)
-    ub_m = np.repeat(np.where(active, vehicle.f_max - backoff, np.inf), 4)
+    lo, hi = vehicle.f_min + backoff, vehicle.f_max - backoff
+    lb_m = np.repeat(np.where(active, lo, -np.inf), 4)
+    ub_m = np.repeat(np.where(active, hi, np.inf), 4)
+    if vehicle.has_lag:
+        lb_m = np.concatenate([lb_m, np.repeat(np.where(active, np.sqrt(max(lo, 0.0)), -np.inf), 4)])
+        ub_m = np.concatenate([ub_m, np.repeat(np.where(active, np.sqrt(hi), np.inf), 4)])
     return lb_m, ub_m, slots
 

@@ -422,9 +422,13 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
     path : str or Path
         The CSV to write.
     vehicle : Vehicle, optional
-        Certify the flown polynomials for this vehicle.
+        Certify the flown polynomials for this vehicle, in its ``yaw_convention``. The firmware's
+        controllers build the attitude from the heading (controller_mellinger.c: ``y_axis_desired
+        = normalize(z_axis_desired x x_c_des)``), which is what ``Vehicle.preset("crazyflie2")``
+        assumes (``yaw_convention = "heading"``, with its motors' lag); a vehicle with
+        ``"euler_zyx"`` certifies the paper's attitude instead, not the one the file is flown with.
     yaw : float or yaw object, optional
-        Euler yaw, rad (default: the show's own yaw, else 0).
+        Yaw, rad (default: the show's own yaw, else 0).
     tolerance : float
         Largest position error of the fit, m.
     yaw_tolerance : float
