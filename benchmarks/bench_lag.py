@@ -2,7 +2,7 @@
 
 Costs: :func:`quadopt.check` and a 200-point :func:`quadopt.trace_boundary` for vehicles with
 motor lag (the command limits, order 5 of the path) beside the same vehicles with tau = 0 (the
-paper's model), each the median of REPEATS runs in this process (the compiled kernels built
+paper's model), measured alternately in this process (paired medians; the compiled kernels built
 first). Effects: the lag-aware single-rotor boundary over the paper's, per tempo, for the
 Crazyflie (rotorpy's tau = 72 ms, heading yaw) and Table I's vehicle given a 50 ms motor, and
 heading vs Z-Y-X Euler yaw on the Crazyflie's circle. Writes ``benchmarks/results/lag.md``.
@@ -20,7 +20,9 @@ from _common import machine
 
 import quadopt as q
 
-REPEATS = 5
+#: Paired runs (lag, paper's, alternately) of each measurement; the medians are reported.
+REPEATS = 3
+CHECK_REPEATS = 41
 OMEGAS = np.linspace(2.0, 20.0, 200)
 EFFECT_OMEGAS = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0)
 CF2 = q.Vehicle.preset("crazyflie2")
@@ -32,13 +34,16 @@ CASES = {
 }
 
 
-def median_time(fn, repeats=REPEATS):
-    times = []
+def paired_medians(fn_a, fn_b, repeats):
+    """Median times of two functions measured alternately, so that a shared machine's load falls
+    on both alike."""
+    ta, tb = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+        for fn, out in ((fn_a, ta), (fn_b, tb)):
+            t = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t)
+    return statistics.median(ta), statistics.median(tb)
 
 
 def main() -> None:
@@ -48,12 +53,13 @@ def main() -> None:
         paper = veh.replace(tau=0.0)
         prim = shape.with_omega(8.0).scaled(0.5 * q.max_amplitude(shape.with_omega(8.0), veh))
         q.check(prim, veh), q.check(prim, paper)  # kernels built, caches warm
-        t_lag, t_paper = (median_time(lambda v=v: q.check(prim, v)) for v in (veh, paper))
+        t_lag, t_paper = paired_medians(lambda: q.check(prim, veh), lambda: q.check(prim, paper),
+                                        CHECK_REPEATS)
         rows.append(f"| check, {name} at 8 rad/s | {t_lag * 1e3:.2f} ms | {t_paper * 1e3:.2f} ms | "
                     f"{t_lag / t_paper:.2f}x |")
         q.trace_boundary(shape, veh, OMEGAS[:3]), q.trace_boundary(shape, paper, OMEGAS[:3])
-        t_lag, t_paper = (median_time(lambda v=v: q.trace_boundary(shape, v, OMEGAS), 3)
-                          for v in (veh, paper))
+        t_lag, t_paper = paired_medians(lambda: q.trace_boundary(shape, veh, OMEGAS),
+                                        lambda: q.trace_boundary(shape, paper, OMEGAS), REPEATS)
         rows.append(f"| 200-point boundary, {name} | {t_lag:.2f} s | {t_paper:.2f} s | "
                     f"{t_lag / t_paper:.2f}x |")
     rows += ["", "Single-rotor boundary with motor lag over the paper's model's (certified amplitudes):", "",

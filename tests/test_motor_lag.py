@@ -354,3 +354,21 @@ def test_repair_poses_the_command_limits_and_is_certified():
     assert r.status == "repaired" and check(r.primitive, CF2).feasible
     assert r.report.binding.kind == "command"
     assert r.distance <= scaled.distance * (1 + 1e-9)
+
+
+def test_compiled_and_numpy_backends_agree_with_lag_and_heading(monkeypatch):
+    """The compiled kernel's lag-and-heading variant and the numpy jets: one expression graph."""
+    from quadopt.physics import _kernel
+
+    if _kernel.kernel(3, _kernel.variant_of(CF2)) is None:
+        pytest.fail("the compiled evaluator is unavailable on this machine (no C compiler?)")
+    cases = [(figure1().with_omega(3.0).scaled(0.12), 0.3),
+             (circle(0.1, 9.0), FourierYaw(9.0, 0.2, [0.3], [0.1]))]
+    compiled = [check(p, CF2, y) for p, y in cases]
+    monkeypatch.setenv("QUADOPT_BACKEND", "numpy")
+    assert _kernel.kernel(3, _kernel.variant_of(CF2)) is None
+    for (p, y), rc in zip(cases, compiled):
+        rn = check(p, CF2, y)
+        assert len(rn.bounds) == 18
+        for bc, bn in zip(rc.bounds, rn.bounds):
+            assert bc.margin == pytest.approx(bn.margin, abs=1e-10), bc.quantity

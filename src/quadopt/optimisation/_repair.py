@@ -45,7 +45,7 @@ from quadopt.optimisation._rotor_nlp import _NlpFamily
 from quadopt.optimisation._scaling import _best_scale, _largest_feasible, _scaling_guard
 from quadopt.optimisation._settings import RepairSettings, repair_settings
 from quadopt.optimisation._solvers import Status
-from quadopt.physics.vehicle import Vehicle
+from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, as_yaw
 
 __all__ = ["FIXABLE", "OMEGA_BOUNDS", "STATUSES", "RepairResult", "RepairStatus", "ThrustProjection",
@@ -105,8 +105,7 @@ def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weigh
     """Validate the arguments of :func:`repair`."""
     if not isinstance(intent, FourierPrimitive):
         raise InvalidInput("intent", intent, "a FourierPrimitive")
-    if not isinstance(vehicle, Vehicle):
-        raise InvalidInput("vehicle", vehicle, "a quadopt.Vehicle")
+    vehicle = as_vehicle(vehicle)  # a Vehicle or a preset name
     fx = _fixed(fixed)
     margin = finite_float("margin", margin, nonnegative=True)
     veh = _certification_vehicle(vehicle, margin)

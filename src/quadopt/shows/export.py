@@ -28,7 +28,7 @@ from quadopt._validate import finite_float
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.dynamics import nominal_inputs
-from quadopt.physics.vehicle import Vehicle
+from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.shows._model import Choreography
 from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.piecewise import (
@@ -462,6 +462,7 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
         err = max(err, float(np.max(np.linalg.norm(p.derivatives(t, 0)[0] - ref, axis=1))))
         yaw_err = max(yaw_err, float(np.max(np.abs(fy.derivatives(t, 0)[0]
                                                    - yaw.derivatives(t, 0)[0]))))
+    vehicle = None if vehicle is None else as_vehicle(vehicle)  # a Vehicle or a preset name
     report = None if vehicle is None else check(flown, vehicle, fyaw)
     if uncertified is None and report is not None and not report.feasible:
         uncertified = "as flown (the file read back): " + (report.singular or report.binding.describe())
@@ -497,6 +498,7 @@ def sample_show(trajectory: Any, vehicle: Vehicle, rate: float = 100.0, yaw: Any
     The samples are ``t0 + k / rate`` and the end time; at a join, the later piece's values.
     """
     path, yaw = _as_path(trajectory, yaw)
+    vehicle = as_vehicle(vehicle)
     rate = finite_float("rate", rate, positive=True)
     n = int(math.floor(path.duration * rate + 1e-9))
     t = path.t0 + np.arange(n + 1) / rate

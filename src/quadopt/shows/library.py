@@ -341,5 +341,6 @@ def what_at_tempo(vehicle: Vehicle, bpm: float, beats_per_period: float = 4.0,
                   names: Sequence[str] | None = None, *, use_cache: bool = True) -> tuple[TempoAnswer, ...]:
     """"What may I do at 120 bpm?": the largest size of each library primitive (default shapes),
     certified by the checker and cached (see :func:`max_size_at_tempo`)."""
+    vehicle = as_vehicle(vehicle)
     return tuple(max_size_at_tempo(n, vehicle, bpm, beats_per_period, use_cache=use_cache)
                  for n in (names if names is not None else LIBRARY))
