@@ -23,7 +23,8 @@ from quadopt.physics import _kernel
 from quadopt.physics._kernel import Layout
 from quadopt.physics.dynamics import _times, numeric_jets
 from quadopt.physics.vehicle import Vehicle, as_vehicle
-from quadopt.trajectories.fourier import Trajectory, as_yaw
+from quadopt.trajectories.fourier import as_yaw
+from quadopt.trajectories.protocols import Trajectory
 
 __all__ = ["Layout", "Signals", "acceleration_derivatives", "path_order", "rotor_forces",
            "signals", "signals_from_derivatives"]
