@@ -117,6 +117,10 @@ class Vehicle:
         set_(self, "k", finite_float("Vehicle.k", self.k, positive=True, allow_inf=True))
         set_(self, "f_min", finite_float("Vehicle.f_min", self.f_min, nonnegative=True))
         set_(self, "f_max", finite_float("Vehicle.f_max", self.f_max, positive=True))
+        # an f_max too small to hover is the f_max's fault, not the f_min's above it
+        if not 4 * self.f_max > G:
+            raise InvalidInput("Vehicle.f_max", self.f_max,
+                               f"4 f_max > g = {G} m/s^2 so that the vehicle can hover")
         if self.f_min > self.f_max:
             raise InvalidInput("Vehicle.f_min", self.f_min,
                                f"a value <= f_max = {self.f_max} m/s^2")
@@ -125,9 +129,6 @@ class Vehicle:
                                "one of " + ", ".join(repr(c) for c in ROTOR_AZIMUTHS))
         if not isinstance(self.name, str):
             raise InvalidInput("Vehicle.name", self.name, "a string")
-        if not 4 * self.f_max > G:
-            raise InvalidInput("Vehicle.f_max", self.f_max,
-                               f"4 f_max > g = {G} m/s^2 so that the vehicle can hover")
         if not 4 * self.f_min < G:
             raise InvalidInput("Vehicle.f_min", self.f_min,
                                f"4 f_min < g = {G} m/s^2 so that the vehicle can hover")
