@@ -455,12 +455,14 @@ def make_figure(problem: Any, show_progress: bool = False):
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    problem = _load(args.file, ("show",), "show")
+    problem = _load(args.file, ("show",), "show")  # run_show applies --margin itself
     if getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None:
         return _cmd_fleet(args, problem)  # a show with an envelope: a fleet of one
     chor = _module("shows")
+    # --margin replaces the file's top-level margin, as for every other command
+    vehicle = problem.vehicle if not args.margin or problem.margin is None else load_problem_vehicle(problem)
     # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
-    report = chor.run_show(problem, problem.vehicle, repair=args.repair or args.free_repair,
+    report = chor.run_show(problem, vehicle, repair=args.repair or args.free_repair,
                            margin=args.margin, mode="free" if args.free_repair else "shape",
                            max_beats=args.max_beats, keep_timing=not args.shift_later,
                            lengthen=args.lengthen_transitions)
@@ -747,9 +749,10 @@ def build_parser() -> argparse.ArgumentParser:
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         if file:
             p.add_argument("file", metavar="FILE", help="problem file (.toml)")
-            p.add_argument("--margin", type=float, metavar="M", default=None,
-                           help="reserve for feedback, m/s^2 per rotor: every limit narrowed by M "
-                                "(overrides the file's margin)")
+            if name != "show":  # show has its own --margin (it also sets the repair's slack)
+                p.add_argument("--margin", type=float, metavar="M", default=None,
+                               help="reserve for feedback, m/s^2 per rotor: every limit narrowed by M "
+                                    "(overrides the file's margin)")
         p.set_defaults(func=fn)
         return p
 
