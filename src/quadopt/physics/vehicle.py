@@ -107,7 +107,7 @@ class Vehicle:
         set_(self, "mass", finite_float("Vehicle.mass", self.mass, positive=True))
         set_(self, "arm_length", finite_float("Vehicle.arm_length", self.arm_length, positive=True))
         inertia = self.inertia
-        if not isinstance(inertia, (list, tuple, np.ndarray)) or np.ndim(inertia) == 0:
+        if not isinstance(inertia, (list, tuple, np.ndarray)) or _ndim(inertia) == 0:
             # one number: the same moment about every axis (validated as a number first)
             inertia = [finite_float("Vehicle.inertia", inertia, positive=True)] * 3
         inertia = finite_array("Vehicle.inertia", inertia, (3,))
@@ -334,6 +334,14 @@ def _within_ranges(v: "Vehicle") -> None:
         if not (np.all(value >= lo) and np.all(value <= hi)):
             raise InvalidInput(f"Vehicle.{field}", getattr(v, field),
                                f"values in [{lo:g}, {hi:g}] {unit}" + (" or inf" if field == "k" else ""))
+
+
+def _ndim(value: Any) -> int:
+    """np.ndim, or 1 for a ragged list (finite_array then names the field and the shape)."""
+    try:
+        return int(np.ndim(value))
+    except ValueError:
+        return 1
 
 
 def as_vehicle(vehicle: Any, field: str = "vehicle") -> Vehicle:
