@@ -24,7 +24,7 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
-# The optimisers, figures and choreography pull in CasADi, cvxpy and matplotlib: import them on
+# The optimisers, figures, choreography and simulator pull in CasADi, cvxpy and matplotlib: import them on
 # first use so that `import quadopt` and the checker stay quick.
 _LAZY = {
     "max_amplitude": "optimisation", "trace_boundary": "optimisation", "feasibility_map": "optimisation",
@@ -37,6 +37,7 @@ _LAZY = {
     "ShowReport": "shows",
     "Drone": "shows.fleet", "Fleet": "shows.fleet", "FleetReport": "shows.fleet",
     "run_fleet": "shows.fleet", "export_fleet": "shows.fleet",
+    "fly": "flight", "FlightResult": "flight", "saturation_map": "flight", "SaturationMap": "flight",
     "load_problem": "problem", "loads_problem": "problem", "Problem": "problem",
 }
 #: Modules reachable as attributes (``quadopt.library.what_at_tempo``), imported on first use.

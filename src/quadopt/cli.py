@@ -59,6 +59,14 @@ _EPILOG = {
   quadopt beats problems/drum_loop_ramp.wav          # tempo, bars, tempo sections
   quadopt beats song.flac --json                     # every beat time, for scripts
   quadopt beats song.ogg -o beats.png                # onsets, beat grid, tempo over time""",
+    "fly": """example:
+  quadopt fly problems/fig1_check.toml                  # rotorpy, quadopt's controller
+  quadopt fly problems/show_three_primitives.toml --json
+  quadopt fly problems/repair_fig1_fast.toml --controller rotorpy_se3 -o flight.png
+exit codes: 0 no motor command clipped, 1 some clipped, 2 bad input or no simulator""",
+    "fig7": """example:
+  quadopt fig7 problems/fig7_crazyflie.toml -o fig7.png
+  quadopt fig7 problems/fig7_crazyflie.toml --json --workers 1""",
     "demo": """example:
   quadopt demo                  # writes ./quadopt-demo/*.png and summary.md
   quadopt demo -o /tmp/demo""",
@@ -711,6 +719,75 @@ def cmd_beats(args: argparse.Namespace) -> int:
             bar += 1
             mark = f"| bar {bar}"
         print(f"  {i:>5} {t:>9.3f} {bpm:>8.2f}  {mark}")
+
+def _fly_options(args: argparse.Namespace) -> dict[str, Any]:
+    opts: dict[str, Any] = {"controller": args.controller, "aero": not args.no_aero}
+    if args.dt is not None:
+        opts["dt"] = args.dt
+    return opts
+
+
+def format_flight_table(result: Any, feasible: bool | None) -> str:
+    """A flight's saturation and tracking beside the checker's verdict."""
+    clipped = bool(result.clipped.any())
+    lines = [str(result)]
+    if feasible is not None:
+        agree = "agree" if feasible != clipped else "DISAGREE"
+        lines.append(f"  check: {'FEASIBLE' if feasible else 'INFEASIBLE'}; flight: "
+                     f"{'commands clipped' if clipped else 'no command clipped'} ({agree})")
+    return "\n".join(lines)
+
+
+def cmd_fly(args: argparse.Namespace) -> int:
+    flight = _module("flight")
+    problem = _load(args.file, ("check", "repair", "show"), "fly")
+    progress = _progress(_show_progress(args), "fly")
+    if problem.task == "show":
+        motion, yaw, periods = problem.show, None, None
+        feasible = _module("shows").run_show(problem, problem.vehicle).feasible
+    else:
+        from quadopt import check
+
+        motion, yaw, periods = problem.primitive, problem.yaw, args.periods
+        feasible = check(motion, problem.vehicle, yaw).feasible
+    result = flight.fly(motion, problem.vehicle, yaw=yaw, periods=periods, progress=progress,
+                        **_fly_options(args))
+    if args.json:
+        _print_json({"command": "fly", "file": problem.path, "title": problem.name,
+                     "check_feasible": feasible, "flight": result.as_dict(series=args.series)})
+    else:
+        print(_header(problem))
+        print(format_flight_table(result, feasible))
+    if args.output:
+        from quadopt.plot import plot_flight
+
+        _note(args, f"wrote {_save(plot_flight(result, title=problem.name), args.output)}")
+    return EXIT_INFEASIBLE if result.clipped.any() else EXIT_OK
+
+
+def cmd_fig7(args: argparse.Namespace) -> int:
+    flight = _module("flight")
+    problem = _load(args.file, ("map",), "fig7")
+    o = problem.options
+    show = _show_progress(args)
+    steps = o.amplitudes[o.amplitudes > 0]
+    smap = flight.saturation_map(problem.primitive, problem.vehicle, o.omegas, steps,
+                                 workers=args.workers, progress=_progress(show, "fig7"),
+                                 periods=args.periods, **_fly_options(args))
+    if args.json:
+        _print_json({"command": "fig7", "file": problem.path, "title": problem.name,
+                     "map": smap.as_dict()})
+    else:
+        print(_header(problem))
+        print(str(smap))
+    if args.output:
+        from quadopt.flight._saturation import predicted_curves
+        from quadopt.plot import plot_saturation_map
+
+        curves = predicted_curves(problem.primitive, problem.vehicle, o.omegas,
+                                  progress=_progress(show, "boundaries"))
+        ax = plot_saturation_map(smap, curves, title=problem.name)
+        _note(args, f"wrote {_save(ax.figure, args.output)}")
     return EXIT_OK
 
 
@@ -853,6 +930,29 @@ def build_parser() -> argparse.ArgumentParser:
                                                                    "try 4 and 3)")
     p.add_argument("--json", action="store_true", help="print the analysis as JSON")
     p.add_argument("-o", "--output", metavar="FIG", help="figure: onsets, beat grid, tempo over time")
+
+    def flying(p: argparse.ArgumentParser, periods: int) -> None:
+        p.add_argument("--periods", type=int, default=periods,
+                       help=f"periods of a primitive to fly (default {periods})")
+        p.add_argument("--dt", type=float, default=None, help="simulator step, s")
+        p.add_argument("--controller", choices=("quadopt", "rotorpy_se3"), default="quadopt",
+                       help="quadopt's feedforward SE(3) controller (default) or rotorpy's SE3Control")
+        p.add_argument("--no-aero", action="store_true", help="no rotor drag in the simulator")
+        p.add_argument("--json", action="store_true", help="print the result as JSON")
+        sweeps(p)
+
+    p = add("fly", "Fly a primitive or show in the simulator rotorpy: saturation and tracking error.",
+            cmd_fly)
+    flying(p, 3)
+    p.add_argument("--series", action="store_true", help="with --json: include the time series")
+    p.add_argument("-o", "--output", metavar="FIG", help="figure: intended vs flown path, rotor "
+                                                          "commands against their limits")
+
+    p = add("fig7", "The paper's Fig. 7 in simulation: the amplitude of 1-percent saturation per tempo "
+                    "(a map file: its omegas are the tempos, its amplitudes the steps).", cmd_fig7)
+    flying(p, 2)
+    p.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    p.add_argument("-o", "--output", metavar="FIG", help="figure: onsets over the predicted regions")
 
     p = add("demo", "Reproduce the paper (Figs. 1, 4-6) and a repair; write figures and a summary.",
             cmd_demo, file=False)
