@@ -145,6 +145,7 @@ def _resolve_motion(motion: Any, yaw: Any, periods: int | None) -> tuple[Any, An
     if periods is not None:
         raise InvalidInput("periods", periods, "None for a piecewise path or a show (it flies its own length)")
     pieces = getattr(path, "pieces", None)
+    pieces = pieces() if callable(pieces) else pieces
     if pieces:
         iv = np.array([[p.t0, p.t0 + p.duration] for p in pieces])
     else:
@@ -240,7 +241,8 @@ def fly(motion: Any, vehicle: Any, yaw: Any = None, periods: int | None = None, 
     ref = reference(path, vehicle, yaw_obj, dt, tau)
     state = {"x": ref.position[0].copy(), "v": ref.velocity[0].copy(),
              "q": _matrix_to_quat(ref.attitude[0]), "w": ref.body_rates[0].copy(),
-             "wind": np.zeros(3), "rotor_speeds": ref.rotor_speeds[0].copy()}
+             "wind": np.zeros(3), "rotor_speeds": np.clip(ref.rotor_speeds[0], params["rotor_speed_min"],
+                                                          params["rotor_speed_max"])}
     plant = _plant.make_plant(vehicle, state, aero)
     if kind is ControllerKind.QUADOPT:
         ctrl: Any = GeometricController(ref, vehicle, params["k_eta"], np.asarray(vehicle.mixer))
