@@ -31,6 +31,8 @@ RTOL_ZOH = 1e-3
 #: rotorpy's SE3Control without rate feedforward trails a 6 rad/s sway by centimetres (issue 11:
 #: 0.1-0.5 m at 3-10 rad/s); quadopt's controller, fed forward, tracks under a millimetre.
 SE3_TRAILS_BY = 0.05
+#: The reserve the README recommends for a repair that will be flown: 5 % of the rotor band.
+README_MARGIN_FRACTION = 0.05
 
 
 def crazyflie(tau: float | None = None) -> q.Vehicle:
@@ -100,6 +102,20 @@ def test_stock_crazyflie_saturates_at_the_flight_realistic_boundary(omega):
     assert onset.onset < paper * (1.0 - RTOL_ONSET)  # the lag matters here: the paper's model is off
 
 
+@pytest.mark.parametrize("intent", [q.side_to_side(0.4, 8.0), q.circle(0.3, 8.0)], ids=["sway", "circle"])
+def test_a_repaired_primitive_flies_without_clipping(intent):
+    v = crazyflie()  # stock: tau = 72 ms, rotor drag on
+    assert fly(intent, v, periods=2).saturation > 0.01  # the intent saturates in flight
+    fixed = q.repair(intent, v, margin=README_MARGIN_FRACTION * (v.f_max - v.f_min))
+    assert fixed.report.feasible
+    flown = fly(fixed.primitive, v, periods=3)
+    # steady flight never clips; the circle's first period may, for a few steps, as the rotor drag
+    # the nominal inputs leave out appears at once on a plant started on the path
+    assert flown.saturation == 0.0 and not flown.saturated[flown.t[:-1] >= flown.periods[1, 0]].any()
+    if intent.a[0, 1] == 0.0 and intent.b[0, 1] == 0.0:  # the sway: not even at the start
+        assert not flown.clipped.any()
+
+
 def test_rotorpys_own_controller_trails_where_quadopts_tracks():
     v = crazyflie()
     motion = q.side_to_side(0.2, 6.0)
@@ -114,9 +130,10 @@ def test_flight_result_reports_per_period_and_overall():
     shape = q.side_to_side(1.0, 10.0)
     r = fly(shape.scaled(1.2 * q.max_amplitude(shape, v, omega=10.0)), v, periods=3)
     assert r.periods.shape == (3, 2) and r.saturation_per_period.shape == (3,)
-    assert r.saturation == pytest.approx(r.saturated.mean())
-    # equal periods: the overall fraction is the mean of the per-period ones
-    assert r.saturation == pytest.approx(r.saturation_per_period.mean(), abs=1.0 / r.commands.shape[0])
+    # the paper's measure over the steady flight: the periods after the first
+    steady = r.t[:-1] >= r.periods[1, 0] - 1e-12
+    assert r.saturation == pytest.approx(r.saturated[steady].mean())
+    assert r.saturation == pytest.approx(r.saturation_per_period[1:].mean(), abs=1.0 / r.commands.shape[0])
     assert np.all(r.clipped == ((r.commands > r.rotor_speed_max) | (r.commands < r.rotor_speed_min)))
     # the simulator clipped what it was given: flown speeds never leave the limits
     assert r.rotor_speeds.max() <= r.rotor_speed_max + 1e-9

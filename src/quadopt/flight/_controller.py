@@ -132,18 +132,23 @@ class Controller(Protocol):
 class Gains:
     """Feedback gains of :class:`GeometricController`, per unit mass or inertia.
 
+    The defaults are critically damped loops at 15 rad/s (position) and 60 rad/s (attitude): the
+    feedback must reject what the nominal inputs leave out (rotor drag, integration) at the tempos of
+    primitives, up to about 10 rad/s. Loops that fast through a 72 ms motor are possible because the
+    controller inverts the lag. rotorpy's own gains (kp_pos 6.5, kd_pos 4, kp_att 310, kd_att 57)
+    let the Crazyflie with rotor drag trail a 6 rad/s sway at its boundary by 21 mm, 5 % of the
+    amplitude, which moves the saturation onset by as much (measured); these keep it near 2 mm.
+
     Attributes
     ----------
     position, velocity : (3,) arrays, 1/s^2 and 1/s
-        rotorpy's SE3Control gains (kp_pos = (6.5, 6.5, 15), kd_pos = (4, 4, 9)).
     attitude, rate : float, 1/s^2 and 1/s
-        rotorpy's Crazyflie attitude gains (kp_att = 310, kd_att = 57, crazyflie_params.py).
     """
 
-    position: tuple[float, float, float] = (6.5, 6.5, 15.0)
-    velocity: tuple[float, float, float] = (4.0, 4.0, 9.0)
-    attitude: float = 310.0
-    rate: float = 57.0
+    position: tuple[float, float, float] = (225.0, 225.0, 225.0)
+    velocity: tuple[float, float, float] = (30.0, 30.0, 30.0)
+    attitude: float = 3600.0
+    rate: float = 120.0
 
 
 class GeometricController:

@@ -61,7 +61,11 @@ class FlightResult:
     saturation_per_period : (P,) array
         Fraction of the steps in each interval at which some motor command is saturated.
     saturation : float
-        The same over the whole flight: the paper's measure (Fig. 7 marks where it reaches 1 %).
+        The paper's measure (Fig. 7 marks where it reaches 1 %): the same fraction over the steady
+        flight, the periods after the first, as the paper measured in continuous flight. The plant
+        starts on the path, but with rotor drag on, the drag appears at once and the feedback's
+        answer to it can clip a 95 % circle for a few steps in the first period (measured). Over the
+        whole flight when one period, a path or a show is flown (shows start from hover).
     tracking_rms, tracking_max : float, m
         Position error after the first period (over the whole flight when only one was flown).
     controller : str
@@ -143,7 +147,8 @@ def _resolve_motion(motion: Any, yaw: Any, periods: int | None) -> tuple[Any, An
     else:
         raise InvalidInput("motion", motion, "a FourierPrimitive, a piecewise trajectory or a Choreography")
     if periods is not None:
-        raise InvalidInput("periods", periods, "None for a piecewise path or a show (it flies its own length)")
+        raise InvalidInput("periods", periods,
+                           "None for a piecewise path or a show (it flies its own length)")
     pieces = getattr(path, "pieces", None)
     pieces = pieces() if callable(pieces) else pieces
     if pieces:
@@ -160,16 +165,16 @@ def reference(path: Any, vehicle: Vehicle, yaw: Any, dt: float, tau: float) -> R
     d = path.derivatives(t, 4)
     yd = yaw.derivatives(t, 1)
     ni = nominal_inputs(path, vehicle, t, yaw)
-    speeds = getattr(ni, "rotor_speeds", None)
+    speeds = ni.rotor_speeds
     if speeds is None:
-        # TEMPORARY until the physics' rotor speeds land (issue 10): omega = sqrt(m f / k_eta)
+        # a vehicle given by Table I's forces alone: its rotors turn at the plant's reference scale
         speeds = np.sqrt(np.maximum(ni.motor_forces, 0.0) * vehicle.mass / _plant.thrust_coefficient(vehicle))
     return Reference(t=t, position=d[0], velocity=d[1], acceleration=d[2], jerk=d[3], snap=d[4],
                      yaw=yd[0], yaw_rate=yd[1], thrust=ni.thrust, attitude=ni.attitude,
                      body_rates=ni.body_rates, angular_acceleration=ni.angular_acceleration,
                      motor_forces=ni.motor_forces, rotor_speeds=np.asarray(speeds, dtype=float),
                      commands=lag_commands(np.asarray(speeds, dtype=float), dt, tau), dt=dt, tau=tau,
-                     yaw_convention=getattr(vehicle, "yaw_convention", "euler_zyx"))
+                     yaw_convention=vehicle.yaw_convention)
 
 
 def _wind_function(wind: Any) -> Callable[[float, np.ndarray], np.ndarray]:
@@ -264,12 +269,13 @@ def fly(motion: Any, vehicle: Any, yaw: Any = None, periods: int | None = None, 
         if progress is not None and (k % 100 == 99 or k == n - 1):
             progress(k + 1, n)
     pos[n], quat[n], speeds[n] = state["x"], state["q"], state["rotor_speeds"]
-    return _result(ref, pos, quat, speeds, cmds, lo, hi, intervals, kind, tau, dt, aero)
+    return _result(ref, pos, quat, speeds, cmds, lo, hi, intervals, kind, tau, dt, aero,
+                   isinstance(motion, FourierPrimitive))
 
 
 def _result(ref: Reference, pos: np.ndarray, quat: np.ndarray, speeds: np.ndarray, cmds: np.ndarray,
             lo: float, hi: float, intervals: np.ndarray, kind: ControllerKind, tau: float, dt: float,
-            aero: bool) -> FlightResult:
+            aero: bool, primitive: bool) -> FlightResult:
     from scipy.spatial.transform import Rotation
 
     clipped = (cmds > hi) | (cmds < lo)
@@ -284,9 +290,10 @@ def _result(ref: Reference, pos: np.ndarray, quat: np.ndarray, speeds: np.ndarra
     # after the first period (or piece); over the whole flight when there is only one
     settled = ref.t >= intervals[0, 1] - 1e-12 if len(intervals) > 1 else np.ones(err.size, bool)
     e = err[settled]
+    steady = sat[settled[:-1]] if primitive and len(intervals) > 1 else sat
     att = Rotation.from_quat(quat).as_matrix()
     return FlightResult(t=ref.t, position=pos, reference_position=ref.position, attitude=att,
                         rotor_speeds=speeds, commands=cmds, clipped=clipped, rotor_speed_min=lo,
                         rotor_speed_max=hi, periods=intervals, saturation_per_period=np.array(per),
-                        saturation=float(sat.mean()), tracking_rms=float(math.sqrt(np.mean(e**2))),
+                        saturation=float(steady.mean()), tracking_rms=float(math.sqrt(np.mean(e**2))),
                         tracking_max=float(e.max()), controller=kind.value, tau=tau, dt=dt, aero=bool(aero))

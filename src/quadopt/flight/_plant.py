@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from quadopt.errors import InvalidInput, QuadoptError
-from quadopt.physics.vehicle import G, ROTOR_AZIMUTHS, ROTOR_SPIN, Vehicle
+from quadopt.physics.vehicle import ROTOR_AZIMUTHS, ROTOR_SPIN, G, Vehicle
 
 #: How to get the simulator, in the one line ``fly`` prints without it.
 INSTALL_HINT = "quadopt.fly needs the simulator rotorpy: pip install 'quadopt[sim]' (or pip install rotorpy)"
@@ -36,11 +36,6 @@ FAST_MOTOR_TAU = 1e-3
 #: Any value gives the same flight: thrust is k_eta omega^2, so the lag condition
 #: sqrt(f f_min) <= f + (tau/2) f' <= sqrt(f f_max) does not depend on the scale of omega.
 REFERENCE_ROTOR_SPEED_MAX = 1000.0
-
-#: rotorpy's Crazyflie rotor drag (rotorpy/vehicles/crazyflie_params.py): k_d (N/(rad m/s^2)) in
-#: the rotor plane and k_z along the rotor axis. Used with aero=True when the vehicle carries none
-#: of its own; other vehicles fly without rotor drag unless they give k_d, k_z.
-CRAZYFLIE_ROTOR_DRAG = (10.2506e-07, 7.553e-07)
 
 
 class SimulatorMissing(QuadoptError, ImportError):
@@ -57,43 +52,28 @@ def require_rotorpy() -> None:
 
 def motor_tau(vehicle: Vehicle) -> float:
     """The motor time constant the plant flies, s (``vehicle.tau``, or :data:`FAST_MOTOR_TAU` for 0)."""
-    tau = float(getattr(vehicle, "tau", 0.0) or 0.0)
-    return tau if tau > 0 else FAST_MOTOR_TAU
+    return vehicle.tau if vehicle.tau > 0 else FAST_MOTOR_TAU
 
 
 def thrust_coefficient(vehicle: Vehicle) -> float:
     """k_eta, N s^2/rad^2: the vehicle's own, or the one that puts f_max at
     :data:`REFERENCE_ROTOR_SPEED_MAX`."""
-    k_eta = getattr(vehicle, "k_eta", None)
-    if k_eta is not None and math.isfinite(k_eta) and k_eta > 0:
-        return float(k_eta)
+    if vehicle.k_eta is not None:
+        return vehicle.k_eta
     return vehicle.mass * vehicle.f_max / REFERENCE_ROTOR_SPEED_MAX**2
 
 
 def rotor_speed_limits(vehicle: Vehicle) -> tuple[float, float]:
-    """(omega_min, omega_max), rad/s, the command limits rotorpy clips to.
-
-    The vehicle's own when it gives them; otherwise from the force limits,
-    ``omega = sqrt(m f / k_eta)`` (so f_min, f_max of Table I are exactly the clipping limits).
-    """
+    """(omega_min, omega_max), rad/s, the command limits rotorpy clips to: ``sqrt(m f / k_eta)`` of
+    the force limits (the vehicle's own rotor speed limits when it has k_eta)."""
     k_eta = thrust_coefficient(vehicle)
-    lo = getattr(vehicle, "rotor_speed_min", None)
-    hi = getattr(vehicle, "rotor_speed_max", None)
-    if lo is None:
-        lo = math.sqrt(vehicle.mass * vehicle.f_min / k_eta)
-    if hi is None:
-        hi = math.sqrt(vehicle.mass * vehicle.f_max / k_eta)
-    return float(lo), float(hi)
+    return math.sqrt(vehicle.mass * vehicle.f_min / k_eta), math.sqrt(vehicle.mass * vehicle.f_max / k_eta)
 
 
 def rotor_drag(vehicle: Vehicle) -> tuple[float, float]:
-    """(k_d, k_z) of rotorpy's rotor drag for this vehicle (see :data:`CRAZYFLIE_ROTOR_DRAG`)."""
-    k_d, k_z = getattr(vehicle, "k_d", None), getattr(vehicle, "k_z", None)
-    if k_d is not None and k_z is not None:
-        return float(k_d), float(k_z)
-    if vehicle.name.startswith("crazyflie2"):
-        return CRAZYFLIE_ROTOR_DRAG
-    return 0.0, 0.0
+    """(k_d, k_z), kg/rad, of rotorpy's rotor drag: the vehicle's own (the ``crazyflie2`` preset
+    carries rotorpy's), 0 where it gives none."""
+    return float(vehicle.k_d or 0.0), float(vehicle.k_z or 0.0)
 
 
 def rotorpy_params(vehicle: Vehicle) -> dict[str, Any]:
@@ -108,7 +88,7 @@ def rotorpy_params(vehicle: Vehicle) -> dict[str, Any]:
         raise InvalidInput("vehicle.k", vehicle.k, "a finite drag-torque ratio to fly in a simulator "
                            "(k = inf, Fig. 6, is a modelling limit)")
     k_eta = thrust_coefficient(vehicle)
-    k_m = getattr(vehicle, "k_m", None) or vehicle.k * k_eta
+    k_m = vehicle.k * k_eta  # eq. (10): k = k_m / k_eta
     w_min, w_max = rotor_speed_limits(vehicle)
     k_d, k_z = rotor_drag(vehicle)
     az = ROTOR_AZIMUTHS[vehicle.configuration]

@@ -32,6 +32,9 @@ BISECT_RTOL = 2e-3
 #: Simulator steps per period of a sweep's flights (unless ``dt`` is given): the cost of a flight
 #: is then the same at every tempo, and 1 % of a two-period flight is five steps.
 STEPS_PER_PERIOD = 256
+#: Longest step of a sweep's flights, s: the controller's 60 rad/s attitude loop wants
+#: dt * 60 well below 1.
+MAX_DT = 0.004
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -104,7 +107,8 @@ class SaturationMap:
 
 def saturation_onset(shape: FourierPrimitive, vehicle: Any, omega: float, amplitudes: Any,
                      threshold: float = SATURATION_THRESHOLD, rtol: float = BISECT_RTOL,
-                     progress: Callable[[int, int], None] | None = None, **fly_options: Any) -> SaturationOnset:
+                     progress: Callable[[int, int], None] | None = None,
+                     **fly_options: Any) -> SaturationOnset:
     """Step "A times ``shape``" at ``omega`` up ``amplitudes`` until a flight saturates, then bisect.
 
     Parameters
@@ -123,7 +127,7 @@ def saturation_onset(shape: FourierPrimitive, vehicle: Any, omega: float, amplit
         ``progress(done, total)`` after each flight (total is an estimate while stepping).
     **fly_options
         Passed to :func:`~quadopt.flight.fly` (periods, dt, controller, aero, wind); ``dt``
-        defaults to the period over :data:`STEPS_PER_PERIOD`.
+        defaults to the period over :data:`STEPS_PER_PERIOD`, at most :data:`MAX_DT`.
     """
     vehicle = as_vehicle(vehicle)
     omega = finite_float("omega", omega, positive=True)
@@ -133,7 +137,7 @@ def saturation_onset(shape: FourierPrimitive, vehicle: Any, omega: float, amplit
     threshold = finite_float("threshold", threshold, positive=True)
     rtol = finite_float("rtol", rtol, positive=True)
     prim = shape.with_omega(omega)
-    fly_options.setdefault("dt", prim.period / STEPS_PER_PERIOD)
+    fly_options.setdefault("dt", min(prim.period / STEPS_PER_PERIOD, MAX_DT))
     flown: list[tuple[float, float]] = []
     n_bisect = max(1, math.ceil(math.log2(1.0 / rtol)))
 
@@ -171,7 +175,7 @@ def _onset_job(args: tuple[Any, ...]) -> SaturationOnset:
 
 def paper_model(vehicle: Vehicle) -> Vehicle:
     """The vehicle with instant motors (tau = 0), the paper's model."""
-    return vehicle.replace(tau=0.0) if getattr(vehicle, "tau", 0.0) else vehicle
+    return vehicle.replace(tau=0.0) if vehicle.tau else vehicle
 
 
 def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitudes: Any,
@@ -223,7 +227,7 @@ def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitude
                     progress(len(onsets), n)
     paper = np.array([max_amplitude(shape, paper_model(vehicle), omega=w) for w in omegas])
     lag = np.array([max_amplitude(shape, vehicle, omega=w) for w in omegas]) \
-        if getattr(vehicle, "tau", 0.0) else paper.copy()
+        if vehicle.tau else paper.copy()
     return SaturationMap(omegas, tuple(onsets), paper, lag, threshold)
 
 
@@ -242,5 +246,5 @@ def predicted_curves(shape: FourierPrimitive, vehicle: Any, omegas: Any,
     dense = np.linspace(w.min(), w.max(), CURVE_POINTS) if w.size > 1 else w
     paper = trace_boundary(shape, paper_model(vehicle), dense, progress=progress).motor_limit
     lag = trace_boundary(shape, vehicle, dense, progress=progress).motor_limit \
-        if getattr(vehicle, "tau", 0.0) else paper
+        if vehicle.tau else paper
     return dense, paper, lag
