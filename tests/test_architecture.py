@@ -29,6 +29,7 @@ LAYERS = {
     "quadopt.optimisation": 4,
     "quadopt.shows": 5,
     "quadopt.music": 5,  # beside shows: the song analysis; the front uses both
+    "quadopt.flight": 5.5,  # above shows: flies primitives, paths and shows in rotorpy; the front uses it
     "quadopt.problem": 6,
     "quadopt._problem_fleet": 6,
     "quadopt._problem_envelope": 6,

@@ -720,6 +720,7 @@ def cmd_beats(args: argparse.Namespace) -> int:
             mark = f"| bar {bar}"
         print(f"  {i:>5} {t:>9.3f} {bpm:>8.2f}  {mark}")
 
+
 def _fly_options(args: argparse.Namespace) -> dict[str, Any]:
     opts: dict[str, Any] = {"controller": args.controller, "aero": not args.no_aero}
     if args.dt is not None:
