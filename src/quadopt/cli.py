@@ -719,6 +719,7 @@ def cmd_beats(args: argparse.Namespace) -> int:
             bar += 1
             mark = f"| bar {bar}"
         print(f"  {i:>5} {t:>9.3f} {bpm:>8.2f}  {mark}")
+    return EXIT_OK
 
 
 def _fly_options(args: argparse.Namespace) -> dict[str, Any]:
