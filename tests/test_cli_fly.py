@@ -97,3 +97,12 @@ def test_fig7_on_a_small_map_file(capsys, tmp_path):
         # the onset of saturation never lies above what the checker certifies for the flown vehicle
         assert tempo["onset_m"] > 0.5 * lag
     assert (tmp_path / "fig7.png").read_bytes()[:8] == PNG
+
+
+def test_fly_margin_narrows_the_check_not_the_simulated_vehicle(capsys, tmp_path):
+    f = write(tmp_path, "sway.toml", SWAY.format(amplitude=0.1))
+    code, out, err = run(capsys, "fly", f, "--periods", "1", "--no-aero", "--margin", "1.5", "--json")
+    assert code == 0, err  # the vehicle itself flies it without clipping
+    doc = json.loads(out)
+    assert doc["check_feasible"] is False  # but not with 1.5 m/s^2 kept free on every rotor
+    assert doc["flight"]["rotor_speed_limits_rad_s"] == pytest.approx([0.0, 2500.0])

@@ -742,8 +742,10 @@ def format_flight_table(result: Any, feasible: bool | None) -> str:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     flight = _module("flight")
-    problem = _load(args.file, ("check", "repair", "show"), "fly")
+    problem = _load(args.file, ("check", "repair", "show"), "fly", args.margin)
     progress = _progress(_show_progress(args), "fly")
+    # the margin is the check's reserve; the simulator flies the vehicle itself
+    flown = problem.vehicle if problem.margin is None else load_problem_vehicle(problem)
     if problem.task == "show":
         motion, yaw, periods = problem.show, None, None
         feasible = _module("shows").run_show(problem, problem.vehicle).feasible
@@ -752,8 +754,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
         motion, yaw, periods = problem.primitive, problem.yaw, args.periods
         feasible = check(motion, problem.vehicle, yaw).feasible
-    result = flight.fly(motion, problem.vehicle, yaw=yaw, periods=periods, progress=progress,
-                        **_fly_options(args))
+    result = flight.fly(motion, flown, yaw=yaw, periods=periods, progress=progress, **_fly_options(args))
     if args.json:
         _print_json({"command": "fly", "file": problem.path, "title": problem.name,
                      "check_feasible": feasible, "flight": result.as_dict(series=args.series)})
@@ -769,11 +770,13 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
 def cmd_fig7(args: argparse.Namespace) -> int:
     flight = _module("flight")
-    problem = _load(args.file, ("map",), "fig7")
+    problem = _load(args.file, ("map",), "fig7", args.margin)
     o = problem.options
     show = _show_progress(args)
     steps = o.amplitudes[o.amplitudes > 0]
-    smap = flight.saturation_map(problem.primitive, problem.vehicle, o.omegas, steps,
+    # the simulator flies the vehicle itself; a margin narrows the predicted boundaries only
+    flown = problem.vehicle if problem.margin is None else load_problem_vehicle(problem)
+    smap = flight.saturation_map(problem.primitive, flown, o.omegas, steps, margin=problem.margin,
                                  workers=args.workers, progress=_progress(show, "fig7"),
                                  periods=args.periods, **_fly_options(args))
     if args.json:
@@ -786,7 +789,7 @@ def cmd_fig7(args: argparse.Namespace) -> int:
         from quadopt.flight._saturation import predicted_curves
         from quadopt.plot import plot_saturation_map
 
-        curves = predicted_curves(problem.primitive, problem.vehicle, o.omegas,
+        curves = predicted_curves(problem.primitive, flown, o.omegas, margin=problem.margin,
                                   progress=_progress(show, "boundaries"))
         ax = plot_saturation_map(smap, curves, title=problem.name)
         _note(args, f"wrote {_save(ax.figure, args.output)}")

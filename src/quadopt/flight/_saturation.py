@@ -181,7 +181,7 @@ def paper_model(vehicle: Vehicle) -> Vehicle:
 def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitudes: Any,
                    threshold: float = SATURATION_THRESHOLD, rtol: float = BISECT_RTOL,
                    workers: int | None = None, progress: Callable[[int, int], None] | None = None,
-                   **fly_options: Any) -> SaturationMap:
+                   margin: float | None = None, **fly_options: Any) -> SaturationMap:
     """Fig. 7 in simulation: :func:`saturation_onset` at each tempo, with the predicted boundaries.
 
     Parameters
@@ -194,6 +194,8 @@ def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitude
         them in this process).
     progress : callable, optional
         ``progress(done, total)`` after each tempo.
+    margin : float, optional
+        m/s^2 per rotor: the reserve of the predicted boundaries (the flights fly the vehicle itself).
 
     Returns
     -------
@@ -225,8 +227,8 @@ def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitude
                 onsets.append(o)
                 if progress is not None:
                     progress(len(onsets), n)
-    paper = np.array([max_amplitude(shape, paper_model(vehicle), omega=w) for w in omegas])
-    lag = np.array([max_amplitude(shape, vehicle, omega=w) for w in omegas]) \
+    paper = np.array([max_amplitude(shape, paper_model(vehicle), omega=w, margin=margin) for w in omegas])
+    lag = np.array([max_amplitude(shape, vehicle, omega=w, margin=margin) for w in omegas]) \
         if vehicle.tau else paper.copy()
     return SaturationMap(omegas, tuple(onsets), paper, lag, threshold)
 
@@ -236,7 +238,8 @@ CURVE_POINTS = 40
 
 
 def predicted_curves(shape: FourierPrimitive, vehicle: Any, omegas: Any,
-                     progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, ...]:
+                     progress: Callable[[int, int], None] | None = None,
+                     margin: float | None = None) -> tuple[np.ndarray, ...]:
     """(omegas, paper, lag): certified single-rotor boundaries (m) on a dense grid over the range of
     ``omegas``, for the paper's model and for the vehicle as flown (:func:`quadopt.trace_boundary`)."""
     from quadopt.optimisation import trace_boundary
@@ -244,7 +247,7 @@ def predicted_curves(shape: FourierPrimitive, vehicle: Any, omegas: Any,
     vehicle = as_vehicle(vehicle)
     w = np.asarray(omegas, dtype=float)
     dense = np.linspace(w.min(), w.max(), CURVE_POINTS) if w.size > 1 else w
-    paper = trace_boundary(shape, paper_model(vehicle), dense, progress=progress).motor_limit
-    lag = trace_boundary(shape, vehicle, dense, progress=progress).motor_limit \
+    paper = trace_boundary(shape, paper_model(vehicle), dense, progress=progress, margin=margin).motor_limit
+    lag = trace_boundary(shape, vehicle, dense, progress=progress, margin=margin).motor_limit \
         if vehicle.tau else paper
     return dense, paper, lag
