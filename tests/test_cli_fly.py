@@ -101,8 +101,15 @@ def test_fig7_on_a_small_map_file(capsys, tmp_path):
 
 def test_fly_margin_narrows_the_check_not_the_simulated_vehicle(capsys, tmp_path):
     f = write(tmp_path, "sway.toml", SWAY.format(amplitude=0.1))
-    code, out, err = run(capsys, "fly", f, "--periods", "1", "--no-aero", "--margin", "1.5", "--json")
+    code, out, err = run(capsys, "fly", f, "--periods", "1", "--no-aero", "--margin", "2.0", "--json")
     assert code == 0, err  # the vehicle itself flies it without clipping
     doc = json.loads(out)
-    assert doc["check_feasible"] is False  # but not with 1.5 m/s^2 kept free on every rotor
+    assert doc["check_feasible"] is False  # but not with 2 m/s^2 kept free at both ends of every rotor
     assert doc["flight"]["rotor_speed_limits_rad_s"] == pytest.approx([0.0, 2500.0])
+
+
+def test_a_preset_in_a_problem_file_flies_with_the_presets_rotor_drag():
+    import quadopt as q
+    from quadopt.problem import load_problem
+
+    assert load_problem(ROOT / "problems/fig7_crazyflie.toml").vehicle == q.Vehicle.preset("crazyflie2")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Mapping
 
@@ -43,7 +44,8 @@ def parse_vehicle(value: Any, source: str, key: str = "vehicle") -> Vehicle:
     if t.has("preset"):
         name = t.string("preset", choices=tuple(PRESETS))
         base = Vehicle.preset(name)
-        fields = {f: getattr(base, f) for f in _VEHICLE_FIELDS}
+        # every field of the preset, also those a file cannot write (k_d, k_z: rotorpy's rotor drag)
+        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     required = not t.has("preset")
     for f in ("mass", "arm_length", "f_max"):
         if required or t.has(f):
