@@ -764,7 +764,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
     if args.output:
         from quadopt.plot import plot_flight
 
-        _note(args, f"wrote {_save(plot_flight(result, title=problem.name), args.output)}")
+        fig = plot_flight(result, title=problem.name)
+        args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_INFEASIBLE if result.clipped.any() else EXIT_OK
 
 
@@ -791,8 +792,8 @@ def cmd_fig7(args: argparse.Namespace) -> int:
 
         curves = predicted_curves(problem.primitive, flown, o.omegas, margin=problem.margin,
                                   progress=_progress(show, "boundaries"))
-        ax = plot_saturation_map(smap, curves, title=problem.name)
-        _note(args, f"wrote {_save(ax.figure, args.output)}")
+        fig = plot_saturation_map(smap, curves, title=problem.name).figure
+        args.out.write(args.output, lambda p: _save(fig, p))
     return EXIT_OK
 
 
@@ -993,6 +994,8 @@ _OUTPUT_OPTIONS = {
     "plot": (("output", "-o", "figure"),),
     "show": (("csv", "--csv", "csv"),),  # -o is a Crazyflie file or, for a fleet, a folder
     "beats": (("output", "-o", "figure"),),
+    "fly": (("output", "-o", "figure"),),
+    "fig7": (("output", "-o", "figure"),),
 }
 
 
