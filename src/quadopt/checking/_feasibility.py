@@ -1,12 +1,14 @@
 """The feasibility check: collective thrust (eq. 18) and single rotors (eq. 12) over the whole interval.
 
 A sampled test can pass a path whose rotor forces cross a limit between two samples. The checker
-therefore finds the true extremum of every margin: a grid (``BASE_SAMPLES_PER_FEATURE`` per
-shortest time scale of the path) with exact first derivatives from the jets, every cell tested at
-its midpoint against its cubic Hermite interpolant and split until the interpolant predicts it
-(so narrow spikes are resolved), a Hermite estimate of the minimum in every cell, and Newton's
-method on the exact first and second derivatives in the worst cells of each margin. The reported
-margins are values of the true functions at the located minima, accurate to well below 1e-9 m/s^2.
+therefore proves a lower bound of every margin over the whole interval: a grid
+(``BASE_SAMPLES_PER_FEATURE`` per shortest time scale of the path), split where a cubic Hermite
+interpolant misses the midpoint (so narrow spikes are resolved), gives every margin with two exact
+derivatives from the jets at its times; :mod:`._enclosure` turns each cell into a rigorous lower
+bound (Taylor's theorem with a remainder enclosed by interval arithmetic on the same physics) and
+refines every cell that does not yet prove its bound, with no cap on their number. The reported
+margins are values of the true functions at the located minima; ``BoundMargin.lower`` is the
+proven bound, within ``CERT_TOL`` (1e-9 m/s^2) of it.
 """
 
 from __future__ import annotations
@@ -15,17 +17,27 @@ import contextvars
 import dataclasses
 import functools
 import math
+from fractions import Fraction
 from typing import Any, Iterable
 
 import numpy as np
 
+from quadopt.checking._enclosure import (
+    MAX_LEVELS,
+    MAX_REFINE_POINTS,
+    Effort,
+    NoDerivativeBound,
+    certify,
+    derivative_bounds,
+    remainder_bounds,
+)
 from quadopt.checking._envelope import Envelope, EnvelopeMargin, envelope_margins, envelope_rows
 from quadopt.errors import InvalidInput
 from quadopt.limits import Limits, get_limits, within_limit
 from quadopt.physics.signals import signals
 from quadopt.physics.vehicle import Vehicle, as_vehicle
-from quadopt.trajectories.fourier import as_yaw
-from quadopt.trajectories.protocols import Trajectory, is_trajectory
+from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw, as_yaw
+from quadopt.trajectories.protocols import RESOLUTION_ULPS, Trajectory, is_trajectory, resolvable
 
 #: Minimum number of grid cells per smooth piece of a path (before adaptive splitting).
 MIN_CELLS = 32
@@ -41,15 +53,6 @@ MAX_SPLITS = 48
 #: ``quadopt.get_limits().check_samples``, which a user can raise): a path that needs more is
 #: reported as not certified (and so not feasible), never a crash or an exhausted memory.
 MAX_SAMPLES = Limits().check_samples
-#: Cells per margin refined by Newton's method (the worst by their Hermite estimate).
-CANDIDATES_PER_MARGIN = 4
-#: Newton iterations at most on each candidate (it stops early when the steps vanish): the
-#: convergence is quadratic at a simple minimum; at a degenerate touch (a squared monitor that is
-#: quartic in time) it is linear, hence the allowance.
-NEWTON_ITERATIONS = 8
-#: Newton stops when every step is below this fraction of the interval: the margin error is then
-#: about m'' (NEWTON_TOL T)^2 / 2, far below 1e-9 m/s^2.
-NEWTON_TOL = 1e-10
 #: A point is singular (attitude undefined) where thrust (m/s^2) or cos(roll) falls below this:
 #: roll within 0.006 degrees of 90, or a thrust of 1e-4 m/s^2, is free fall or gimbal lock.
 SINGULAR_LIMIT = 1e-4
@@ -90,6 +93,9 @@ class BoundMargin:
     speed, speed_limit : float or None
         For a command bound of a vehicle with ``k_eta``: the commanded rotor speed and its limit
         at ``time``, rad/s.
+    lower : float
+        A proven lower bound of the slack over the whole interval, m/s^2: ``margin - lower <=
+        CERT_TOL`` once the piece is certified (-inf where nothing is proven).
     """
 
     quantity: str
@@ -101,6 +107,7 @@ class BoundMargin:
     kind: str = "force"
     speed: float | None = None
     speed_limit: float | None = None
+    lower: float = -math.inf
 
     @property
     def ok(self) -> bool:
@@ -135,6 +142,37 @@ class BoundMargin:
 
 
 @dataclasses.dataclass(frozen=True)
+class CheckEffort:
+    """The work behind a verdict (as scipy's ``OptimizeResult`` reports ``nfev`` and ``nit``).
+
+    Attributes
+    ----------
+    samples : int
+        Times at which the nominal inputs and their derivatives were evaluated (grid, midpoints,
+        Newton points).
+    cells : int
+        Cells of the final partition over which every slack is bounded.
+    newton_iterations : int
+        Newton points evaluated (minimisers of the cells' quadratic models).
+    enclosure_splits : int
+        Bisections of cells whose enclosure did not yet prove their bound.
+    enclosures : int
+        Interval evaluations of the physics over a cell or a block of cells.
+    """
+
+    samples: int = 0
+    cells: int = 0
+    newton_iterations: int = 0
+    enclosure_splits: int = 0
+    enclosures: int = 0
+
+    def plus(self, e: Effort) -> "CheckEffort":
+        return CheckEffort(self.samples + e.samples, self.cells + e.cells,
+                           self.newton_iterations + e.newton, self.enclosure_splits + e.splits,
+                           self.enclosures + e.enclosures)
+
+
+@dataclasses.dataclass(frozen=True)
 class FeasibilityReport:
     """The checker's verdict on a trajectory for a vehicle.
 
@@ -160,6 +198,8 @@ class FeasibilityReport:
         The interval checked, s.
     vehicle : str
         The vehicle's name.
+    effort : CheckEffort
+        Samples, cells, Newton points, splits and enclosures the verdict took.
     """
 
     feasible: bool
@@ -181,6 +221,8 @@ class FeasibilityReport:
     def envelope_binding(self) -> EnvelopeMargin | None:
         """The envelope limit closest to (or furthest past) its bound, relative to its size."""
         return min(self.envelope, key=lambda m: m.relative) if self.envelope else None
+
+    effort: CheckEffort = CheckEffort()
 
     @property
     def margin(self) -> float:
@@ -233,6 +275,7 @@ class FeasibilityReport:
             "envelope": [dataclasses.asdict(m) for m in self.envelope],
             "envelope_binding": (None if self.envelope_binding is None
                                  else dataclasses.asdict(self.envelope_binding)),
+            "effort": dataclasses.asdict(self.effort),
         }
 
     def __str__(self) -> str:
@@ -366,45 +409,23 @@ def _slack_rows(sig: Any, vehicle: Vehicle, order: int) -> list[np.ndarray]:
     return out
 
 
-def _hermite_min(p0, p1, m0, m1):
-    """Cubic Hermite estimate of the interior minimum of cells on s in [0, 1].
-
-    ``p0, p1`` are the end values, ``m0 < 0 < m1`` the end slopes times the cell width (so the
-    interpolant H has exactly one interior minimum). Returns (value, s).
-    """
-    # H(s) = p0 h00 + m0 h10 + p1 h01 + m1 h11; H'(s) = A s^2 + B s + C, H'(0) < 0 < H'(1)
-    a = 6 * p0 + 3 * m0 - 6 * p1 + 3 * m1
-    b = -6 * p0 - 4 * m0 + 6 * p1 - 2 * m1
-    c = m0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sq = np.sqrt(np.maximum(b * b - 4 * a * c, 0.0))
-        # H' changes sign once in (0, 1); of its two roots (the stable pair q/a and c/q, which is
-        # -c/b when a = 0) take the one inside
-        q = -0.5 * (b + np.copysign(sq, b))
-        r1, r2 = q / a, c / q
-        s = np.where((r1 >= 0) & (r1 <= 1), r1, r2)
-    s = np.clip(np.nan_to_num(s, nan=0.5, posinf=1.0, neginf=0.0), 0.0, 1.0)
-    s2, s3 = s * s, s * s * s
-    v = p0 * (2 * s3 - 3 * s2 + 1) + m0 * (s3 - 2 * s2 + s) + p1 * (-2 * s3 + 3 * s2) + m1 * (s3 - s2)
-    return v, s
-
-
 def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
                    cells: int, signals: Any = None):
-    """Sample times with signal values and first derivatives, refined where a cubic Hermite
-    interpolant of a cell does not predict the signals at its midpoint.
+    """Sample times with signal values and their first two derivatives, refined where a cubic
+    Hermite interpolant of a cell does not predict the signals at its midpoint.
 
     Narrow features (a near-singular attitude makes rotor forces spike) are thereby resolved
-    before the minima are located: a cell is split until its midpoint agrees with the
-    interpolant to ``HERMITE_ATOL + HERMITE_RTOL |value|`` in every signal.
+    before the proof starts: a cell is split until its midpoint agrees with the interpolant to
+    ``HERMITE_ATOL + HERMITE_RTOL |value|`` in every signal. This only places the grid well; what
+    is certified rests on :mod:`._enclosure`.
     """
     max_samples = get_limits().check_samples
     cells = min(cells, max_samples // 2)
     resolved = True
     t = np.linspace(t0, t1, cells + 1)
     signals = signals or margin_signals
-    p, d = signals(trajectory, vehicle, t, yaw, order=3)
-    ts, ps, ds = [t], [p], [d]
+    p, d, c = signals(trajectory, vehicle, t, yaw, order=4)
+    ts, ps, ds, cs = [t], [p], [d], [c]
     total = t.size
     lo, hi = t[:-1], t[1:]
     p0, p1, d0, d1 = p[:, :-1], p[:, 1:], d[:, :-1], d[:, 1:]
@@ -414,10 +435,11 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
             break
         total += lo.size
         mid = 0.5 * (lo + hi)
-        pm, dm = signals(trajectory, vehicle, mid, yaw, order=3)
+        pm, dm, cm = signals(trajectory, vehicle, mid, yaw, order=4)
         ts.append(mid)
         ps.append(pm)
         ds.append(dm)
+        cs.append(cm)
         h = hi - lo
         predicted = 0.5 * (p0 + p1) + (d0 - d1) * (h / 8.0)
         bad = np.any(np.abs(predicted - pm) > HERMITE_ATOL + HERMITE_RTOL * np.abs(pm), axis=0)
@@ -431,55 +453,78 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         d1 = np.concatenate([dm[:, bad], d1[:, bad]], axis=1)
     t = np.concatenate(ts)
     order = np.argsort(t, kind="stable")
-    return (t[order], np.concatenate(ps, axis=1)[:, order], np.concatenate(ds, axis=1)[:, order],
-            resolved)
+    sig = [np.concatenate(x, axis=1)[:, order] for x in (ps, ds, cs)]
+    return t[order], sig, resolved
 
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
                    cells: int, signals: Any = None):
-    """Minimum value and its time for each signal row (:class:`MarginRows`, then any
-    envelope rows) over [t0, t1], and whether the
-    adaptive grid resolved the signals."""
+    """Smallest value and its time of each of the 12 signal rows over [t0, t1], certified lower
+    bounds of the ten slacks, whether the piece is resolved, and the effort. Raises
+    NoDerivativeBound for a path or yaw that cannot be enclosed."""
     signals = signals or margin_signals
-    t, p, d, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
-    rows = p.shape[0]
-    # grid values are true values: start from the best grid point of each row
-    g = np.argmin(p, axis=1)
-    best_v = p[np.arange(rows), g].copy()
-    best_t = t[g].copy()
-    # an interior minimum lies in a cell where the slope turns from - to +: estimate it there,
-    # and refine the worst CANDIDATES_PER_MARGIN such cells of each row
-    r_idx, c_idx = np.nonzero((d[:, :-1] < 0) & (d[:, 1:] > 0))
-    if r_idx.size == 0:
-        return best_v, best_t, resolved
-    h = t[c_idx + 1] - t[c_idx]
-    est, frac = _hermite_min(p[r_idx, c_idx], p[r_idx, c_idx + 1], d[r_idx, c_idx] * h,
-                             d[r_idx, c_idx + 1] * h)
-    order = np.lexsort((est, r_idx))  # by row, then by estimate
-    r_sorted = r_idx[order]
-    first = np.searchsorted(r_sorted, r_sorted, side="left")
-    keep = order[(np.arange(order.size) - first) < CANDIDATES_PER_MARGIN]
-    row_idx, cell = r_idx[keep], c_idx[keep]
-    tc = t[cell] + frac[keep] * h[keep]
-    lo, hi = t[cell], t[cell + 1]
-    sel = np.arange(tc.size)
-    for it in range(NEWTON_ITERATIONS + 1):
-        last = it == NEWTON_ITERATIONS
-        sig = signals(trajectory, vehicle, tc, yaw, order=2 if last else 4)
-        val = sig[0][row_idx, sel]
-        for i in np.flatnonzero(val < best_v[row_idx]):  # keep each row's smallest
-            r = row_idx[i]
-            if val[i] < best_v[r]:
-                best_v[r], best_t[r] = val[i], tc[i]
-        if last:
-            break
-        g1, g2 = sig[1][row_idx, sel], sig[2][row_idx, sel]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(g2 > 0, g1 / g2, 0.0)
-        if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
-            break
-        tc = np.clip(tc - step, lo, hi)
-    return best_v, best_t, resolved
+    bounds = derivative_bounds(trajectory, yaw, t0, t1)
+    t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
+    rows = len(_QUANTITIES) * 2
+    if not resolved:
+        # not certifiable whatever the proof finds (too fast, or the attitude undefined at a
+        # sample): report the samples, prove nothing
+        idx = np.argmin(sig[0], axis=1)
+        return (sig[0][np.arange(idx.size), idx], t[idx], np.full(rows, -np.inf), resolved,
+                Effort(samples=t.size, cells=t.size - 1))
+
+    def evaluate(times: np.ndarray) -> list:
+        return signals(trajectory, vehicle, times, yaw, order=4)
+
+    def enclose(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return remainder_bounds(trajectory, yaw, vehicle, t0, t1, lo, hi, bounds)
+
+    budget = max(MAX_REFINE_POINTS, get_limits().check_samples)
+    period = _joint_period(trajectory, yaw)
+    if period is not None and t1 - t0 > period:
+        # the slacks repeat with the period: a proof over one covers the whole interval (the grid
+        # over all of it has already given its true values)
+        end = np.array([t0 + period])
+        sel = t < end[0]
+        tail = evaluate(end)
+        one = [np.concatenate([x[:, sel], y], axis=1) for x, y in zip(sig, tail)]
+        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, np.r_[t[sel], end], one,
+                                                        rows, budget)
+        idx = np.argmin(sig[0], axis=1)
+        grid_v = sig[0][np.arange(idx.size), idx]
+        better = grid_v < best_v
+        best_v[better], best_t[better] = grid_v[better], t[idx][better]
+        effort.samples += int(np.count_nonzero(~sel))
+    else:
+        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget)
+    if not proven:
+        raise _NotProven(best_v, best_t, lower, effort)
+    return best_v, best_t, lower, resolved, effort
+
+
+def _joint_period(trajectory: Any, yaw: Any) -> float | None:
+    """The period after which a Fourier primitive and its yaw both repeat, s, or None."""
+    if not isinstance(trajectory, FourierPrimitive):
+        return None
+    if yaw.constant is not None:
+        return trajectory.period
+    if isinstance(yaw, FourierYaw):
+        ratio = Fraction(yaw.omega) / Fraction(trajectory.omega)  # exact, as the doubles stand
+        if ratio.denominator == 1:  # the yaw repeats a whole number of times per period
+            return trajectory.period
+    return None
+
+
+class _NotProven(Exception):
+    """The grid resolved the piece but the proof did not close (budget or floating point)."""
+
+
+def _grid_only(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any, cells: int,
+               signals: Any = None):
+    """Smallest sampled value of each row (no proof: for a path without a derivative bound)."""
+    t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
+    idx = np.argmin(sig[0], axis=1)
+    return sig[0][np.arange(idx.size), idx], t[idx], resolved
 
 
 def _pieces(trajectory: Trajectory) -> Iterable[tuple[Trajectory, float, float]]:
@@ -508,15 +553,30 @@ def _unresolved(a: float, b: float, scale: float, cells: int) -> str:
             f"there (Limits.check_samples; {how}), or than {MAX_SPLITS} halvings of a cell do")
 
 
+def _resolvable(field: str, a: float, b: float, scale: float) -> None:
+    """Refuse an interval that floating point cannot sample: nothing checked is never "feasible"."""
+    a, b = float(a), float(b)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InvalidInput(field, (a, b), "a finite interval [t0, t0 + duration], s")
+    spacing = float(np.spacing(max(abs(a), abs(b))))
+    if not resolvable(a, b - a):
+        raise InvalidInput(field, (a, b), f"an interval floating point resolves: t0 + duration - t0 = "
+                           f"{b - a:.3g} s at t0 = {a:.6g} s, at least {RESOLUTION_ULPS} times the "
+                           f"spacing of doubles there ({spacing:.3g} s)")
+    if not (0 < scale < math.inf):  # an infinite period, or a path that never changes its character
+        raise InvalidInput(field + ".time_scale", scale, "a finite time scale > 0, s")
+
+
 def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
           samples_per_feature: int = BASE_SAMPLES_PER_FEATURE,
           envelope: Envelope | None = None, margin: float | None = None) -> FeasibilityReport:
-    """Can ``vehicle`` fly ``trajectory``? Certified over the whole interval.
+    """Can ``vehicle`` fly ``trajectory``? Proven over the whole interval.
 
     Parameters
     ----------
     trajectory : Trajectory
-        A :class:`~quadopt.FourierPrimitive` or any path with exact derivatives.
+        A :class:`~quadopt.FourierPrimitive` or any path with exact derivatives and a
+        ``derivative_bound`` (without one nothing is proven: the verdict is "not certified").
     vehicle : Vehicle or str
         A vehicle or a preset name (``"fma2011"``).
     yaw : float or FourierYaw
@@ -537,6 +597,13 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     -------
     FeasibilityReport
 
+    Raises
+    ------
+    InvalidInput
+        For an interval (of the path or of one of its pieces) that floating point cannot resolve
+        (``t0 + duration == t0``, or fewer than ``RESOLUTION_ULPS`` doubles across it), or an
+        infinite or zero time scale.
+
     Notes
     -----
     Bounds: collective thrust, eq. (18), ``4 f_min <= ||s_ddot + g e3|| <= 4 f_max``; rotors,
@@ -544,6 +611,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     vehicle with motor lag (``tau > 0``) the motor commands,
     ``sqrt(f_i f_min) <= f_i + (tau/2) f_i' <= sqrt(f_i f_max)``
     (:func:`quadopt.physics.command_jets`).
+    Every margin's minimum over the interval is proven to within ``CERT_TOL`` (see
+    :mod:`quadopt.checking._enclosure`): ``BoundMargin.lower`` is a rigorous lower bound.
     """
     vehicle = as_vehicle(vehicle)
     if margin is not None:
@@ -565,21 +634,49 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
         signals = functools.partial(_with_envelope, envelope)
         n_env = len(envelope.limits())
     rows = margin_rows(vehicle)
-    best_v = np.full(rows.size + n_env, np.inf)
-    best_t = np.full(rows.size + n_env, float(trajectory.t0))
-    unresolved: str | None = None
-    for piece, a, b in _pieces(trajectory):
+    _resolvable("trajectory", trajectory.t0, trajectory.t0 + trajectory.duration, 1.0)
+    pieces = []
+    for i, (piece, a, b) in enumerate(_pieces(trajectory)):
         # a piecewise yaw (a show) may say how fast it changes on this piece alone
         yaw_scale = yaw.time_scale_between(a, b)
         scale = min(piece.time_scale, yaw_scale)
-        cells = max(MIN_CELLS, int(math.ceil((b - a) / scale * samples_per_feature)))
-        v, t, resolved = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals)
+        _resolvable(f"trajectory.pieces[{i}]" if piece is not trajectory else "trajectory", a, b,
+                    float(piece.time_scale))
+        pieces.append((piece, a, b, scale))
+    best_v = np.full(rows.size + n_env, np.inf)
+    best_t = np.full(rows.size + n_env, float(trajectory.t0))
+    lower = np.full(10, np.inf)
+    effort = CheckEffort()
+    unresolved: str | None = None
+    for piece, a, b, scale in pieces:
+        cap = get_limits().check_samples
+        cells = max(MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
+        try:
+            v, t, low, resolved, eff = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals)
+        except _NotProven as e:
+            v, t, low, eff = e.args
+            resolved = True
+            unresolved = unresolved or (
+                f"not certified on t = [{a:.3f}, {b:.3f}] s: the proof did not close within "
+                f"{max(MAX_REFINE_POINTS, get_limits().check_samples)} samples or {MAX_LEVELS} levels "
+                f"of refinement (or floating point cannot split its cells further); raise the samples "
+                f"with quadopt.set_limits(check_samples=...) or QUADOPT_CHECK_SAMPLES")
+        except NoDerivativeBound as e:
+            v, t, resolved = _grid_only(piece, vehicle, a, b, yaw, cells, signals)
+            low, eff = np.full(10, -np.inf), Effort()
+            unresolved = unresolved or (f"not certified: the {e} on t = [{a:.3f}, {b:.3f}] s gives no "
+                                        f"derivative_bound, so no proof covers the times between samples")
+        effort = effort.plus(eff)
         if not resolved and unresolved is None:
             unresolved = _unresolved(a, b, scale, cells)
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
         better = v < best_v
         best_v[better], best_t[better] = v[better], t[better]
+        lower = np.minimum(lower, np.where(np.isnan(low), -np.inf, low))
     bounds = _bounds(trajectory, vehicle, yaw, rows, best_v, best_t)
+    # the proven bounds of the thrust and force rows (0..9; the lag's command rows are sampled)
+    bounds = [dataclasses.replace(b, lower=float(min(lower[i], b.margin))) if i < 10 else b
+              for i, b in enumerate(bounds)]
     singular = _singular(vehicle, rows, best_v, best_t)
     if singular is None and unresolved is not None:
         singular = unresolved
@@ -591,7 +688,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
         feasible=bool(thrust_ok and motors_ok and singular is None and all(m.ok for m in env)),
         thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok), bounds=tuple(bounds),
         singular=singular, t0=float(trajectory.t0),
-        t_end=float(trajectory.t0 + trajectory.duration), vehicle=vehicle.name, envelope=env)
+        t_end=float(trajectory.t0 + trajectory.duration), vehicle=vehicle.name, envelope=env,
+        effort=effort)
 
 
 def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray,

@@ -149,12 +149,12 @@ def cached_source(cache: Path, stem: str, recipe: Sequence[str], make: Callable[
     return src
 
 
-def _cached(cache: Path, key: str) -> list[Path]:
-    return sorted(cache.glob(f"quadopt_rb_{key}*.so"))
+def _cached(cache: Path, key: str, stem: str = "quadopt_rb") -> list[Path]:
+    return sorted(cache.glob(f"{stem}_{key}*.so"))
 
 
 def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
-                     known_answer: Callable[[ctypes.CDLL], bool]) -> ctypes.CDLL:
+                     known_answer: Callable[[ctypes.CDLL], bool], stem: str = "quadopt_rb") -> ctypes.CDLL:
     """The verified shared library compiled from ``src`` with ``cc``, from the cache or built now.
 
     Raises
@@ -164,8 +164,8 @@ def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
     """
     key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
     if cache.is_dir():
-        for path in _cached(cache, key):
-            want = path.stem[len(f"quadopt_rb_{key}_"):]
+        for path in _cached(cache, key, stem):
+            want = path.stem[len(f"{stem}_{key}_"):]
             try:
                 if path.stat().st_size > 0 and want and _digest(path) == want:
                     return _load(path, symbols, known_answer)
@@ -179,7 +179,7 @@ def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
     workdir = Path(tempfile.mkdtemp(prefix=f"{_BUILD_PREFIX}{os.getpid()}-", dir=cache))
     try:
         built = _compile(cc, src, workdir)
-        final = cache / f"quadopt_rb_{key}_{_digest(built)}.so"
+        final = cache / f"{stem}_{key}_{_digest(built)}.so"
         lib = _load(built, symbols, known_answer)  # verified before anyone else can see it
         os.replace(built, final)  # atomic: concurrent builders agree, readers see whole files
         return lib

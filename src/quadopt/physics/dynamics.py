@@ -193,6 +193,77 @@ def command_jets(motors: Sequence[Jet], tau: Any, guard: Callable[[Any], Any] | 
             sq = Jet([guard(sq.c[0])] + sq.c[1:])
         roots.append(sq.sqrt())
     return tuple(commands), tuple(roots)
+def limit_slacks(rb: RigidBodyJets, vehicle: Vehicle) -> tuple[Jet, ...]:
+    """The slack of every bound the checker certifies, as jets, in its row order.
+
+    Rows: collective thrust ``4 f_max - f`` and ``f - 4 f_min`` (eq. 13), then for rotors 1..4
+    ``f_max - f_i`` and ``f_i - f_min`` (eq. 12); m/s^2, mass-normalised. A new limit on the
+    nominal inputs is a new row here: the checker's enclosures (:func:`enclose_slacks` and the
+    compiled interval kernel) then bound it over every cell with no other change.
+    """
+    rows = [vehicle.thrust_max - rb.thrust, rb.thrust - vehicle.thrust_min]
+    for m in rb.motors:
+        rows += [vehicle.f_max - m, m - vehicle.f_min]
+    return tuple(rows)
+
+
+#: The order r of the slack derivative that :func:`enclose_slacks` bounds over a cell: the checker
+#: knows each slack with two exact derivatives at points and encloses the third (Taylor's theorem
+#: with the Lagrange remainder, see :mod:`quadopt.checking._enclosure`).
+REMAINDER_ORDER = 3
+#: Jet order of the enclosures: the rotor rows are two orders below the acceleration (snap).
+ENCLOSURE_ORDER = REMAINDER_ORDER + 2
+
+
+def slack_enclosure_outputs(acc: Vec, yaw: "Jet | float", vehicle: Any) -> list[Any]:
+    """What an enclosure of the physics over a cell returns, for any interval backend.
+
+    ``acc`` are Jets of order ``ENCLOSURE_ORDER`` with :class:`~quadopt.physics.interval.Interval`
+    coefficients holding the acceleration's Taylor coefficients at every time of the cell.
+    Returns, as Intervals: thrust, cos(roll), then the ``REMAINDER_ORDER``-th derivative of every
+    row of :func:`limit_slacks`. The guard keeps the squared norms >= SINGULAR_EPS^2 so that no
+    division by an interval holding 0 occurs; the results are enclosures only where the thrust and
+    cos(roll) bounds stay above it (the caller checks).
+    """
+    rb = rigid_body(acc, yaw, vehicle, guard=lambda x: x.at_least(SINGULAR_EPS**2))
+    r = REMAINDER_ORDER
+    return [rb.thrust.c[0], rb.cos_roll.c[0]] + [row.c[r] * math.factorial(r)
+                                                 for row in limit_slacks(rb, vehicle)]
+
+
+def enclose_slacks(acc_mid: np.ndarray, acc_rad: np.ndarray, yaw_mid: np.ndarray | None,
+                   yaw_rad: np.ndarray | None, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """Enclosures over cells in numpy interval arithmetic (the compiled kernel computes the same).
+
+    Parameters
+    ----------
+    acc_mid, acc_rad : (T, 3 (K + 1)) arrays
+        Centres and radii of intervals holding the position derivatives 2..K+2 over each of T
+        cells (K = ``ENCLOSURE_ORDER``), column ``3 k + i`` for derivative k + 2 of coordinate i;
+        m/s^(k+2).
+    yaw_mid, yaw_rad : (T, K + 1) arrays or None
+        The same for the yaw's derivatives 0..K, rad/s^k; None for a yaw of 0.
+    vehicle : Vehicle
+
+    Returns
+    -------
+    lo, hi : (2 + rows, T) arrays
+        As :func:`slack_enclosure_outputs`: thrust, cos(roll), then slack derivatives.
+    """
+    from quadopt.physics.interval import Interval
+
+    k_max = ENCLOSURE_ORDER
+    acc = tuple(Jet.from_derivatives([Interval(acc_mid[:, 3 * k + i], acc_rad[:, 3 * k + i])
+                                      for k in range(k_max + 1)]) for i in range(3))
+    yaw: Jet | float = 0.0
+    if yaw_mid is not None and yaw_rad is not None:
+        yaw = Jet.from_derivatives([Interval(yaw_mid[:, k], yaw_rad[:, k]) for k in range(k_max + 1)])
+    n = acc_mid.shape[0]
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        out = slack_enclosure_outputs(acc, yaw, vehicle)  # type: ignore[arg-type]
+        lo = np.vstack([np.broadcast_to(o.lo, (n,)) for o in out])
+        hi = np.vstack([np.broadcast_to(o.hi, (n,)) for o in out])
+    return lo, hi
 
 
 # -- numeric front ---------------------------------------------------------------------------------

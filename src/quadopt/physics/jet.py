@@ -1,7 +1,8 @@
 """Truncated Taylor series ("jets") with coefficients of any array-like type.
 
 A :class:`Jet` of order K carries ``c[k] = x^(k)(t) / k!`` for k = 0..K. The coefficients may be
-numpy arrays (vectorised over sample times) or CasADi symbols: the arithmetic below uses only
+numpy arrays (vectorised over sample times), CasADi symbols, or
+:class:`~quadopt.physics.interval.Interval` enclosures over a time cell: the arithmetic below uses only
 ``+ - * /`` and the backend's ``sqrt``, ``sin`` and ``cos``, so one implementation of the physics
 serves the numeric checker and the optimisers. Derivatives of any order of attitude, body rates
 and rotor forces follow exactly from those of the position, with no finite differences.
@@ -14,6 +15,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from quadopt.physics.interval import Interval
+
 try:  # CasADi is a hard dependency, but keep the numeric path importable without it
     import casadi as _ca
 
@@ -24,6 +27,8 @@ except ImportError:  # pragma: no cover
 
 
 def _fn(name: str, x: Any) -> Any:
+    if isinstance(x, Interval):  # an enclosure over a cell (the checker's proof)
+        return getattr(x, name)()
     if _CASADI_TYPES and isinstance(x, _CASADI_TYPES):
         return getattr(_ca, name)(x)
     return getattr(np, name)(x)

@@ -16,7 +16,14 @@ import numpy as np
 
 from quadopt._validate import finite_array, finite_float, finite_range
 from quadopt.errors import InvalidInput
-from quadopt.trajectories.protocols import TrajectoryBase, YawBase, is_yaw
+from quadopt.trajectories.protocols import (
+    BOUND_RTOL,
+    RESOLUTION_ULPS,
+    TrajectoryBase,
+    YawBase,
+    is_yaw,
+    resolvable,
+)
 
 #: Samples per shortest time scale that a plain dense evaluation of a path uses (plots, exports).
 SAMPLES_PER_FEATURE = 64
@@ -54,6 +61,15 @@ def fourier_basis(phase: Any, n_harmonics: int, order: int) -> np.ndarray:
     arg = np.outer(phase, k) + order * (math.pi / 2)  # d^r cos(x) = cos(x + r pi/2)
     gain = k**order
     return np.hstack([gain * np.cos(arg), gain * np.sin(arg)])
+
+
+def fourier_derivative_bound(omega: float, amplitude: np.ndarray, order: int, constant: Any = 0.0):
+    """``sum_k (k omega)^order amplitude_k`` over rows k = 1..N (plus ``constant`` at order 0),
+    rounded up: the bound of the order-th derivative of a Fourier series with these amplitudes."""
+    wk = omega * np.arange(1, amplitude.shape[0] + 1, dtype=float)
+    wk = wk.reshape((-1,) + (1,) * (amplitude.ndim - 1))
+    total = np.sum(wk**order * amplitude, axis=0) + (constant if order == 0 else 0.0)
+    return total * (1.0 + BOUND_RTOL)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -100,6 +116,12 @@ class FourierPrimitive(TrajectoryBase):
         else:
             set_(self, "duration", finite_float("FourierPrimitive.duration", self.duration,
                                                 positive=True))
+        if not resolvable(self.t0, self.duration):  # nothing checked must never pass as feasible
+            field = "t0" if abs(self.t0) >= self.duration else "duration"
+            raise InvalidInput(f"FourierPrimitive.{field}", getattr(self, field),
+                               f"an interval floating point resolves: t0 = {self.t0:.6g} s and duration "
+                               f"= {self.duration:.3g} s leave fewer than {RESOLUTION_ULPS} doubles "
+                               f"between t0 and t0 + duration")
 
     # -- the parameters a choreographer reads -------------------------------------------------
     @property
@@ -175,6 +197,16 @@ class FourierPrimitive(TrajectoryBase):
         cache[(lo, hi)] = blocks
         return blocks
 
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> np.ndarray:
+        """A bound of ``|x^(order)(t)|`` valid at every time, per coordinate: (3,) array, m/s^order.
+
+        ``sum_k (k W)^order sqrt(a_k^2 + b_k^2)`` (plus ``|a0|`` for order 0), since each harmonic is
+        ``sqrt(a_k^2 + b_k^2) cos(k W t - phi_k)``; the window ``[t0, t1]`` is not needed. The
+        checker's enclosures over a cell rest on it (:mod:`quadopt.checking._enclosure`).
+        """
+        return fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order,
+                                        np.abs(self.a0))
+
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the position: (T, 3) for array t, (3,) for scalar t."""
         if int(order) != order or order < 0:
@@ -240,6 +272,11 @@ class FourierYaw(YawBase):
         scale = 2 * math.pi / self.omega / n
         return min(scale, 2 * math.pi / rate) if rate > 0 else scale
 
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> float:
+        """A bound of ``|alpha^(order)(t)|`` at every time, rad/s^order (as for a primitive)."""
+        return float(fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order,
+                                              abs(self.a0)))
+
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw and its derivatives 0..max_order at ``t``: array (max_order + 1, T), rad, rad/s, ..."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -269,6 +306,10 @@ class ConstantYaw(YawBase):
     def constant(self) -> float:
         """The angle, rad (the :class:`~quadopt.trajectories.Yaw` contract)."""
         return self.value
+
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> float:
+        """``|alpha|`` for order 0, else 0 (rad/s^order)."""
+        return abs(self.value) if order == 0 else 0.0
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))

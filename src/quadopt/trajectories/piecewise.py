@@ -18,7 +18,7 @@ import numpy as np
 
 from quadopt._validate import finite_array, finite_float
 from quadopt.errors import InvalidInput
-from quadopt.trajectories.protocols import Trajectory, TrajectoryBase, Yaw, YawBase, _implements
+from quadopt.trajectories.protocols import BOUND_RTOL, Trajectory, TrajectoryBase, Yaw, YawBase, _implements
 
 __all__ = [
     "JOIN_ATOL", "TRANSITION_DEGREE", "TRANSITION_ORDER", "YAW_TRANSITION_ORDER", "PiecewiseTrajectory",
@@ -115,6 +115,10 @@ class PolynomialPiece(TrajectoryBase):
         d = self.derivatives(t, order)[order]
         return d[0] if scalar else d
 
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> np.ndarray:
+        """A bound of ``|x^(order)|`` over the piece, per coordinate: (3,) array, m/s^order."""
+        return _poly_derivative_bound(self.coefficients, order, self.duration)
+
     def __repr__(self) -> str:
         return f"PolynomialPiece(degree={self.degree}, t0={self.t0:g}, duration={self.duration:g})"
 
@@ -132,6 +136,15 @@ def _poly_derivatives(coefficients: np.ndarray, tau: np.ndarray, max_order: int)
             acc = acc * tau[:, None] + row
         out[r] = acc
     return out
+
+
+def _poly_derivative_bound(coefficients: np.ndarray, order: int, duration: float) -> np.ndarray:
+    """``sum_j |c_j| j!/(j - r)! D^(j - r)`` (rounded up): bounds the r-th derivative of ascending-
+    power polynomials (columns) on ``tau in [0, D]``; what the checker's enclosures rest on."""
+    total = np.zeros(coefficients.shape[1:])
+    for j in range(order, coefficients.shape[0]):
+        total = total + np.abs(coefficients[j]) * (math.perm(j, order) * duration ** (j - order))
+    return total * (1.0 + BOUND_RTOL)
 
 
 class _Pieces:
@@ -346,6 +359,10 @@ class PolynomialYaw(YawBase):
         tau = np.atleast_1d(np.asarray(t, dtype=float)) - self.t0
         return _poly_derivatives(self.coefficients[:, None], tau, max_order)[:, :, 0]
 
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> float:
+        """A bound of ``|alpha^(order)|`` over the piece, rad/s^order."""
+        return float(_poly_derivative_bound(self.coefficients[:, None], order, self.duration)[0])
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SegmentYaw(YawBase):
@@ -366,6 +383,10 @@ class SegmentYaw(YawBase):
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         return self.local.derivatives(t - self.t0, max_order)
+
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
+        """The local yaw's bound (a shift in time changes no bound), rad/s^order."""
+        return self.local.derivative_bound(order)
 
 
 @dataclasses.dataclass(frozen=True, eq=False, repr=False)
@@ -404,6 +425,15 @@ class PiecewiseYaw(_Pieces, YawBase):
         inside = [p.time_scale for p in self.pieces_
                   if p.t0 < b - JOIN_ATOL and p.t0 + p.duration > a + JOIN_ATOL]
         return min(inside) if inside else self.time_scale
+
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
+        """The largest bound of the pieces that overlap [t0, t1] (all pieces without a window);
+        None when one of them gives none."""
+        a = -math.inf if t0 is None else t0
+        b = math.inf if t1 is None else t1
+        inside = [p for p in self.pieces_ if p.t0 < b - JOIN_ATOL and p.t0 + p.duration > a + JOIN_ATOL]
+        bounds = [p.derivative_bound(order) for p in (inside or self.pieces_)]
+        return None if any(x is None for x in bounds) else max(float(x) for x in bounds)
 
 
 def yaw_transition(start: Any, end: Any, t0: float, duration: float) -> PolynomialYaw:

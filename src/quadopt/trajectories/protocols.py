@@ -13,7 +13,23 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Trajectory", "TrajectoryBase", "Yaw", "YawBase", "is_trajectory", "is_yaw"]
+__all__ = ["BOUND_RTOL", "RESOLUTION_ULPS", "Trajectory", "TrajectoryBase", "Yaw", "YawBase", "is_trajectory",
+           "is_yaw", "resolvable"]
+
+#: Relative allowance for the rounding of a derivative bound's own sum (N terms of a few roundings
+#: each: (N + 12) 2^-53 stays below it for up to 10^4 terms).
+BOUND_RTOL = 1e-12
+#: An interval must span at least this many doubles (``np.spacing`` at its end) to be checked:
+#: below it the checker's grid and its proof's bisections cannot place distinct times.
+RESOLUTION_ULPS = 2**20
+
+
+def resolvable(t0: float, duration: float) -> bool:
+    """Whether [t0, t0 + duration] (finite) spans at least RESOLUTION_ULPS doubles."""
+    a, b = float(t0), float(t0) + float(duration)
+    if not (np.isfinite(a) and np.isfinite(b)):
+        return False
+    return bool(b - a >= RESOLUTION_ULPS * float(np.spacing(max(abs(a), abs(b)))))
 
 
 @runtime_checkable
@@ -58,6 +74,13 @@ class Trajectory(Protocol):
         interval (a smooth path is its own single piece)."""
         ...
 
+    def derivative_bound(self, order: int, t0: float | None = None,
+                         t1: float | None = None) -> np.ndarray | None:
+        """A rigorous bound of ``|x^(order)(t)|`` per coordinate, (3,) array in m/s^order, over
+        the path's interval (or its part [t0, t1]); None when the path knows none. The checker's
+        proof rests on it (:mod:`quadopt.checking._enclosure`): without one, nothing is certified."""
+        ...
+
 
 @runtime_checkable
 class Yaw(Protocol):
@@ -86,6 +109,11 @@ class Yaw(Protocol):
         """Yaw derivatives 0..max_order at ``t``: (max_order + 1, T), rad, rad/s, ..."""
         ...
 
+    def derivative_bound(self, order: int, t0: float | None = None,
+                         t1: float | None = None) -> float | None:
+        """A rigorous bound of ``|alpha^(order)(t)|``, rad/s^order, as for a trajectory."""
+        ...
+
 
 class TrajectoryBase:
     """Defaults for a smooth path of one piece: override what a subclass can do better."""
@@ -96,6 +124,9 @@ class TrajectoryBase:
 
     def pieces(self) -> tuple[Any, ...]:
         return (self,)
+
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
+        return None  # no bound known: the checker certifies nothing for this path
 
     def derivatives_flat(self, t: Any, lo: int, hi: int) -> np.ndarray:
         d = self.derivatives(np.atleast_1d(np.asarray(t, dtype=float)), hi)[lo:]  # type: ignore[attr-defined]
@@ -111,6 +142,9 @@ class YawBase:
 
     def time_scale_between(self, a: float, b: float) -> float:
         return float(self.time_scale)  # type: ignore[attr-defined]
+
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
+        return None  # no bound known: the checker certifies nothing with this yaw
 
 
 #: Classes already seen to implement each protocol. ``isinstance`` against a runtime-checkable

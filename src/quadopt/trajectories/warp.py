@@ -206,6 +206,33 @@ class PolynomialWarp:
         return cls(c, float(t[0]), float(span))
 
 
+def composed_bound(base: Any, warp: PolynomialWarp, order: int) -> Any:
+    """A rigorous bound of ``|d^r/dt^r base(warp(t))|`` over the warp's interval, r = ``order``.
+
+    Faa di Bruno's formula has non-negative coefficients, so replacing every derivative of the base
+    by its bound ``B_j`` (over the local times the warp reaches) and every derivative of the warp by
+    ``W_k = sum_j |c_j| j!/(j-k)! D^(j-k)`` majorises it: the bound is ``r!`` times the coefficient of
+    ``h^r`` in ``sum_j B_j / j! (sum_k W_k h^k / k!)^j``. None when the base knows no bound.
+    """
+    if order == 0:
+        return base.derivative_bound(0)
+    c, dur = warp.coefficients, warp.duration
+    w = np.zeros(order + 1)  # majorant of the inner series phi(t + h) - phi(t), by powers of h
+    for k in range(1, order + 1):
+        w[k] = sum(abs(c[j]) * math.perm(j, k) * dur ** (j - k) for j in range(k, c.size)) / math.factorial(k)
+    local = (float(c[0]), float(warp(warp.t0 + warp.duration)[0]))
+    total: Any = 0.0
+    power = np.zeros(order + 1)
+    power[0] = 1.0
+    for j in range(1, order + 1):
+        power = np.convolve(power, w)[:order + 1]
+        b = base.derivative_bound(j, *local)
+        if b is None:
+            return None
+        total = total + np.asarray(b, dtype=float) * (power[order] / math.factorial(j))
+    return total * math.factorial(order) * (1.0 + 1e-12 * (order + c.size))
+
+
 def _check_interval(field: str, warp: PolynomialWarp, base: Any) -> None:
     if not isinstance(warp, PolynomialWarp):
         raise InvalidInput(f"{field}.warp", warp, "a PolynomialWarp")
@@ -258,6 +285,10 @@ class WarpedTrajectory(TrajectoryBase):
         inner = self.warp.derivatives(t, max_order)
         return compose_derivatives(self.base.derivatives(inner[0], max_order), inner)
 
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
+        """A bound of ``|x^(order)|`` over the interval, (3,) array (see :func:`composed_bound`)."""
+        return composed_bound(self.base, self.warp, order)
+
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
         scalar = np.ndim(t) == 0
         d = self.derivatives(t, order)[order]
@@ -298,6 +329,11 @@ class WarpedYaw(YawBase):
             return float(self.base.value)
         value = getattr(self.base, "constant", None)
         return None if value is None else float(value)
+
+    def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
+        """A bound of ``|alpha^(order)|`` over the interval, rad/s^order."""
+        b = composed_bound(self.base, self.warp, order)
+        return None if b is None else float(b)
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw derivatives 0..max_order at show times ``t``: (max_order + 1, T), rad, rad/s, ..."""
