@@ -53,6 +53,10 @@ MAX_SPLITS = 48
 #: ``quadopt.get_limits().check_samples``, which a user can raise): a path that needs more is
 #: reported as not certified (and so not feasible), never a crash or an exhausted memory.
 MAX_SAMPLES = Limits().check_samples
+#: Newton iterations at most per envelope row and cell (quadratic convergence at a simple
+#: minimum; the steps stop once below NEWTON_TOL of the interval).
+NEWTON_ITERATIONS = 12
+NEWTON_TOL = 1e-12
 #: A point is singular (attitude undefined) where thrust (m/s^2) or cos(roll) falls below this:
 #: roll within 0.006 degrees of 90, or a thrust of 1e-4 m/s^2, is free fall or gimbal lock.
 SINGULAR_LIMIT = 1e-4
@@ -497,9 +501,39 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         effort.samples += int(np.count_nonzero(~sel))
     else:
         best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget)
+    if sig[0].shape[0] > 12:  # envelope rows (sampled, not proven): Newton in every cell that turns
+        _polish_rows(evaluate, t, sig, range(12, sig[0].shape[0]), best_v, best_t, effort, t0, t1)
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)
     return best_v, best_t, lower, resolved, effort
+
+
+def _polish_rows(evaluate, t, sig, rows, best_v, best_t, effort, t0, t1) -> None:
+    """Newton's method on exact first and second derivatives from every grid cell where a row's
+    slope turns from - to + (all of them): the rows beyond the proof (the safety envelope)."""
+    d = sig[1]
+    for r in rows:
+        cells = np.flatnonzero((d[r, :-1] < 0) & (d[r, 1:] > 0))
+        if cells.size == 0:
+            continue
+        lo, hi = t[cells], t[cells + 1]
+        tc = 0.5 * (lo + hi)
+        for _ in range(NEWTON_ITERATIONS):
+            s = evaluate(tc)
+            effort.newton += tc.size
+            v = s[0][r]
+            j = int(np.argmin(v))
+            if v[j] < best_v[r]:
+                best_v[r], best_t[r] = v[j], tc[j]
+            g1, g2 = s[1][r], s[2][r]
+            step = np.divide(g1, g2, out=np.zeros_like(g1), where=g2 > 0)
+            if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
+                break
+            tc = np.clip(tc - step, lo, hi)
+        v = evaluate(tc)[0][r]
+        j = int(np.argmin(v))
+        if v[j] < best_v[r]:
+            best_v[r], best_t[r] = v[j], tc[j]
 
 
 def _joint_period(trajectory: Any, yaw: Any) -> float | None:
