@@ -63,7 +63,7 @@ SINGULAR_LIMIT = 1e-4
 
 _QUANTITIES = ("thrust", "rotor 1", "rotor 2", "rotor 3", "rotor 4")
 #: The jet order at which ``_adaptive_grid`` evaluates its grid (what ``check_many`` batches).
-GRID_ORDER = 3
+GRID_ORDER = 4
 #: Margin rows already evaluated by :func:`quadopt.checking.check_many` for the check in progress,
 #: keyed by (id(piece), id(yaw), order, number of times) -> [(times, rows), ...]; None otherwise.
 _PRECOMPUTED: contextvars.ContextVar[dict | None] = contextvars.ContextVar("_PRECOMPUTED", default=None)
@@ -428,7 +428,7 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     resolved = True
     t = np.linspace(t0, t1, cells + 1)
     signals = signals or margin_signals
-    p, d, c = signals(trajectory, vehicle, t, yaw, order=4)
+    p, d, c = signals(trajectory, vehicle, t, yaw, order=GRID_ORDER)
     ts, ps, ds, cs = [t], [p], [d], [c]
     total = t.size
     lo, hi = t[:-1], t[1:]
@@ -439,7 +439,7 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
             break
         total += lo.size
         mid = 0.5 * (lo + hi)
-        pm, dm, cm = signals(trajectory, vehicle, mid, yaw, order=4)
+        pm, dm, cm = signals(trajectory, vehicle, mid, yaw, order=GRID_ORDER)
         ts.append(mid)
         ps.append(pm)
         ds.append(dm)
