@@ -106,7 +106,7 @@ def derivative_enclosures(piece: Any, yaw: Any, a: float, b: float, lo: np.ndarr
     acc_bounds, y_bounds = derivative_bounds(piece, yaw, a, b) if bounds is None else bounds
     m = 0.5 * (lo + hi)
     h = np.nextafter(np.maximum(hi - m, m - lo), np.inf)[:, None]
-    d = _kernel.acceleration_derivatives(piece, m, k + 1)  # orders 2..K+3
+    d = piece.derivatives_flat(m, 2, k + 3)  # orders 2..K+3 (the Trajectory protocol)
     acc_rad = (np.abs(d[:, 3:]) * h + acc_bounds * (0.5 * h * h)) * (1.0 + RADIUS_RTOL)
     if y_bounds is None:
         return d[:, :3 * (k + 1)], acc_rad, None, None
