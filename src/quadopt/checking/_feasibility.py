@@ -501,8 +501,8 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         effort.samples += int(np.count_nonzero(~sel))
     else:
         best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget)
-    if sig[0].shape[0] > 12:  # envelope rows (sampled, not proven): Newton in every cell that turns
-        _polish_rows(evaluate, t, sig, range(12, sig[0].shape[0]), best_v, best_t, effort, t0, t1)
+    # Newton where each row turns: minima to rounding, and the rows the proof does not cover
+    _polish_rows(evaluate, t, sig, range(sig[0].shape[0]), best_v, best_t, effort, t0, t1)
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)
     return best_v, best_t, lower, resolved, effort
