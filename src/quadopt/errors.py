@@ -46,7 +46,10 @@ class AudioError(QuadoptError, ValueError):
 
     def __init__(self, path: object, message: str):
         self.path = str(path)
-        super().__init__(f"{self.path}: {message}")
+        # a path with control characters (a newline typed into a file name) is shown escaped, so the
+        # message stays one line
+        shown = self.path if self.path.isprintable() else repr(self.path)
+        super().__init__(f"{shown}: {message}")
 
 
 class SolverFailed(QuadoptError, RuntimeError):
