@@ -157,7 +157,7 @@ def test_no_import_cycle():
 def test_the_graph_sees_function_level_imports_and_submodules():
     # function-level: the context builds its CasADi NLP on first use; cmd_demo imports the demo
     assert "quadopt.optimisation._constraints" in GRAPH["quadopt.optimisation._context"]
-    assert "quadopt.demo" in GRAPH["quadopt.cli"]
+    assert "quadopt.demo" in GRAPH["quadopt.cli._plot"]
     # "from quadopt.optimisation._x import name" is an edge to that module, not to the package
     assert "quadopt.optimisation._repair" in GRAPH["quadopt.optimisation"]
     assert "quadopt.optimisation" not in GRAPH["quadopt.optimisation._repair"]

@@ -1,0 +1,217 @@
+"""``quadopt boundary``, ``map`` and ``repair``: the optimisers on a problem file."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadopt._console import call_with_progress, format_changes, progress_bar
+from quadopt.cli._common import (
+    EXIT_ERROR,
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    format_report_table,
+    header,
+    load,
+    optional_module,
+    print_json,
+    save,
+    verdict_line,
+    wants_progress,
+    write_csv,
+)
+
+
+def boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool, paper: bool = False):
+    """The boundary of the problem's vehicle; ``paper``: of the same vehicle without motor lag."""
+    boundary = optional_module("optimisation")
+    vehicle = problem.vehicle.replace(tau=0.0) if paper else problem.vehicle
+    return call_with_progress(boundary.trace_boundary, problem.primitive, vehicle, omegas,
+                               yaw=problem.yaw, progress=progress_bar(show_progress, "boundary"))
+
+
+def paper_boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
+    """For a vehicle with motor lag, the boundary of the paper's model (tau = 0) to draw beside
+    the flight-realistic one; None otherwise."""
+    if not problem.vehicle.has_lag:
+        return None
+    return boundary_of(problem, omegas, show_progress, paper=True)
+
+
+def format_boundary_table(b: Any) -> str:
+    lines = [f"  {'omega [rad/s]':>13} {'thrust A [m]':>13} {'rotors A [m]':>13} {'rotors/thrust':>14}",
+             "  " + "-" * 56]
+    for w, at, am in zip(b.omegas, b.thrust_limit, b.motor_limit):
+        ratio = am / at if at > 0 else float("nan")
+        lines.append(f"  {w:>13.3f} {at:>13.4f} {am:>13.4f} {ratio:>14.3f}")
+    return "\n".join(lines)
+
+
+def cmd_boundary(args: argparse.Namespace) -> int:
+    problem = load(args.file, ("boundary", "map"), "boundary", args.margin)
+    omegas = problem.options.omegas
+    b = boundary_of(problem, omegas, wants_progress(args))
+    paper = paper_boundary_of(problem, omegas, wants_progress(args))
+    if args.json:
+        doc = {"command": "boundary", "file": problem.path, "title": problem.name,
+               "vehicle": problem.vehicle.name, "omegas": b.omegas,
+               "thrust_limit": b.thrust_limit, "motor_limit": b.motor_limit}
+        if paper is not None:
+            doc["paper_motor_limit"] = paper.motor_limit
+        print_json(doc)
+    else:
+        print(header(problem))
+        print("largest feasible amplitude of the shape at each frequency:")
+        print(format_boundary_table(b))
+        if paper is not None:
+            print(f"with motor lag (tau = {problem.vehicle.tau:g} s); the paper's model (tau = 0) "
+                  "allows, in m:")
+            print("  " + "  ".join(f"{w:.3g}: {a:.4f}" for w, a in zip(paper.omegas, paper.motor_limit)))
+    if args.csv:
+        args.out.write(args.csv, lambda p: write_csv(p, ["omega_rad_s", "thrust_limit_m", "motor_limit_m"],
+                                                      zip(b.omegas, b.thrust_limit, b.motor_limit)))
+    if args.output:
+        from quadopt.plot import plot_boundary
+
+        fig = plot_boundary(b, title=problem.name, paper_boundary=paper).figure
+        args.out.write(args.output, lambda p: save(fig, p))
+    return EXIT_OK
+
+
+#: Characters of the text map: feasible, infeasible by single rotors, by collective thrust.
+MAP_GLYPHS = (".", "+", "#")
+
+
+def format_map(amplitudes: np.ndarray, omegas: np.ndarray, fmap: np.ndarray, width: int = 60) -> str:
+    """The feasibility map as text, amplitude up, omega right (. feasible, + rotors, # thrust)."""
+    cols = np.unique(np.linspace(0, omegas.size - 1, min(width, omegas.size)).round().astype(int))
+    lines = []
+    for i in range(amplitudes.size - 1, -1, -1):
+        lab = f"{amplitudes[i]:7.3f} |" if (i % max(1, amplitudes.size // 8) == 0
+                                          or i == amplitudes.size - 1) else "        |"
+        lines.append(lab + "".join(MAP_GLYPHS[int(fmap[i, j])] for j in cols))
+    lines.append("  A [m] +" + "-" * cols.size)
+    lines.append(f"         omega {omegas[0]:g} .. {omegas[-1]:g} rad/s   "
+                 f"({MAP_GLYPHS[0]} feasible, {MAP_GLYPHS[1]} infeasible by single rotors, "
+                 f"{MAP_GLYPHS[2]} by collective thrust)")
+    return "\n".join(lines)
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    problem = load(args.file, ("map",), "map", args.margin)
+    opts = problem.options
+    boundary = optional_module("optimisation")
+    show = wants_progress(args)
+    fmap = call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
+                               opts.amplitudes, opts.omegas, yaw=problem.yaw,
+                               progress=progress_bar(show, "map"))
+    fmap = np.asarray(fmap, dtype=int)
+    b = boundary_of(problem, opts.omegas, show) if opts.boundary else None
+    paper = paper_boundary_of(problem, opts.omegas, show) if opts.boundary else None
+    counts = {name: int(np.sum(fmap == k)) for k, name in
+              enumerate(("feasible", "infeasible_motors", "infeasible_thrust"))}
+    if args.json:
+        doc = {"command": "map", "file": problem.path, "title": problem.name,
+               "vehicle": problem.vehicle.name, "amplitudes": opts.amplitudes, "omegas": opts.omegas,
+               "map": fmap, "counts": counts,
+               "legend": {"0": "feasible", "1": "infeasible by single rotors only",
+                          "2": "infeasible by collective thrust"}}
+        if b is not None:
+            doc["boundary"] = {"omegas": b.omegas, "thrust_limit": b.thrust_limit,
+                               "motor_limit": b.motor_limit}
+            if paper is not None:
+                doc["boundary"]["paper_motor_limit"] = paper.motor_limit
+        print_json(doc)
+    else:
+        print(header(problem))
+        print(format_map(opts.amplitudes, opts.omegas, fmap))
+        total = fmap.size
+        print(f"cells: {counts['feasible']}/{total} feasible, {counts['infeasible_motors']} infeasible "
+              f"by single rotors only, {counts['infeasible_thrust']} by collective thrust")
+    if args.csv:
+        rows = ((a, w, int(fmap[i, j])) for i, a in enumerate(opts.amplitudes)
+                for j, w in enumerate(opts.omegas))
+        args.out.write(args.csv, lambda p: write_csv(p, ["amplitude_m", "omega_rad_s", "class"], rows))
+    if args.output:
+        fig = map_figure(problem, fmap, b, paper)
+        args.out.write(args.output, lambda p: save(fig, p))
+    return EXIT_OK
+
+
+def map_figure(problem: Any, fmap: np.ndarray, boundary: Any, paper: Any = None):
+    maps = optional_module("plot.maps")
+    ax = maps.plot_feasibility_map(problem.options.amplitudes, problem.options.omegas, fmap,
+                                   boundary=boundary, title=problem.name, paper_boundary=paper,
+                                   tau=problem.vehicle.tau)
+    return ax.figure
+
+
+def repair_of(problem: Any):
+    rep = optional_module("optimisation")
+    o = problem.options
+    return rep.repair(problem.primitive, problem.vehicle, fixed=o.fixed, margin=o.margin,
+                      yaw=problem.yaw, weights=o.weights)
+
+
+def cmd_repair(args: argparse.Namespace) -> int:
+    from quadopt import check
+    from quadopt.problem import problem_to_toml
+
+    problem = load(args.file, ("repair", "check"), "repair", args.margin)
+    if problem.task == "check":
+        from quadopt.problem import RepairOptions
+
+        problem = _replace_options(problem, RepairOptions())
+    intent_report = check(problem.primitive, problem.vehicle, problem.yaw)
+    result = repair_of(problem)
+    if args.json:
+        print_json({"command": "repair", "file": problem.path, "title": problem.name,
+                     "intent": intent_report.as_dict(), "result": result.as_dict()})
+    else:
+        print(header(problem))
+        print("intent:  " + verdict_line(intent_report).removeprefix("verdict: "))
+        print(f"repair:  {result.status}, distance {result.distance:.4g} m RMS from the intent "
+              f"(kept: {', '.join(result.fixed) or 'nothing'}; margin {result.margin:g} m/s^2; "
+              f"{result.solve_time:.2f} s)")
+        print(f"         {result.reason}")
+        print("what changed:")
+        print(format_changes(problem.primitive, result.primitive))
+        print("repaired primitive, certified by the checker:")
+        print(format_report_table(result.report))
+        print(verdict_line(result.report))
+    if args.output:
+        out = Path(args.output)
+        text = problem_to_toml(
+            result.primitive, problem.vehicle, problem.yaw, task="check",
+            title=f"{problem.name} (repaired)",
+            comment=(f"Written by `quadopt repair {problem.path}`: status {result.status}, "
+                     f"distance {result.distance:.6g} m from the intent, certified "
+                     f"{'FEASIBLE' if result.feasible else 'INFEASIBLE'} "
+                     f"(margin {result.report.margin:+.4g} m/s^2).\nCheck it again with "
+                     f"`quadopt check {out.name}`."))
+        args.out.write(out, lambda p: p.write_text(text, encoding="utf-8"))
+    if args.figure:
+        from quadopt.plot import plot_repair
+
+        fig = plot_repair(problem.primitive, result.primitive, problem.vehicle, problem.yaw,
+                          title=problem.name, intent_report=intent_report, repaired_report=result.report)
+        args.out.write(args.figure, lambda p: save(fig, p))
+    if result.feasible:
+        return EXIT_OK
+    if result.status == "impossible":
+        print(f"quadopt: no feasible primitive within what is fixed: {result.reason}", file=sys.stderr)
+        return EXIT_INFEASIBLE
+    print(f"quadopt: the repair did not reach a certified answer ({result.status}): {result.reason}",
+          file=sys.stderr)
+    return EXIT_ERROR
+
+
+def _replace_options(problem: Any, options: Any):
+    import dataclasses
+
+    return dataclasses.replace(problem, options=options)
+

@@ -1,0 +1,130 @@
+"""``quadopt show``: a choreography or a fleet checked, repaired on request, and exported."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from quadopt.cli._common import (
+    EXIT_INFEASIBLE,
+    EXIT_OK,
+    Fail,
+    header,
+    load,
+    load_problem_vehicle,
+    optional_module,
+    print_json,
+)
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    problem = load(args.file, ("show",), "show")  # run_show applies --margin itself
+    if getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None:
+        return _cmd_fleet(args, problem)  # a show with an envelope: a fleet of one
+    chor = optional_module("shows")
+    # --margin replaces the file's top-level margin, as for every other command
+    vehicle = problem.vehicle if not args.margin or problem.margin is None else load_problem_vehicle(problem)
+    # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
+    report = chor.run_show(problem, vehicle, repair=args.repair or args.free_repair,
+                           margin=args.margin, mode="free" if args.free_repair else "shape",
+                           max_beats=args.max_beats, keep_timing=not args.shift_later,
+                           lengthen=args.lengthen_transitions)
+    flown = refused = None
+    if args.csv or args.output:
+        export = optional_module("shows.export")
+        too_long = None
+        if args.output:  # decided before anything is written: no partial output on a refusal
+            uploads = optional_module("shows.uploads")
+            too_long = uploads.too_long(export.fit_crazyflie(report.choreography,
+                                                             tolerance=args.tolerance))
+            if too_long and not args.split:
+                raise Fail(too_long)
+        if args.csv:
+            args.out.write(args.csv, lambda p: export.write_samples_csv(report.choreography,
+                                                                        problem.vehicle, p),
+                           "(samples of the nominal inputs)")
+        why = None if report.feasible else "the show's report is INFEASIBLE (" + (", ".join(
+            r.item.name for r in report.infeasible) or "the whole show") + ")"
+        if args.output and too_long and why and not args.force:
+            refused = why  # the parts of a long show are not written uncertified either
+        elif args.output and too_long:
+            flown = uploads.export_uploads(report.choreography, args.output, report.vehicle,
+                                           tolerance=args.tolerance)
+        elif args.output:
+            flown = export.export_crazyflie(report.choreography, args.output, report.vehicle,
+                                            tolerance=args.tolerance, force=args.force, uncertified=why)
+    first = report.choreography.items()[0]
+    start = first.trajectory.derivatives(first.t0, 0)[0, 0]
+    start_yaw = float(first.yaw.derivatives(first.t0, 0)[0, 0])
+    if args.json:
+        doc = {"command": "show", "file": problem.path, "title": problem.name,
+               "report": report.as_dict(),
+               "start": {"position": start.tolist(), "yaw": start_yaw, "time": first.t0}}
+        if flown is not None:
+            doc["export"] = flown.as_dict()
+        print_json(doc)
+    else:
+        print(header(problem))
+        print(str(report))
+        # Crazyswarm2's startTrajectory is relative by default: say where the drone must stand
+        print(f"  start: x {start[0]:+.3f}  y {start[1]:+.3f}  z {start[2]:+.3f} m, yaw "
+              f"{start_yaw:+.4f} rad, hovering (take off there first, or add [fleet] takeoff_beats)")
+        if flown is not None:
+            # what the vehicle would fly: pieces, uploads, fit error, and its own verdict
+            print(str(flown))
+    if flown is not None and not getattr(flown, "written", True):
+        refused = flown.uncertified
+    if refused is not None:
+        print(f"quadopt: not exported: {args.output}: not certified ({refused}); --force "
+              "writes it, marked UNCERTIFIED in a comment line after the header", file=sys.stderr)
+    ok = report.feasible and (flown is None or flown.feasible is not False)
+    return EXIT_OK if ok else EXIT_INFEASIBLE
+
+
+def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
+    """``quadopt show`` of a file with ``[[drones]]``: every drone, every pair, start positions."""
+    fleet = optional_module("shows.fleet")
+    if args.repair or args.free_repair or args.lengthen_transitions or args.margin:
+        raise Fail("--repair, --free-repair, --lengthen-transitions and --margin work on one show; "
+                    "a fleet file is checked as written")
+    if args.csv:
+        raise Fail("--csv samples one show; for a fleet use -o DIR (one Crazyflie file per drone)")
+    executor = None
+    if args.workers and args.workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        executor = ProcessPoolExecutor(max_workers=args.workers)
+    crew = problem.fleet
+    if crew is None:
+        from quadopt._problem_fleet import parse_fleet
+
+        crew = parse_fleet(None, None, problem.show, problem.path, problem.yaw)
+    try:
+        report = fleet.run_fleet(crew, problem.vehicle, executor=executor,
+                                 envelope=getattr(problem, "envelope", None))
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    manifest = None
+    if args.output:
+        manifest = fleet.export_fleet(report, args.output, split=args.split, tolerance=args.tolerance)
+    if args.json:
+        doc = {"command": "show", "file": problem.path, "title": problem.name,
+               "fleet": report.as_dict()}
+        if manifest is not None:
+            doc["manifest"] = manifest
+        print_json(doc)
+    else:
+        print(header(problem))
+        print(str(report))
+        if manifest is not None:
+            print(f"wrote {len(manifest['drones'])} Crazyflie files and manifest.json to {args.output}")
+            for d in manifest["drones"]:
+                print(f"  {d['file']}: {d['n_pieces']} pieces, {d['uploads']} upload(s), as flown "
+                      f"{'feasible' if d['flown_feasible'] else 'INFEASIBLE'}")
+                for step in d.get("how_to_fly", []):
+                    print(f"    {step}")
+    flown_ok = manifest is None or all(d["flown_feasible"] for d in manifest["drones"])
+    return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
+
