@@ -19,7 +19,10 @@ from typing import Any
 import numpy as np
 
 from quadopt.checking import _feasibility as feas
+from quadopt.checking._grid import MIN_CELLS, _pieces
+from quadopt.checking._rows import _PRECOMPUTED, GRID_ORDER, _slack_rows
 from quadopt.errors import InvalidInput
+from quadopt.limits import get_limits
 from quadopt.physics import _kernel
 from quadopt.physics.signals import acceleration_derivatives, path_order, signals_from_derivatives
 from quadopt.physics.vehicle import Vehicle, as_vehicle
@@ -42,14 +45,14 @@ def _yaws(yaw: Any, n: int) -> list[Any]:
 
 def _requests(trajectory: Any, yaw: Any, samples_per_feature: int) -> list[tuple[Any, np.ndarray]]:
     """The (piece, times) that ``check`` evaluates first on each smooth piece: the base grid and
-    its midpoints (see ``_feasibility._adaptive_grid``)."""
+    its midpoints (see ``_grid._adaptive_grid``)."""
     out = []
-    cap = feas.get_limits().check_samples
-    for piece, a, b in feas._pieces(trajectory):
+    cap = get_limits().check_samples
+    for piece, a, b in _pieces(trajectory):
         scale = min(piece.time_scale, yaw.time_scale_between(a, b))
         if not (0 < scale < math.inf):
             continue  # check refuses it; nothing to batch
-        cells = max(feas.MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
+        cells = max(MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
         cells = min(cells, cap // 2)
         t = np.linspace(a, b, cells + 1)
         out += [(piece, t), (piece, 0.5 * (t[:-1] + t[1:]))]
@@ -63,7 +66,7 @@ def _evaluate_batch(requests: list[tuple[Any, Any, np.ndarray]], vehicle: Vehicl
     jet_order = path_order(vehicle, order)  # one more with motor lag
     d = np.concatenate([acceleration_derivatives(p, t, jet_order) for p, _, t in requests])
     y = np.concatenate([yw.derivatives(t, jet_order).T for _, yw, t in requests])
-    rows = feas._slack_rows(signals_from_derivatives(d, y, vehicle, order), vehicle, order)
+    rows = _slack_rows(signals_from_derivatives(d, y, vehicle, order), vehicle, order)
     cache: dict = {}
     start = 0
     for piece, yw, t in requests:
@@ -104,7 +107,7 @@ def check_many(trajectories: Iterable[Any], vehicle: Vehicle, yaw: Any = 0.0, *,
     trajectories = list(trajectories)
     vehicle = as_vehicle(vehicle)
     yaws = _yaws(yaw, len(trajectories))
-    kern = _kernel.kernel(feas.GRID_ORDER, _kernel.variant_of(vehicle))
+    kern = _kernel.kernel(GRID_ORDER, _kernel.variant_of(vehicle))
     cache: dict = {}
     if kern is not None and isinstance(samples_per_feature, (int, np.integer)) and samples_per_feature >= 2:
         batch: list[tuple[Any, Any, np.ndarray]] = []
@@ -120,16 +123,16 @@ def check_many(trajectories: Iterable[Any], vehicle: Vehicle, yaw: Any = 0.0, *,
                 batch.append((piece, yw, t))
                 size += t.size
                 if size >= BATCH_SAMPLES:
-                    _merge(cache, _evaluate_batch(batch, vehicle, feas.GRID_ORDER, kern))
+                    _merge(cache, _evaluate_batch(batch, vehicle, GRID_ORDER, kern))
                     batch, size = [], 0
         if batch:
-            _merge(cache, _evaluate_batch(batch, vehicle, feas.GRID_ORDER, kern))
-    token = feas._PRECOMPUTED.set(cache)
+            _merge(cache, _evaluate_batch(batch, vehicle, GRID_ORDER, kern))
+    token = _PRECOMPUTED.set(cache)
     try:
         return tuple(feas.check(tr, vehicle, yw, samples_per_feature=samples_per_feature)
                      for tr, yw in zip(trajectories, yaws))
     finally:
-        feas._PRECOMPUTED.reset(token)
+        _PRECOMPUTED.reset(token)
 
 
 def _merge(into: dict, new: dict) -> None:

@@ -1,0 +1,120 @@
+"""The smallest value of every row over one smooth piece: the proof on the grid
+(:mod:`._enclosure`), the period of a periodic path, and Newton where a row turns."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from quadopt.checking._enclosure import (
+    MAX_REFINE_POINTS,
+    Effort,
+    certify,
+    derivative_bounds,
+    remainder_bounds,
+)
+from quadopt.checking._grid import _adaptive_grid
+from quadopt.checking._rows import _QUANTITIES, margin_signals
+from quadopt.limits import get_limits
+from quadopt.physics.vehicle import Vehicle
+from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw
+from quadopt.trajectories.protocols import Trajectory
+
+#: Newton iterations at most per envelope row and cell (quadratic convergence at a simple
+#: minimum; the steps stop once below NEWTON_TOL of the interval).
+NEWTON_ITERATIONS = 12
+NEWTON_TOL = 1e-12
+
+
+def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
+                   cells: int, signals: Any = None):
+    """Smallest value and its time of each of the 12 signal rows over [t0, t1], certified lower
+    bounds of the ten slacks, whether the piece is resolved, and the effort. Raises
+    NoDerivativeBound for a path or yaw that cannot be enclosed."""
+    signals = signals or margin_signals
+    bounds = derivative_bounds(trajectory, yaw, t0, t1)
+    t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
+    rows = len(_QUANTITIES) * 2
+    if not resolved:
+        # not certifiable whatever the proof finds (too fast, or the attitude undefined at a
+        # sample): report the samples, prove nothing
+        idx = np.argmin(sig[0], axis=1)
+        return (sig[0][np.arange(idx.size), idx], t[idx], np.full(rows, -np.inf), resolved,
+                Effort(samples=t.size, cells=t.size - 1))
+
+    def evaluate(times: np.ndarray) -> list:
+        return signals(trajectory, vehicle, times, yaw, order=4)
+
+    def enclose(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return remainder_bounds(trajectory, yaw, vehicle, t0, t1, lo, hi, bounds)
+
+    budget = max(MAX_REFINE_POINTS, get_limits().check_samples)
+    period = _joint_period(trajectory, yaw)
+    if period is not None and t1 - t0 > period:
+        # the slacks repeat with the period: a proof over one covers the whole interval (the grid
+        # over all of it has already given its true values)
+        end = np.array([t0 + period])
+        sel = t < end[0]
+        tail = evaluate(end)
+        one = [np.concatenate([x[:, sel], y], axis=1) for x, y in zip(sig, tail)]
+        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, np.r_[t[sel], end], one,
+                                                        rows, budget)
+        idx = np.argmin(sig[0], axis=1)
+        grid_v = sig[0][np.arange(idx.size), idx]
+        better = grid_v < best_v
+        best_v[better], best_t[better] = grid_v[better], t[idx][better]
+        effort.samples += int(np.count_nonzero(~sel))
+    else:
+        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget)
+    # Newton where each row turns: minima to rounding, and the rows the proof does not cover
+    _polish_rows(evaluate, t, sig, range(sig[0].shape[0]), best_v, best_t, effort, t0, t1)
+    if not proven:
+        raise _NotProven(best_v, best_t, lower, effort)
+    return best_v, best_t, lower, resolved, effort
+
+
+def _polish_rows(evaluate, t, sig, rows, best_v, best_t, effort, t0, t1) -> None:
+    """Newton's method on exact first and second derivatives from every grid cell where a row's
+    slope turns from - to + (all of them): the rows beyond the proof (the safety envelope)."""
+    d = sig[1]
+    for r in rows:
+        cells = np.flatnonzero((d[r, :-1] < 0) & (d[r, 1:] > 0))
+        if cells.size == 0:
+            continue
+        lo, hi = t[cells], t[cells + 1]
+        tc = 0.5 * (lo + hi)
+        for _ in range(NEWTON_ITERATIONS):
+            s = evaluate(tc)
+            effort.newton += tc.size
+            v = s[0][r]
+            j = int(np.argmin(v))
+            if v[j] < best_v[r]:
+                best_v[r], best_t[r] = v[j], tc[j]
+            g1, g2 = s[1][r], s[2][r]
+            step = np.divide(g1, g2, out=np.zeros_like(g1), where=g2 > 0)
+            if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
+                break
+            tc = np.clip(tc - step, lo, hi)
+        v = evaluate(tc)[0][r]
+        j = int(np.argmin(v))
+        if v[j] < best_v[r]:
+            best_v[r], best_t[r] = v[j], tc[j]
+
+
+def _joint_period(trajectory: Any, yaw: Any) -> float | None:
+    """The period after which a Fourier primitive and its yaw both repeat, s, or None."""
+    if not isinstance(trajectory, FourierPrimitive):
+        return None
+    if yaw.constant is not None:
+        return trajectory.period
+    if isinstance(yaw, FourierYaw):
+        ratio = Fraction(yaw.omega) / Fraction(trajectory.omega)  # exact, as the doubles stand
+        if ratio.denominator == 1:  # the yaw repeats a whole number of times per period
+            return trajectory.period
+    return None
+
+
+class _NotProven(Exception):
+    """The grid resolved the piece but the proof did not close (budget or floating point)."""

@@ -1,0 +1,188 @@
+"""The checker's rows: the slack of every bound (eqs. 12, 18, the motor commands) and the two
+singularity monitors, their derivatives at given times, and what the smallest of each means."""
+
+from __future__ import annotations
+
+import contextvars
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from quadopt.checking._envelope import Envelope, envelope_rows
+from quadopt.checking._report import BoundMargin
+from quadopt.physics.signals import signals
+from quadopt.physics.vehicle import Vehicle
+from quadopt.trajectories.protocols import Trajectory
+
+#: A point is singular (attitude undefined) where thrust (m/s^2) or cos(roll) falls below this:
+#: roll within 0.006 degrees of 90, or a thrust of 1e-4 m/s^2, is free fall or gimbal lock.
+SINGULAR_LIMIT = 1e-4
+
+_QUANTITIES = ("thrust", "rotor 1", "rotor 2", "rotor 3", "rotor 4")
+#: The jet order at which ``_adaptive_grid`` evaluates its grid (what ``check_many`` batches).
+GRID_ORDER = 4
+#: Margin rows already evaluated by :func:`quadopt.checking.check_many` for the check in progress,
+#: keyed by (id(piece), id(yaw), order, number of times) -> [(times, rows), ...]; None otherwise.
+_PRECOMPUTED: contextvars.ContextVar[dict | None] = contextvars.ContextVar("_PRECOMPUTED", default=None)
+
+
+@dataclasses.dataclass(frozen=True)
+class MarginRows:
+    """The rows of :func:`margin_signals` for a vehicle: the bounds first, in the report's order
+    (thrust max, min; rotor 1..4 max, min; with motor lag rotor 1..4 command max, min), then the
+    two singularity monitors (squared thrust, squared attitude monitor)."""
+
+    lag: bool
+
+    @property
+    def n_bounds(self) -> int:
+        return 18 if self.lag else 10
+
+    @property
+    def thrust_monitor(self) -> int:
+        return self.n_bounds
+
+    @property
+    def attitude_monitor(self) -> int:
+        return self.n_bounds + 1
+
+    @property
+    def size(self) -> int:
+        return self.n_bounds + 2
+
+    def bound(self, row: int) -> tuple[str, str, str]:
+        """(quantity, "max"/"min", kind) of a bound row; kind is "thrust", "force" or "command"."""
+        side = "max" if row % 2 == 0 else "min"
+        if row < 2:
+            return "thrust", side, "thrust"
+        if row < 10:
+            return f"rotor {(row - 2) // 2 + 1}", side, "force"
+        return f"rotor {(row - 10) // 2 + 1} command", side, "command"
+
+
+def margin_rows(vehicle: Vehicle) -> MarginRows:
+    return MarginRows(vehicle.has_lag)
+
+
+def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int):
+    """The checker's margins at times ``t`` and their time derivatives: what every verdict is made of.
+
+    Parameters
+    ----------
+    trajectory, vehicle, yaw
+        As for :func:`check` (``yaw`` already through :func:`quadopt.primitive.as_yaw`).
+    t : (T,) array, s
+    order : int, 2..4
+        Jet order K: the result holds the margins and their derivatives up to order K - 2.
+
+    Returns
+    -------
+    list of (R, T) arrays, m/s^2 (and per s^k)
+        The rows of :class:`MarginRows`: the slack of each bound (thrust max, min, rotor 1 max,
+        min, ..., and with motor lag the command limits ``sqrt(f_max) r_i - u_i`` and
+        ``u_i - sqrt(f_min) r_i``, see :func:`quadopt.physics.command_jets`), then the squared
+        thrust and the squared attitude monitor. Computed by :func:`quadopt.physics.signals`
+        (the compiled evaluator of the same physics when available, the numpy jets otherwise).
+    """
+    n = t.size
+    pre = _PRECOMPUTED.get()
+    if pre:
+        hits = pre.get((id(trajectory), id(yaw), order, n))
+        for i, (times, rows) in enumerate(hits or ()):
+            if np.array_equal(times, t):
+                del hits[i]  # each batched evaluation serves one request
+                return rows
+    return _slack_rows(signals(trajectory, vehicle, t, yaw, order), vehicle, order)
+
+
+def _slack_rows(sig: Any, vehicle: Vehicle, order: int) -> list[np.ndarray]:
+    """The rows of :func:`margin_signals` from the signals (:class:`quadopt.physics.Signals`):
+    elementwise, so a batch of many paths gives each path the values it gets alone."""
+    n = sig.data.shape[2]
+    layout = margin_rows(vehicle)
+    out = []
+    for k in range(order - 1):
+        f, motors = sig.thrust[k], sig.motors[k]
+        rows = np.empty((layout.size, n))
+        if k == 0:
+            rows[0] = vehicle.thrust_max - f
+            rows[1] = f - vehicle.thrust_min
+            rows[2:10:2] = vehicle.f_max - motors
+            rows[3:10:2] = motors - vehicle.f_min
+        else:
+            rows[0], rows[1] = -f, f
+            rows[2:10:2], rows[3:10:2] = -motors, motors
+        if layout.lag:
+            u, r = sig.commands[k], sig.roots[k]
+            rows[10:18:2] = math.sqrt(vehicle.f_max) * r - u
+            rows[11:18:2] = u - math.sqrt(vehicle.f_min) * r
+        out.append(rows)
+    # The monitors are squared: |s_ddot + g e3| and cos(roll) are norms with a kink where the
+    # vector passes through zero, their squares are smooth, so Newton converges onto a zero.
+    for row, x in ((layout.thrust_monitor, sig.thrust), (layout.attitude_monitor, sig.cos_roll)):
+        out[0][row] = x[0] * x[0]
+        if order > 2:
+            out[1][row] = 2 * x[0] * x[1]
+        if order > 3:
+            out[2][row] = 2 * (x[1] * x[1] + x[0] * x[2])
+    return out
+
+
+def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray,
+                   yaw: Any, order: int) -> list[np.ndarray]:
+    """The checker's rows and the envelope's below them, derivative by derivative."""
+    return [np.vstack([a, b]) for a, b in zip(margin_signals(trajectory, vehicle, t, yaw, order),
+                                              envelope_rows(trajectory, vehicle, t, yaw, order,
+                                                            envelope))]
+
+
+def _bounds(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, rows: MarginRows,
+            best_v: np.ndarray, best_t: np.ndarray) -> list[BoundMargin]:
+    """The report's bounds from the smallest slack of each row and its time."""
+    limits = [vehicle.thrust_max, vehicle.thrust_min] + [vehicle.f_max, vehicle.f_min] * 4
+    out = []
+    for i in range(10):
+        quantity, side, kind = rows.bound(i)
+        value = limits[i] - best_v[i] if side == "max" else best_v[i] + limits[i]
+        out.append(BoundMargin(quantity, side, limits[i], float(best_v[i]), float(best_t[i]),
+                               float(value), kind="thrust" if i < 2 else "force"))
+    if not rows.lag:
+        return out
+    # a command limit sqrt(f_i f_lim) moves with f_i: evaluate it at the located times
+    idx = np.arange(10, rows.n_bounds)
+    sig = signals(trajectory, vehicle, best_t[idx], yaw, 2)
+    for j, i in enumerate(idx):
+        quantity, side, kind = rows.bound(int(i))
+        rotor = (int(i) - 10) // 2
+        root = float(sig.roots[0][rotor, j])
+        limit = root * math.sqrt(vehicle.f_max if side == "max" else vehicle.f_min)
+        value = limit - best_v[i] if side == "max" else best_v[i] + limit
+        speed = speed_limit = None
+        if vehicle.k_eta is not None and root > 0:
+            scale = math.sqrt(vehicle.mass / vehicle.k_eta)
+            speed = scale * value / root  # omega_cmd = sqrt(m / k_eta) u / sqrt(f)
+            speed_limit = vehicle.rotor_speed_max if side == "max" else vehicle.rotor_speed_min
+        out.append(BoundMargin(quantity, side, float(limit), float(best_v[i]), float(best_t[i]),
+                               float(value), kind="command", speed=speed, speed_limit=speed_limit))
+    return out
+
+
+def _singular(vehicle: Vehicle, rows: MarginRows, best_v: np.ndarray, best_t: np.ndarray) -> str | None:
+    """Why the nominal inputs are undefined somewhere, or None."""
+    tm, am = rows.thrust_monitor, rows.attitude_monitor
+    # the smallest thrust seen by either the squared monitor or the lower-bound margin
+    thrust_low = min(math.sqrt(max(best_v[tm], 0.0)), best_v[1] + vehicle.thrust_min)
+    if best_t[1] != best_t[tm] and thrust_low < math.sqrt(max(best_v[tm], 0.0)):
+        best_t[tm] = best_t[1]
+    if thrust_low < SINGULAR_LIMIT:
+        return (f"free fall at t = {best_t[tm]:.3f} s: the path asks for zero thrust, so the "
+                f"attitude is undefined there")
+    if best_v[am] < SINGULAR_LIMIT**2:
+        if vehicle.yaw_convention == "heading":
+            return (f"the thrust points along the heading at t = {best_t[am]:.3f} s: b2 = b3 x c1 "
+                    f"vanishes and the heading attitude is undefined there")
+        return (f"roll reaches 90 degrees at t = {best_t[am]:.3f} s: the thrust points along "
+                f"the heading's lateral axis and the Euler attitude (eq. 3) is undefined there")
+    return None
