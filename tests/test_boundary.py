@@ -132,6 +132,35 @@ def test_thrust_limit_is_eq22_for_ipopt_and_clarabel(builder, omega, fma):
     assert ipopt <= exact and clarabel <= exact  # certified answers sit on the feasible side
 
 
+#: A reserve for feedback that narrows Table I's band [0.17, 6.0] to [0.67, 5.5] m/s^2 per rotor.
+THRUST_MARGIN = 0.5
+
+
+@pytest.mark.parametrize("builder", [q.side_to_side, q.circle])
+@pytest.mark.parametrize("omega", [2.0, 8.0])
+def test_thrust_limit_convex_with_a_margin_is_eq22_of_the_narrowed_band(builder, omega, fma):
+    # eq. (22)/(32) with the collective limit of the narrowed band, 4 (f_max - m) = 22 m/s^2
+    shape = builder(1.0, omega)
+    exact = math.sqrt((4 * (6.0 - THRUST_MARGIN)) ** 2 - q.G**2) / omega**2
+    got = q.thrust_limit_convex(shape, fma, margin=THRUST_MARGIN)
+    assert got == pytest.approx(exact, rel=RTOL_EQ22) and got <= exact
+    assert got < EQ22 / omega**2 * (1 - 10 * RTOL_EQ22)  # the margin changed the answer
+    # the same meaning as everywhere else: the narrowed vehicle, and max_amplitude's margin
+    assert got == q.thrust_limit_convex(shape, fma.with_margin(THRUST_MARGIN))
+    frac = THRUST_MARGIN / (fma.f_max - fma.f_min)
+    assert q.thrust_limit_convex(shape, fma.with_margin(fraction=frac)) == pytest.approx(got, rel=RTOL_EQ22)
+    assert got == pytest.approx(q.max_amplitude(shape, fma, limit="thrust", margin=THRUST_MARGIN),
+                                rel=RTOL_SOLVERS)
+    narrowed = fma.with_margin(THRUST_MARGIN)
+    assert q.check(shape.scaled(got), narrowed).thrust_feasible
+    assert not q.check(shape.scaled(got * (1 + RTOL_REJECT)), narrowed).thrust_feasible
+
+
+def test_thrust_limit_convex_rejects_a_margin_that_leaves_no_hover(fma):
+    with pytest.raises(q.InvalidInput, match="margin"):
+        q.thrust_limit_convex(q.side_to_side(1.0, 2.0), fma, margin=3.5)
+
+
 def test_trace_boundary_thrust_curve_and_points(fma):
     omegas = np.array([3.0, 6.0, 8.0, 12.0, 18.0])
     calls = []

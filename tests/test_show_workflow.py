@@ -284,21 +284,60 @@ def test_item9_uncertified_export_needs_force_and_is_marked(tmp_path, capsys):
     assert len(back) == data.shape[0] and np.sum(data[:, 0]) == pytest.approx(back.duration)
 
 
-def test_item9_a_repaired_show_exports_without_force(tmp_path, capsys):
+@pytest.mark.parametrize("vehicle", ["crazyflie2", "fma2011"])
+def test_item9_a_repaired_show_exports_without_force(vehicle, tmp_path, capsys):
     # no dead end: the repaired show keeps room for the fit, so the file read back is certified too.
-    # The paper's model of the Crazyflie (tau = 0, Euler yaw), as this test was written for: with the
-    # preset's 72 ms motors (issue 10) the repaired transition 1->2 sits on the motor-command limit
-    # and the degree-7 fit puts it 0.0021 m/s^2 over (t = 8.008 s); the export reserve does not yet
-    # cover the command rows (open, reported to the lead).
+    # On the stock preset (72 ms motors, heading yaw): with only the first round's export reserve the
+    # degree-7 fit put the circle's motor command 0.0021 m/s^2 over its limit (t = 9.508 s), and on
+    # fma2011 rotor 2 0.061 m/s^2 below f_min (t = 9.333 s), so the repair now certifies the show as
+    # its export flies it and adds reserve where that fails.
     f = tmp_path / "circle.toml"
-    paper_cf2 = '{preset = "crazyflie2", tau = 0.0, yaw_convention = "euler_zyx"}'
-    f.write_text(CIRCLE_SHOW.format(vehicle="crazyflie2").replace('vehicle = "crazyflie2"',
-                                                                  f"vehicle = {paper_cf2}"))
+    f.write_text(CIRCLE_SHOW.format(vehicle=vehicle))
     out = tmp_path / "cf.csv"
     assert main(["show", str(f), "--repair", "-o", str(out), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["report"]["feasible"] and doc["export"]["written"] and doc["export"]["report"]["feasible"]
     assert "UNCERTIFIED" not in out.read_text()
+
+
+def test_item9_the_first_reserve_alone_leaves_the_export_infeasible_on_the_stock_crazyflie(tmp_path):
+    # why the repair certifies the export as flown: without that (fit_tolerance=None) the circle
+    # show repaired with the first round's reserve is certified as planned, but its degree-7 fit
+    # breaks a motor command (the command rows need the 5th derivative, where the fit errs most)
+    from quadopt.shows.export import export_crazyflie
+
+    problem = _circle_problem("crazyflie2")
+    assert problem.vehicle.tau > 0 and problem.vehicle.yaw_convention == "heading"  # the stock preset
+    plain = run_show(problem, repair=True, compare=False, fit_tolerance=None)
+    assert plain.feasible and not plain.impossible
+    out = tmp_path / "plain.csv"
+    exp = export_crazyflie(plain.choreography, out, plain.vehicle)
+    assert not exp.written and not out.exists()
+    assert exp.report.force_margin > 0 > exp.report.command_margin  # only a command fails
+    assert exp.report.binding.kind == "command"
+
+
+def test_item9_a_repaired_shipped_show_exports_on_the_stock_crazyflie(tmp_path, capsys):
+    # a second shipped show, on the stock preset: problems/show_three_primitives.toml (written for
+    # fma2011) at 160 bpm, where its circle needs a repair on the Crazyflie
+    from quadopt.shows.export import flown_yaw, read_crazyflie_csv
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "problems" / "show_three_primitives.toml").read_text()
+    assert 'preset = "fma2011"' in text and "bpm = 120" in text
+    f = tmp_path / "three.toml"
+    f.write_text(text.replace('preset = "fma2011"', 'preset = "crazyflie2"')
+                 .replace("bpm = 120", "bpm = 160"))
+    out = tmp_path / "three.csv"
+    assert main(["show", str(f), "--repair", "-o", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert not doc["report"]["original"]["feasible"] and doc["report"]["repairs"]  # it needed a repair
+    assert doc["report"]["feasible"] and not doc["report"]["impossible"]
+    assert doc["export"]["written"] and doc["export"]["report"]["feasible"]
+    assert "UNCERTIFIED" not in out.read_text()
+    # the file itself, read back independently of the export, is certified on the stock preset
+    flown = read_crazyflie_csv(out)
+    assert q.check(flown, q.Vehicle.preset("crazyflie2"), flown_yaw(flown)).feasible
 
 
 def test_item9_a_certified_show_exports_without_force(tmp_path, capsys):

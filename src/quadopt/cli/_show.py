@@ -29,7 +29,9 @@ def cmd_show(args: argparse.Namespace) -> int:
     report = chor.run_show(problem, vehicle, repair=args.repair or args.free_repair,
                            margin=args.margin, mode="free" if args.free_repair else "shape",
                            max_beats=args.max_beats, keep_timing=not args.shift_later,
-                           lengthen=args.lengthen_transitions)
+                           lengthen=args.lengthen_transitions,
+                           # a repair keeps room for the export at the fit's tolerance
+                           fit_tolerance=args.tolerance)
     flown = refused = None
     if args.csv or args.output:
         export = optional_module("shows.export")

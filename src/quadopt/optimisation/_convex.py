@@ -19,27 +19,44 @@ __all__ = ["thrust_limit_convex"]
 
 
 def thrust_limit_convex(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float | None = None, *,
-                        settings: BoundarySettings | None = None) -> float:
+                        margin: float | None = None, settings: BoundarySettings | None = None) -> float:
     """The amplitude at which the collective thrust first reaches 4 f_max, by cvxpy/Clarabel.
 
-    For fixed omega, ``|| A s_ddot(t_j) + g e3 || <= f_max`` is a second-order cone constraint in
+    For fixed omega, ``|| A s_ddot(t_j) + g e3 || <= 4 f_max`` is a second-order cone constraint in
     the coefficients (here in the single scale A), so the sampled problem is solved exactly; the
     checker's worst times are then added until the checker agrees to ``settings.rtol_certify``.
+
+    Parameters
+    ----------
+    shape : FourierPrimitive
+        The unit shape: A multiplies every a_k, b_k (k >= 1) and keeps a0 (eq. 2).
+    vehicle : Vehicle or str
+        A vehicle or a preset name.
+    omega : float, optional
+        rad/s; replaces the shape's omega.
+    margin : float, optional
+        A reserve for feedback, m/s^2 per rotor, as for :func:`max_amplitude`: the limit is that of
+        ``vehicle.with_margin(margin)``, whose rotor band ``[f_min + m, f_max - m]`` makes the
+        collective limit ``4 (f_max - m)`` (eq. 13). A reserve given as a fraction of the band:
+        pass ``vehicle.with_margin(fraction=...)``.
+    settings : BoundarySettings, optional
+        Tuning knobs; none of them changes what is certified.
 
     Returns
     -------
     float
         A, m (inf if the shape has no acceleration). Certified for the upper thrust bound of
         eq. (13)/(18) only (the lower bound 4 f_min is not convex; :func:`max_amplitude` with
-        ``limit="thrust"`` includes it). Equals eq. (22)/(32), ``sqrt(f_max^2 - g^2) / W^2``, for
-        side-to-side and circle.
+        ``limit="thrust"`` includes it). Equals eq. (22)/(32) for side-to-side and circle,
+        ``sqrt((4 f_max)^2 - g^2) / W^2`` with f_max per rotor; with a margin m,
+        ``sqrt((4 (f_max - m))^2 - g^2) / W^2``.
     """
     import cvxpy as cp
 
     from quadopt.optimisation._solvers import cvxpy_status
 
     prim = _shape_at(shape, omega)
-    v = _vehicle(vehicle)
+    v = _vehicle(vehicle, margin)
     cfg = boundary_settings(settings)
     if not math.isfinite(_cap(prim, v, cfg)):
         return math.inf

@@ -14,6 +14,7 @@ from quadopt.shows._character import character_change
 from quadopt.shows._model import Choreography, ShowItemKind
 from quadopt.shows._report import ItemReport, RepairMode, SegmentRepair, ShowReport, check_items
 from quadopt.shows._show_repair import _intent, _placed, _repair_segment, lengthen_items, repair_show
+from quadopt.shows.export import DEFAULT_TOLERANCE, DEFAULT_YAW_TOLERANCE
 
 __all__ = ["lengthen_transitions", "repair_segments", "run_show"]
 
@@ -95,7 +96,8 @@ def lengthen_transitions(choreography: Choreography, vehicle: Vehicle, *, max_be
 def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, repair: bool = False,
              margin: float = 0.0, mode: RepairMode | str = RepairMode.SHAPE, compare: bool = True,
              max_beats: int = 16, keep_timing: bool = True, lengthen: bool = False,
-             envelope: Envelope | None = None) -> ShowReport:
+             envelope: Envelope | None = None, fit_tolerance: float | None = DEFAULT_TOLERANCE,
+             fit_yaw_tolerance: float = DEFAULT_YAW_TOLERANCE) -> ShowReport:
     """Check a show segment by segment, transition by transition, and as a whole.
 
     Parameters
@@ -111,8 +113,9 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     margin : float
         Slack kept from every rotor limit, m/s^2: the show is checked against
         ``vehicle.shrunk(margin)`` (the report's vehicle), and a repair keeps that slack.
-    mode, compare, max_beats, keep_timing
-        As :func:`quadopt.shows.repair_show`.
+    mode, compare, max_beats, keep_timing, fit_tolerance, fit_yaw_tolerance
+        As :func:`quadopt.shows.repair_show`: by default a repaired show is certified as its
+        Crazyflie export (1 mm, 1 mrad) flies it too, so that the export needs no ``force``.
     lengthen : bool
         Without ``repair``: only lengthen the infeasible transitions, lead-in and lead-out
         (:func:`quadopt.shows.lengthen_items`), the segments untouched.
@@ -154,7 +157,7 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
                           impossible=still + failures)
     fixed, repairs, changes, impossible = repair_show(
         chor, vehicle, margin=margin, mode=mode, compare=compare, max_beats=max_beats,
-        keep_timing=keep_timing,
+        keep_timing=keep_timing, fit_tolerance=fit_tolerance, fit_yaw_tolerance=fit_yaw_tolerance,
         # the repairs work on the rotor limits: their verdicts, not the envelope's
         item_reports=items if envelope.empty else check_items(chor, checker))
     items2 = check_items(fixed, checker, envelope)

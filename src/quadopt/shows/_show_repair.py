@@ -9,13 +9,18 @@ room: the transitions beside it start at a state on the limit and fail. So the r
    ``mode="free"``, the nearest primitive in RMS (which may change the figure; the report says so);
 2. every infeasible transition, lead-in and lead-out is lengthened by whole beats, by default
    taking the beats from the segment before it so that every later segment starts on the beat it
-   started on (:func:`lengthen_items`);
-3. segments beside items that still fail are repaired again with more reserve (margin) than
+   started on (:func:`lengthen_items`), until it is certified as planned and as exported;
+3. once the checker accepts every item and the whole show, it must also accept the show as the
+   Crazyflie export flies it: the degree-7 fit (:func:`quadopt.shows.export.fit_as_flown`) is
+   checked, and an item whose fitted pieces fail counts as failing (the fit matches the path
+   through jerk only, and its error grows with each derivative: with motor lag the command rows
+   depend on the 5th);
+4. segments beside items that still fail are repaired again with more reserve (margin) than
    before, from ``RESERVE_STEPS``, and the round repeats. (The first round already keeps
    ``EXPORT_RESERVE``: a segment repaired to the very edge would fail again once fitted for export.)
 
-It stops when the checker accepts every item and the whole show, or when the reserves are used up;
-then each item that still fails comes with the reason.
+It stops when the checker accepts every item, the whole show and its export as flown, or when the
+reserves are used up; then each item that still fails comes with the reason.
 """
 
 from __future__ import annotations
@@ -24,12 +29,14 @@ import dataclasses
 import math
 from typing import Any
 
+from quadopt._validate import finite_float
 from quadopt.checking._feasibility import check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
 from quadopt.shows._character import character_change
 from quadopt.shows._model import Choreography, Segment, ShowItem, ShowItemKind
 from quadopt.shows._report import ItemChange, ItemReport, RepairMode, SegmentRepair, check_items
+from quadopt.shows.export import DEFAULT_TOLERANCE, DEFAULT_YAW_TOLERANCE, fit_as_flown
 from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = ["EXPORT_RESERVE", "RESERVE_STEPS", "ItemChange", "RepairMode", "lengthen_items", "repair_show"]
@@ -37,7 +44,12 @@ __all__ = ["EXPORT_RESERVE", "RESERVE_STEPS", "ItemChange", "RepairMode", "lengt
 #: Slack beyond the caller's margin, as a fraction of the rotor band f_max - f_min, that a repaired
 #: segment keeps in the first round: room for the Crazyflie export, whose 1 mm polynomial fit moves
 #: the rotor forces a little (0.0117 m/s^2 over f_max on the Crazyflie circle of
-#: tests/test_show_workflow.py when repaired to margin 0; 1 % of that band is 0.048 m/s^2).
+#: tests/test_show_workflow.py when repaired to margin 0 with tau = 0; 1 % of that band is
+#: 0.048 m/s^2). With motor lag it is not always enough: the command rows depend on the 5th
+#: derivative, where the fit errs most (0.050 m/s^2 on that circle with the stock preset, which
+#: keeps only 0.022 m/s^2 of command slack from a 0.048 m/s^2 force reserve), nor on fma2011
+#: (that circle's fit took rotor 2 0.061 m/s^2 below f_min), so the export as flown is checked and
+#: later rounds add reserve where it fails.
 EXPORT_RESERVE = 0.01
 #: Extra slack, as fractions of the rotor band, given to repaired segments in later rounds so that
 #: the transitions beside them have room. 2 % of the Table I band is 0.12 m/s^2; the last step,
@@ -75,8 +87,22 @@ def _longer(chor: Choreography, it: ShowItem, extra: int, keep_timing: bool) -> 
     return dataclasses.replace(chor, segments=tuple(segments), transition_beats=tuple(beats))
 
 
+def _item_verdict(it: ShowItem, vehicle: Vehicle, fit: tuple[float, float] | None) -> Any:
+    """The checker's verdict on one item as planned, and (with ``fit`` = (position tolerance m,
+    yaw tolerance rad)) as the Crazyflie export flies it, the first that fails (else the plan's).
+    An item is one smooth piece of the show, and the export fits each smooth piece on its own, so
+    this is the verdict on the item's pieces of the show's export."""
+    rep = check(it.trajectory, vehicle, it.yaw)
+    if not rep.feasible or fit is None:
+        return rep
+    _, flown, fyaw = fit_as_flown(it.trajectory, it.yaw, *fit)
+    as_flown = check(flown, vehicle, fyaw)
+    return rep if as_flown.feasible else as_flown
+
+
 def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: int = 16,
                    keep_timing: bool = True, kinds: tuple[ShowItemKind, ...] | None = None,
+                   fit: tuple[float, float] | None = None,
                    ) -> tuple[Choreography, tuple[ItemChange, ...], tuple[str, ...]]:
     """Lengthen every infeasible transition (and lead-in, lead-out) until the checker accepts it.
 
@@ -92,6 +118,9 @@ def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: i
         just ends later). False: later segments move later by whole beats.
     kinds : tuple of ShowItemKind, optional
         Which items to lengthen (default: transitions, lead-in and lead-out).
+    fit : (float, float), optional
+        Position (m) and yaw (rad) tolerances of the Crazyflie export: an item counts as certified
+        only when its degree-7 fit, as flown, is certified too (default: the item as planned).
 
     Returns
     -------
@@ -109,7 +138,7 @@ def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: i
         if it0.kind not in kinds:
             continue
         it = _item_of(chor, it0.kind, it0.index)
-        if check(it.trajectory, vehicle, it.yaw).feasible:
+        if _item_verdict(it, vehicle, fit).feasible:
             continue
         why = f"no length up to {max_beats} beats is certified"
         for n in range(it.beats + 1, int(max_beats) + 1):
@@ -118,7 +147,7 @@ def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: i
                 why = trial
                 break
             new = _item_of(trial, it.kind, it.index)
-            rep = check(new.trajectory, vehicle, new.yaw)
+            rep = _item_verdict(new, vehicle, fit)
             if rep.feasible:
                 taken = it.index if keep_timing and it.kind == ShowItemKind.TRANSITION else None
                 changes.append(ItemChange(it.kind, it.index, it.beats, n, taken))
@@ -164,6 +193,30 @@ def _placed(seg: Segment, primitive: FourierPrimitive) -> Segment:
     return seg.with_primitive(FourierPrimitive(p.omega, p.a0, p.a, p.b))
 
 
+def _flown_failures(chor: Choreography, vehicle: Vehicle, tolerance: float, yaw_tolerance: float,
+                    ) -> list[ItemReport]:
+    """The items whose pieces of the Crazyflie export, as flown, the checker rejects (empty when
+    it accepts the whole flown show, the verdict :func:`quadopt.shows.export.export_crazyflie`
+    gives)."""
+    from quadopt.trajectories.piecewise import PiecewiseTrajectory, PiecewiseYaw
+
+    _, flown, fyaw = fit_as_flown(chor, None, tolerance, yaw_tolerance)
+    if check(flown, vehicle, fyaw).feasible:
+        return []
+    pairs = list(zip(flown.pieces(), fyaw.pieces()))
+    out = []
+    for it in chor.items():
+        eps = 1e-9 * max(1.0, abs(it.t_end))  # the read-back start times are sums of durations
+        mine = [(p, y) for p, y in pairs if it.t0 - eps <= p.t0 < it.t_end - eps]
+        if not mine:
+            continue
+        rep = check(PiecewiseTrajectory(tuple(p for p, _ in mine)), vehicle,
+                    PiecewiseYaw(tuple(y for _, y in mine)))
+        if not rep.feasible:
+            out.append(ItemReport(it, rep))
+    return out
+
+
 def _neighbours(item: ShowItem, n_segments: int) -> tuple[int, ...]:
     """The segments whose states an item joins."""
     if item.kind == ShowItemKind.LEAD_IN:
@@ -178,6 +231,8 @@ def _neighbours(item: ShowItem, n_segments: int) -> tuple[int, ...]:
 def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float = 0.0,
                 mode: RepairMode | str = RepairMode.SHAPE, compare: bool = True, max_beats: int = 16,
                 keep_timing: bool = True, item_reports: tuple[ItemReport, ...] | None = None,
+                fit_tolerance: float | None = DEFAULT_TOLERANCE,
+                fit_yaw_tolerance: float = DEFAULT_YAW_TOLERANCE,
                 ) -> tuple[Choreography, tuple[SegmentRepair, ...], tuple[ItemChange, ...], tuple[str, ...]]:
     """Repair a whole show until every item is certified, or say what is impossible and why.
 
@@ -203,15 +258,26 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
         stay on their beats (see :func:`lengthen_items`).
     item_reports : tuple of ItemReport, optional
         Verdicts already computed for ``choreography``.
+    fit_tolerance : float or None
+        Position tolerance of the Crazyflie export, m (:func:`quadopt.shows.export.export_crazyflie`):
+        the show is repaired until its degree-7 fit within this tolerance (and
+        ``fit_yaw_tolerance``, rad) is certified as flown too, so that the export needs no
+        ``force``. None: certify the show itself only.
+    fit_yaw_tolerance : float
+        Yaw tolerance of that fit, rad.
 
     Returns
     -------
     (Choreography, tuple of SegmentRepair, tuple of ItemChange, tuple of str)
         The repaired show, the segment repairs (the last one applied to each segment), the items
-        lengthened, and the reasons for what is still infeasible (empty when every item and the
-        whole show are certified; re-check with :func:`quadopt.shows.run_show`).
+        lengthened, and the reasons for what is still infeasible (empty when every item, the
+        whole show and, with ``fit_tolerance``, its export as flown are certified; re-check with
+        :func:`quadopt.shows.run_show`).
     """
     mode = RepairMode(mode)
+    if fit_tolerance is not None:  # before any work: a bad tolerance is the caller's error
+        fit_tolerance = finite_float("fit_tolerance", fit_tolerance, positive=True)
+    fit_yaw_tolerance = finite_float("fit_yaw_tolerance", fit_yaw_tolerance, positive=True)
     # every item is certified against the limits narrowed by the margin, as the repairs are
     checker = vehicle.shrunk(margin) if margin else vehicle
     reports = item_reports if item_reports is not None else check_items(choreography, checker)
@@ -222,6 +288,7 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
     need = {r.item.index for r in reports if r.item.kind == ShowItemKind.SEGMENT and not r.feasible}
     chor, changes, failures = choreography, (), ()
+    flown_bad: list[ItemReport] = []
     for reserve in (EXPORT_RESERVE,) + tuple(RESERVE_STEPS):
         segments = list(intents)
         for i, (res, _) in repaired.items():
@@ -233,14 +300,24 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
             repaired[i] = (res, reserve * band)
             segments[i] = _placed(intents[i], res.primitive) if res.feasible else intents[i]
         base = dataclasses.replace(choreography, segments=tuple(segments))
-        chor, changes, failures = lengthen_items(base, checker, max_beats=max_beats,
-                                                 keep_timing=keep_timing)
+        chor, changes, failures = lengthen_items(
+            base, checker, max_beats=max_beats, keep_timing=keep_timing,
+            fit=None if fit_tolerance is None else (fit_tolerance, fit_yaw_tolerance))
         bad = [r for r in check_items(chor, checker) if not r.feasible]
+        flown_bad = []
         if not bad and check(chor.trajectory(), checker, chor.yaw_trajectory()).feasible:
-            break
-        # give the neighbours of what still fails more room, from their intents
-        need = {i for r in bad for i in _neighbours(r.item, len(intents))}
+            if fit_tolerance is None:
+                break
+            flown_bad = _flown_failures(chor, checker, fit_tolerance, fit_yaw_tolerance)
+            if not flown_bad:
+                break
+        # give the neighbours of what still fails (as planned or as flown) more room, from their intents
+        need = {i for r in bad + flown_bad for i in _neighbours(r.item, len(intents))}
     reasons = _reasons(chor, checker, bad, repaired, failures, max_beats)
+    reasons += tuple(f"{r.item.name}: as the Crazyflie export flies it (degree-7 fit within "
+                     f"{fit_tolerance * 1e3:g} mm), after every reserve "
+                     f"({', '.join(f'{s:g}' for s in RESERVE_STEPS)} of the rotor band): "
+                     f"{r.report.singular or r.report.binding.describe()}" for r in flown_bad)
     out = []
     for i, (res, reserve) in sorted(repaired.items()):
         intent = _intent(intents[i], bpm, yaw0, tempos.get(i))[0]

@@ -43,7 +43,8 @@ from quadopt.trajectories.protocols import Trajectory, is_trajectory
 
 __all__ = [
     "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",
-    "fit_crazyflie", "write_crazyflie_csv", "read_crazyflie_csv", "flown_yaw", "export_crazyflie",
+    "fit_crazyflie", "write_crazyflie_csv", "read_crazyflie_csv", "flown_yaw", "fit_as_flown",
+    "export_crazyflie",
     "sample_show", "write_samples_csv",
 ]
 
@@ -327,6 +328,29 @@ def flown_yaw(trajectory: PiecewiseTrajectory) -> PiecewiseYaw:
     return PiecewiseYaw(tuple(pieces))
 
 
+def fit_as_flown(trajectory: Any, yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE,
+                 yaw_tolerance: float = DEFAULT_YAW_TOLERANCE,
+                 ) -> tuple[CrazyflieFit, PiecewiseTrajectory, PiecewiseYaw]:
+    """The Crazyflie fit of a show and what the vehicle would fly from it.
+
+    The fit (:func:`fit_crazyflie`) is written to a scratch file and read back
+    (:func:`read_crazyflie_csv`), so the path and yaw returned are exactly the polynomials of the
+    file :func:`export_crazyflie` writes: ``check(flown, vehicle, flown_yaw)`` is its verdict.
+
+    Returns
+    -------
+    (CrazyflieFit, PiecewiseTrajectory, PiecewiseYaw)
+        The fit, the flown path (m, from the show's start time) and the flown yaw (rad).
+    """
+    import tempfile
+
+    source, yaw = _as_path(trajectory, yaw)
+    fit = fit_crazyflie(source, yaw, tolerance, yaw_tolerance)
+    with tempfile.TemporaryDirectory() as tmp:
+        flown = read_crazyflie_csv(write_crazyflie_csv(fit, Path(tmp) / "flown.csv"), t0=float(source.t0))
+    return fit, flown, flown_yaw(flown)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class CrazyflieExport:
     """A written Crazyflie file, read back and checked.
@@ -446,15 +470,10 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
         ``written`` says whether ``path`` holds the file: without ``force`` an uncertified show is
         fitted and checked but not written.
     """
-    import tempfile
-
     source, yaw = _as_path(trajectory, yaw)
-    fit = fit_crazyflie(source, yaw, tolerance, yaw_tolerance)
+    # read back from a scratch copy: the file at ``path`` is written only once its verdict is known
+    fit, flown, fyaw = fit_as_flown(source, yaw, tolerance, yaw_tolerance)
     path = Path(path)
-    with tempfile.TemporaryDirectory() as tmp:
-        # read back from a scratch copy: the file at ``path`` is written only once its verdict is known
-        flown = read_crazyflie_csv(write_crazyflie_csv(fit, Path(tmp) / path.name), t0=float(source.t0))
-    fyaw = flown_yaw(flown)
     err = yaw_err = 0.0
     for p, fy in zip(flown.pieces(), fyaw.pieces()):
         t = np.linspace(p.t0, p.t0 + p.duration, ERROR_SAMPLES + 1)
