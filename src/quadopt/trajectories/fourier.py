@@ -36,6 +36,9 @@ COEFFICIENT_MAX = 1e6
 #: Largest yaw coefficient, rad: beyond 2^53 rad (9e15) the cosine and sine of the yaw, which set
 #: the attitude (eq. 3), carry no correct digit in double precision.
 YAW_COEFFICIENT_MAX = 1e15
+#: Orders 0..FLAT_ORDERS of the position come from one matrix product in ``derivatives_flat``
+#: (the checker's enclosures read orders 2..8).
+FLAT_ORDERS = 8
 def _omega(field: str, value: Any) -> float:
     lo, hi = OMEGA_RANGE
     return finite_range(field, value, lo, hi, "rad/s (periods from 6.3 us to 73 days)")
@@ -164,19 +167,34 @@ class FourierPrimitive(TrajectoryBase):
         Column ``3 (r - lo) + i`` is the r-th derivative of coordinate i; this is the layout the
         compiled evaluator reads, so no copy is needed on the hot path.
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+        t = np.asarray(t, dtype=float).reshape(-1)
         if self.n_harmonics == 0:
             out = np.zeros((t.size, 3 * (hi - lo + 1)))
         else:
-            arg = np.outer(t, self.omega * np.arange(1, self.n_harmonics + 1))
-            basis = np.hstack([np.cos(arg), np.sin(arg)])
-            out = np.empty((t.size, 3 * (hi - lo + 1)))
-            for j, block in enumerate(self._derivative_blocks(lo, hi)):
-                # order by order: the same numbers whatever lo and hi
-                out[:, 3 * j:3 * j + 3] = basis @ block
+            arg = t[:, None] * self._harmonic_rates()
+            basis = np.concatenate((np.cos(arg), np.sin(arg)), axis=1)
+            # one product with every order up to FLAT_ORDERS (a fixed width): the same numbers
+            # whatever lo and hi (BLAS rounds a column differently in products of other shapes)
+            out = (basis @ self._derivative_matrix(hi))[:, 3 * lo:3 * (hi + 1)]
         if lo == 0:
             out[:, :3] += self.a0
         return out
+
+    def _harmonic_rates(self) -> np.ndarray:
+        """(N,) k W, rad/s (cached: the primitive is frozen)."""
+        rates = self.__dict__.get("_rates")
+        if rates is None:
+            rates = self.omega * np.arange(1, self.n_harmonics + 1)
+            self.__dict__["_rates"] = rates
+        return rates
+
+    def _derivative_matrix(self, hi: int) -> np.ndarray:
+        """(2N, 3 (R + 1)) the blocks of orders 0..R side by side, R = max(hi, FLAT_ORDERS)."""
+        top = max(hi, FLAT_ORDERS)
+        cache = self.__dict__.setdefault("_flat", {})  # the primitive is frozen: safe to keep
+        if top not in cache:
+            cache[top] = np.hstack(self._derivative_blocks(0, top))
+        return cache[top]
 
     def _derivative_blocks(self, lo: int, hi: int) -> list[np.ndarray]:
         """(2N, 3) matrices M_r, r = lo..hi, with ``[cos(k W t) | sin(k W t)] @ M_r`` = r-th derivative.
@@ -184,9 +202,6 @@ class FourierPrimitive(TrajectoryBase):
         d^r/dt^r cos(x) = cos(x + r pi/2), so order r maps (a, b) to (a, b), (b, -a), (-a, -b),
         (-b, a) for r = 0, 1, 2, 3 (mod 4), each scaled by (k W)^r.
         """
-        cache = self.__dict__.setdefault("_blocks", {})  # the primitive is frozen: safe to keep
-        if (lo, hi) in cache:
-            return cache[(lo, hi)]
         wk = (self.omega * np.arange(1, self.n_harmonics + 1))[:, None]
         blocks = []
         for r in range(lo, hi + 1):
@@ -194,7 +209,6 @@ class FourierPrimitive(TrajectoryBase):
             q = r % 4
             top, bottom = [(ar, br), (br, -ar), (-ar, -br), (-br, ar)][q]
             blocks.append(np.vstack([top, bottom]))
-        cache[(lo, hi)] = blocks
         return blocks
 
     def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> np.ndarray:
