@@ -107,7 +107,7 @@ class _Kernel:
         y = np.ascontiguousarray(y, dtype=float)
         params = np.ascontiguousarray(params, dtype=float)
         out = np.empty((n, self.n_out))
-        if parallel and n >= PARALLEL_MIN_SAMPLES and (os.cpu_count() or 1) > 1:
+        if parallel and n >= PARALLEL_MIN_SAMPLES and _CORES > 1:
             half = n // 2
             with ThreadPoolExecutor(2) as pool:
                 list(pool.map(lambda s: self._run(d[s], y[s], params, out[s]),
@@ -117,8 +117,20 @@ class _Kernel:
         return out
 
     def _run(self, d, y, params, out) -> None:
-        if self._fn(d.shape[0], d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data):
+        if self._fn(d.shape[0], address(d), address(y), address(params), address(out)):
             raise RuntimeError(f"quadopt: the compiled evaluator of order {self.order} failed")
+
+
+#: Cores of the machine (read once: the count does not change while a process runs).
+_CORES = os.cpu_count() or 1
+
+
+def address(a: np.ndarray) -> int:
+    """The address of a C-contiguous array's first element, for ctypes (a third of the cost of
+    ``a.ctypes.data``, which builds a helper object per call; read-only arrays take that way)."""
+    if a.flags.writeable and a.size:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    return a.ctypes.data
 
 
 class _SymbolicVehicle:
@@ -260,12 +272,23 @@ def variant_of(vehicle) -> Variant:
 
 
 def vehicle_params(vehicle) -> np.ndarray:
-    """The kernel's parameter vector of a vehicle: inertia / mass, the mixer row by row[, tau]."""
+    """The kernel's parameter vector of a vehicle: inertia / mass, the mixer row by row[, tau]
+    (kept for the last few vehicles: a vehicle is frozen, and every kernel call asks)."""
+    hit = _PARAMS.get(id(vehicle))
+    if hit is not None and hit[0] is vehicle:
+        return hit[1]
     parts = [np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
              np.asarray(vehicle.mixer, dtype=float).ravel()]
     if vehicle.has_lag:
         parts.append([vehicle.tau])
-    return np.concatenate(parts)
+    params = np.concatenate(parts)
+    if len(_PARAMS) >= 16:
+        _PARAMS.clear()
+    _PARAMS[id(vehicle)] = (vehicle, params)  # the vehicle kept alive with it: ids stay unique
+    return params
+
+
+_PARAMS: dict[int, tuple] = {}
 
 
 # -- the interval evaluator: the checker's enclosures over cells, compiled ---------------------------
