@@ -144,9 +144,12 @@ class FourierPrimitive(TrajectoryBase):
     @property
     def time_scale(self) -> float:
         """Period of the highest harmonic that is present, s."""
-        active = np.flatnonzero(np.any(self.a != 0, axis=1) | np.any(self.b != 0, axis=1))
-        top = int(active[-1]) + 1 if active.size else 1
-        return self.period / top
+        scale = self.__dict__.get("_time_scale")  # the primitive is frozen: computed once
+        if scale is None:
+            active = np.flatnonzero(np.any(self.a != 0, axis=1) | np.any(self.b != 0, axis=1))
+            top = int(active[-1]) + 1 if active.size else 1
+            scale = self.__dict__["_time_scale"] = self.period / top
+        return scale
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
@@ -336,6 +339,8 @@ def as_yaw(yaw: Any) -> "FourierYaw | ConstantYaw":
     """Accept a number (constant Euler yaw, rad), a :class:`FourierYaw` or a :class:`ConstantYaw`."""
     if isinstance(yaw, (FourierYaw, ConstantYaw)):
         return yaw
+    if type(yaw) in (float, int):  # the common case, without a protocol test that fails slowly
+        return ConstantYaw(finite_float("yaw", yaw))
     if is_yaw(yaw):
         return yaw
     return ConstantYaw(finite_float("yaw", yaw))
