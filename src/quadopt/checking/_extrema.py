@@ -16,16 +16,12 @@ from quadopt.checking._enclosure import (
     remainder_bounds,
 )
 from quadopt.checking._grid import _adaptive_grid
+from quadopt.checking._newton import polish_rows
 from quadopt.checking._rows import _QUANTITIES, margin_signals
 from quadopt.limits import get_limits
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw
 from quadopt.trajectories.protocols import Trajectory
-
-#: Newton iterations at most per envelope row and cell (quadratic convergence at a simple
-#: minimum; the steps stop once below NEWTON_TOL of the interval).
-NEWTON_ITERATIONS = 12
-NEWTON_TOL = 1e-12
 
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
@@ -69,38 +65,10 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     else:
         best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget)
     # Newton where each row turns: minima to rounding, and the rows the proof does not cover
-    _polish_rows(evaluate, t, sig, range(sig[0].shape[0]), best_v, best_t, effort, t0, t1)
+    polish_rows(evaluate, t, sig, range(sig[0].shape[0]), best_v, best_t, effort, t0, t1)
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)
     return best_v, best_t, lower, resolved, effort
-
-
-def _polish_rows(evaluate, t, sig, rows, best_v, best_t, effort, t0, t1) -> None:
-    """Newton's method on exact first and second derivatives from every grid cell where a row's
-    slope turns from - to + (all of them): the rows beyond the proof (the safety envelope)."""
-    d = sig[1]
-    for r in rows:
-        cells = np.flatnonzero((d[r, :-1] < 0) & (d[r, 1:] > 0))
-        if cells.size == 0:
-            continue
-        lo, hi = t[cells], t[cells + 1]
-        tc = 0.5 * (lo + hi)
-        for _ in range(NEWTON_ITERATIONS):
-            s = evaluate(tc)
-            effort.newton += tc.size
-            v = s[0][r]
-            j = int(np.argmin(v))
-            if v[j] < best_v[r]:
-                best_v[r], best_t[r] = v[j], tc[j]
-            g1, g2 = s[1][r], s[2][r]
-            step = np.divide(g1, g2, out=np.zeros_like(g1), where=g2 > 0)
-            if np.max(np.abs(step)) <= NEWTON_TOL * (t1 - t0):
-                break
-            tc = np.clip(tc - step, lo, hi)
-        v = evaluate(tc)[0][r]
-        j = int(np.argmin(v))
-        if v[j] < best_v[r]:
-            best_v[r], best_t[r] = v[j], tc[j]
 
 
 def _joint_period(trajectory: Any, yaw: Any) -> float | None:

@@ -17,7 +17,6 @@ proof and Newton on one piece), :mod:`._enclosure` (the proof itself).
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from typing import Any
@@ -109,10 +108,7 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     rows = margin_rows(vehicle)
     best_v, best_t, lower, effort, unresolved = _search(trajectory, vehicle, yaw, rows.size + n_env,
                                                         samples_per_feature, signals)
-    bounds = _bounds(trajectory, vehicle, yaw, rows, best_v, best_t)
-    # the proven bounds of the thrust and force rows (0..9; the lag's command rows are sampled)
-    bounds = [dataclasses.replace(b, lower=float(min(lower[i], b.margin))) if i < 10 else b
-              for i, b in enumerate(bounds)]
+    bounds = _bounds(trajectory, vehicle, yaw, rows, best_v, best_t, lower)
     singular = _singular(vehicle, rows, best_v, best_t)
     if singular is None and unresolved is not None:
         singular = unresolved

@@ -12,6 +12,7 @@ import numpy as np
 
 from quadopt.checking._envelope import Envelope, envelope_rows
 from quadopt.checking._report import BoundMargin
+from quadopt.physics._kernel import Layout
 from quadopt.physics.signals import signals
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.protocols import Trajectory
@@ -100,34 +101,41 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
 def _slack_rows(sig: Any, vehicle: Vehicle, order: int) -> list[np.ndarray]:
     """The rows of :func:`margin_signals` from the signals (:class:`quadopt.physics.Signals`):
     elementwise, so a batch of many paths gives each path the values it gets alone."""
-    n = sig.data.shape[2]
+    data = sig.data[:order - 1]  # (K - 1, width, n)
     layout = margin_rows(vehicle)
-    out = []
-    for k in range(order - 1):
-        f, motors = sig.thrust[k], sig.motors[k]
-        rows = np.empty((layout.size, n))
-        if k == 0:
-            rows[0] = vehicle.thrust_max - f
-            rows[1] = f - vehicle.thrust_min
-            rows[2:10:2] = vehicle.f_max - motors
-            rows[3:10:2] = motors - vehicle.f_min
-        else:
-            rows[0], rows[1] = -f, f
-            rows[2:10:2], rows[3:10:2] = -motors, motors
-        if layout.lag:
-            u, r = sig.commands[k], sig.roots[k]
-            rows[10:18:2] = math.sqrt(vehicle.f_max) * r - u
-            rows[11:18:2] = u - math.sqrt(vehicle.f_min) * r
-        out.append(rows)
+    nb, k = layout.n_bounds, order - 1
+    out = np.empty((k, layout.size, data.shape[2]))
+    # thrust and rotor rows: limit - x for "max", x - limit for "min" (x + (-limit): the same
+    # double), the derivatives -x' and x'; one gather for every level
+    columns, signs, offsets = _force_rows(vehicle)
+    np.multiply(data[:, columns], signs[None, :, None], out=out[:, :10])
+    out[0, :10] += offsets[:, None]
+    if layout.lag:
+        u, r = data[:, Layout.commands], data[:, Layout.roots]
+        out[:, 10:18:2] = math.sqrt(vehicle.f_max) * r - u
+        out[:, 11:18:2] = u - math.sqrt(vehicle.f_min) * r
     # The monitors are squared: |s_ddot + g e3| and cos(roll) are norms with a kink where the
     # vector passes through zero, their squares are smooth, so Newton converges onto a zero.
-    for row, x in ((layout.thrust_monitor, sig.thrust), (layout.attitude_monitor, sig.cos_roll)):
-        out[0][row] = x[0] * x[0]
-        if order > 2:
-            out[1][row] = 2 * x[0] * x[1]
-        if order > 3:
-            out[2][row] = 2 * (x[1] * x[1] + x[0] * x[2])
-    return out
+    x = data[:, _MONITOR_COLUMNS]  # (K - 1, 2, n): thrust, cos(roll)
+    out[0, nb:nb + 2] = x[0] * x[0]
+    if order > 2:
+        out[1, nb:nb + 2] = 2 * x[0] * x[1]
+    if order > 3:
+        out[2, nb:nb + 2] = 2 * (x[1] * x[1] + x[0] * x[2])
+    return list(out)
+
+
+#: The signal column of each thrust and rotor row (thrust max, min; rotor 1 max, min; ...).
+_FORCE_COLUMNS = np.array([Layout.thrust] * 2 + [c for c in range(Layout.motors.start, Layout.motors.stop)
+                                                 for _ in range(2)])
+_FORCE_SIGNS = np.array([-1.0, 1.0] * 5)
+_MONITOR_COLUMNS = np.array([Layout.thrust, Layout.cos_roll])
+
+
+def _force_rows(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Columns, signs and level-0 offsets of the ten thrust and rotor rows."""
+    offsets = np.array([vehicle.thrust_max, -vehicle.thrust_min] + [vehicle.f_max, -vehicle.f_min] * 4)
+    return _FORCE_COLUMNS, _FORCE_SIGNS, offsets
 
 
 def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray,
@@ -139,15 +147,19 @@ def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle,
 
 
 def _bounds(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, rows: MarginRows,
-            best_v: np.ndarray, best_t: np.ndarray) -> list[BoundMargin]:
-    """The report's bounds from the smallest slack of each row and its time."""
+            best_v: np.ndarray, best_t: np.ndarray, lower: np.ndarray | None = None) -> list[BoundMargin]:
+    """The report's bounds from the smallest slack of each row and its time; ``lower`` the proven
+    bounds of the thrust and force rows (0..9; the lag's command rows are sampled), each capped by
+    its margin."""
     limits = [vehicle.thrust_max, vehicle.thrust_min] + [vehicle.f_max, vehicle.f_min] * 4
     out = []
     for i in range(10):
         quantity, side, kind = rows.bound(i)
         value = limits[i] - best_v[i] if side == "max" else best_v[i] + limits[i]
-        out.append(BoundMargin(quantity, side, limits[i], float(best_v[i]), float(best_t[i]),
-                               float(value), kind="thrust" if i < 2 else "force"))
+        margin = float(best_v[i])
+        low = -math.inf if lower is None else float(min(lower[i], margin))
+        out.append(BoundMargin(quantity, side, limits[i], margin, float(best_t[i]),
+                               float(value), kind="thrust" if i < 2 else "force", lower=low))
     if not rows.lag:
         return out
     # a command limit sqrt(f_i f_lim) moves with f_i: evaluate it at the located times
