@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import quadopt as q
+from quadopt.checking._enclosure import CERT_TOL
 from quadopt.errors import InvalidInput
 from quadopt.physics import _kernel
 
@@ -60,7 +63,7 @@ def test_equal_with_a_yaw_per_trajectory_and_mixed_paths():
 
 
 def test_the_first_kernel_calls_are_batched(monkeypatch):
-    """Each check's base grid and first midpoints (two kernel calls per primitive) come from one
+    """Each check's base grid and first midpoints (one kernel call per primitive) come from one
     batched call; the rest of each check is unchanged."""
     if _kernel.kernel(2) is None:
         pytest.fail("the compiled kernel is unavailable: the batching cannot be tested")
@@ -73,7 +76,7 @@ def test_the_first_kernel_calls_are_batched(monkeypatch):
     q.check_many(prims, VEHICLE)
     # if this fails, the batch no longer matches what check asks for first: GRID_ORDER (in
     # checking/_feasibility.py) must be the order _adaptive_grid evaluates its grid at
-    assert count.calls == loop_calls - 2 * len(prims) + 1
+    assert count.calls == loop_calls - len(prims) + 1
 
 
 def test_bad_input():
@@ -82,3 +85,48 @@ def test_bad_input():
         q.check_many(_random_primitives(2, seed=1), VEHICLE, yaw=[0.0])
     with pytest.raises(InvalidInput, match="trajectory"):
         q.check_many([q.figure1(), "not a path"], VEHICLE)
+
+
+# -- property: any mix of primitives, feasible, infeasible and singular ---------------------------
+_VEHICLES = {"fma2011": q.Vehicle.preset("fma2011"), "crazyflie2": q.Vehicle.preset("crazyflie2")}
+
+
+@st.composite
+def _primitive(draw):
+    """An N = 1..3 primitive over a 1.5-8 s period: gentle (feasible), violent (infeasible), or with
+    a vertical harmonic of exactly g / omega^2 (free fall at its lowest point: singular)."""
+    omega = 2 * np.pi / draw(st.floats(1.5, 8.0))
+    n = draw(st.integers(1, 3))
+    scale = draw(st.floats(0.01, 0.6))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    a, b = scale * rng.normal(size=(n, 3)), scale * rng.normal(size=(n, 3))
+    if draw(st.booleans()) and draw(st.booleans()):  # a quarter of them fall freely
+        a = np.zeros((1, 3))
+        a[0, 2] = q.G / omega**2
+        b = np.zeros((1, 3))
+    return q.FourierPrimitive(omega, [0, 0, 2], a, b)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_primitive(), min_size=1, max_size=3), st.sampled_from(sorted(_VEHICLES)))
+def test_property_check_many_equals_a_loop_of_check(prims, vehicle):
+    """Every report of the batch is check's, field by field, whatever the verdicts."""
+    veh = _VEHICLES[vehicle]
+    many = q.check_many(prims, veh)
+    loop = tuple(q.check(p, veh) for p in prims)
+    assert many == loop  # exact: each sample is evaluated by the same code on the same inputs
+    for r in many:  # never less sound than check: every verdict carries its proof
+        if r.singular is None:
+            for b in r.bounds[:10]:
+                assert b.lower <= b.margin <= b.lower + CERT_TOL * max(1.0, abs(b.margin))
+
+
+def test_singular_and_infeasible_primitives_in_one_batch():
+    omega = 3.0
+    fall = q.FourierPrimitive(omega, [0, 0, 1], [[0, 0, q.G / omega**2]], [[0, 0, 0]])
+    prims = [q.figure1(), fall, q.figure1().with_omega(2 * np.pi / 3), fall]
+    many = q.check_many(prims, VEHICLE)
+    assert many == tuple(q.check(p, VEHICLE) for p in prims)
+    assert [r.feasible for r in many] == [True, False, False, False]
+    assert many[1].singular is not None and "free fall" in many[1].singular

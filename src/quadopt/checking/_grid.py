@@ -43,9 +43,11 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     max_samples = get_limits().check_samples
     cells = min(cells, max_samples // 2)
     resolved = True
-    t = np.linspace(t0, t1, cells + 1)
     signals = signals or margin_signals
-    p, d, c = signals(trajectory, vehicle, t, yaw, order=GRID_ORDER)
+    t, times = grid_times(t0, t1, cells, max_samples)
+    first = signals(trajectory, vehicle, times, yaw, order=GRID_ORDER)
+    p, d, c = (x[:, :t.size] for x in first)
+    pending = [x[:, t.size:] for x in first] if times.size > t.size else None
     ts, ps, ds, cs = [t], [p], [d], [c]
     total = t.size
     lo, hi = t[:-1], t[1:]
@@ -56,7 +58,10 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
             break
         total += lo.size
         mid = 0.5 * (lo + hi)
-        pm, dm, cm = signals(trajectory, vehicle, mid, yaw, order=GRID_ORDER)
+        if split == 0 and pending is not None:  # evaluated with the grid, in one call
+            pm, dm, cm = pending
+        else:
+            pm, dm, cm = signals(trajectory, vehicle, mid, yaw, order=GRID_ORDER)
         ts.append(mid)
         ps.append(pm)
         ds.append(dm)
@@ -76,6 +81,16 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     order = np.argsort(t, kind="stable")
     sig = [np.concatenate(x, axis=1)[:, order] for x in (ps, ds, cs)]
     return t[order], sig, resolved
+
+
+def grid_times(t0: float, t1: float, cells: int, max_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The base grid of ``cells`` cells over [t0, t1] and the times evaluated first: the grid and
+    its midpoints side by side (one kernel call), or the grid alone when the midpoints would
+    exceed ``max_samples`` (then the piece is not resolved). What ``check_many`` batches."""
+    t = np.linspace(t0, t1, cells + 1)
+    if 2 * cells + 1 > max_samples:
+        return t, t
+    return t, np.concatenate([t, 0.5 * (t[:-1] + t[1:])])
 
 
 def _grid_only(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any, cells: int,

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from quadopt.checking import _feasibility as feas
-from quadopt.checking._grid import MIN_CELLS, _pieces
+from quadopt.checking._grid import MIN_CELLS, _pieces, grid_times
 from quadopt.checking._rows import _PRECOMPUTED, GRID_ORDER, _slack_rows
 from quadopt.errors import InvalidInput
 from quadopt.limits import get_limits
@@ -45,7 +45,7 @@ def _yaws(yaw: Any, n: int) -> list[Any]:
 
 def _requests(trajectory: Any, yaw: Any, samples_per_feature: int) -> list[tuple[Any, np.ndarray]]:
     """The (piece, times) that ``check`` evaluates first on each smooth piece: the base grid and
-    its midpoints (see ``_grid._adaptive_grid``)."""
+    its midpoints in one call (``_grid.grid_times``)."""
     out = []
     cap = get_limits().check_samples
     for piece, a, b in _pieces(trajectory):
@@ -54,8 +54,7 @@ def _requests(trajectory: Any, yaw: Any, samples_per_feature: int) -> list[tuple
             continue  # check refuses it; nothing to batch
         cells = max(MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
         cells = min(cells, cap // 2)
-        t = np.linspace(a, b, cells + 1)
-        out += [(piece, t), (piece, 0.5 * (t[:-1] + t[1:]))]
+        out.append((piece, grid_times(a, b, cells, cap)[1]))
     return out
 
 
