@@ -6,6 +6,8 @@ by field (exact: the batch evaluates each sample with the same compiled code on 
 
 from __future__ import annotations
 
+from concurrent.futures import ProcessPoolExecutor
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -77,6 +79,27 @@ def test_the_first_kernel_calls_are_batched(monkeypatch):
     # if this fails, the batch no longer matches what check asks for first: GRID_ORDER (in
     # checking/_feasibility.py) must be the order _adaptive_grid evaluates its grid at
     assert count.calls == loop_calls - len(prims) + 1
+
+
+def test_equal_on_an_executor():
+    """Runs of trajectories on worker processes give the same reports, in order; a refusal on a
+    worker is the same InvalidInput here."""
+    prims = _random_primitives(9, seed=5)
+    with ProcessPoolExecutor(2) as pool:
+        assert q.check_many(prims, VEHICLE, executor=pool) == tuple(q.check(p, VEHICLE) for p in prims)
+        with pytest.raises(InvalidInput, match="trajectory"):
+            q.check_many([*prims[:3], "not a path"], VEHICLE, executor=pool)
+    with pytest.raises(InvalidInput, match="executor"):
+        q.check_many(prims, VEHICLE, executor="pool")
+
+
+def test_batches_are_bounded_and_each_equal(monkeypatch):
+    """With a batch of a few hundred samples every primitive gets its own batch: the same reports."""
+    from quadopt.checking import _many
+
+    prims = _random_primitives(5, seed=9)
+    monkeypatch.setattr(_many, "BATCH_SAMPLES", 300)
+    assert q.check_many(prims, VEHICLE) == tuple(q.check(p, VEHICLE) for p in prims)
 
 
 def test_bad_input():
