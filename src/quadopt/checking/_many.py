@@ -26,7 +26,12 @@ from quadopt.checking._rows import _PRECOMPUTED, GRID_ORDER, _slack_rows
 from quadopt.errors import InvalidInput
 from quadopt.limits import get_limits
 from quadopt.physics import _kernel
-from quadopt.physics.signals import acceleration_derivatives, path_order, signals_from_derivatives
+from quadopt.physics.signals import (
+    acceleration_derivatives,
+    limit_rows_from_derivatives,
+    path_order,
+    signals_from_derivatives,
+)
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.protocols import is_trajectory
@@ -66,7 +71,9 @@ def _evaluate_batch(requests: list[tuple[Any, Any, np.ndarray]], vehicle: Vehicl
     jet_order = path_order(vehicle, order)  # one more with motor lag
     d = np.concatenate([acceleration_derivatives(p, t, jet_order) for p, _, t in requests])
     y = np.concatenate([yw.derivatives(t, jet_order).T for _, yw, t in requests])
-    rows = _slack_rows(signals_from_derivatives(d, y, vehicle, order), vehicle, order)
+    compiled = limit_rows_from_derivatives(d, y, vehicle, order)
+    rows = (list(compiled) if compiled is not None
+            else _slack_rows(signals_from_derivatives(d, y, vehicle, order), vehicle, order))
     cache: dict = {}
     start = 0
     for piece, yw, t in requests:

@@ -13,7 +13,7 @@ import numpy as np
 from quadopt.checking._envelope import Envelope, envelope_rows
 from quadopt.checking._report import BoundMargin
 from quadopt.physics._kernel import Layout
-from quadopt.physics.signals import signals
+from quadopt.physics.signals import limit_rows, signals
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.protocols import Trajectory
 
@@ -95,6 +95,9 @@ def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw:
             if np.array_equal(times, t):
                 del hits[i]  # each batched evaluation serves one request
                 return rows
+    compiled = limit_rows(trajectory, vehicle, t, yaw, order)  # the kernel writes the rows itself
+    if compiled is not None:
+        return list(compiled)
     return _slack_rows(signals(trajectory, vehicle, t, yaw, order), vehicle, order)
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from quadopt._cache import cache_dir
 from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library
+from quadopt.physics._kernel_rows import row_count, rows_wrapper
 from quadopt.physics.dynamics import SINGULAR_EPS, command_jets, rigid_body
 from quadopt.physics.jet import Jet
 
@@ -99,6 +100,31 @@ class _Kernel:
         self._fn = lib[f"quadopt_eval_{order}"]
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
+        self._rows = lib[f"quadopt_rows_{order}"]
+        self._rows.restype = ctypes.c_int
+        self._rows.argtypes = [ctypes.c_long] * 3 + [ctypes.c_void_p] * 5
+        self.n_rows = row_count(variant.lag)
+
+    def rows(self, d: np.ndarray, y: np.ndarray, params: np.ndarray, limits: np.ndarray,
+             parallel: bool = True) -> np.ndarray:
+        """The checker's margin rows (:func:`quadopt.physics._kernel_rows.rows_wrapper`):
+        (K - 1, rows, n), the k-th derivative of each row at each sample."""
+        n = d.shape[0]
+        d = np.ascontiguousarray(d, dtype=float)
+        y = np.ascontiguousarray(y, dtype=float)
+        out = np.empty((self.order - 1, self.n_rows, n))
+        ptrs = (address(d), address(y), address(params), address(limits), address(out))
+
+        def run(i0: int, i1: int) -> None:
+            if self._rows(i0, i1, n, *ptrs):
+                raise RuntimeError(f"quadopt: the compiled evaluator of order {self.order} failed")
+
+        if parallel and n >= PARALLEL_MIN_SAMPLES and _CORES > 1:
+            with ThreadPoolExecutor(2) as pool:  # disjoint samples: the halves write apart
+                list(pool.map(lambda r: run(*r), ((0, n // 2), (n // 2, n))))
+        elif n:
+            run(0, n)
+        return out
 
     def __call__(self, d: np.ndarray, y: np.ndarray, params: np.ndarray,
                  parallel: bool = True) -> np.ndarray:
@@ -187,19 +213,20 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
   return 0;
 }}
 """)
+        wrappers.append(rows_wrapper(order, layout, f, 3 * (jet_order + 1), jet_order + 1))
     return "\n".join(parts) + "\n" + "\n".join(wrappers)
 
 
 def _source_recipe(variant: Variant) -> list[str]:
     """What the evaluator's source is made of: the modules that write its expressions (this one
-    holds the C wrapper), CasADi's version, the orders and the variant (tracing the graph only to
-    name the cached library cost 40-70 ms per process)."""
+    and ``_kernel_rows`` hold the C wrappers), CasADi's version, the orders and the variant
+    (tracing the graph only to name the cached library cost 40-70 ms per process)."""
     import casadi as ca
 
-    from quadopt.physics import dynamics, jet, vehicle
+    from quadopt.physics import _kernel_rows, dynamics, jet, vehicle
 
     parts = [Path(m.__file__).read_text(encoding="utf-8")  # type: ignore[arg-type]
-             for m in (dynamics, jet, vehicle)]
+             for m in (dynamics, jet, vehicle, _kernel_rows)]
     return [*parts, Path(__file__).read_text(encoding="utf-8"), ca.__version__, repr(ORDERS),
             repr(variant)]
 
@@ -209,7 +236,7 @@ def _build(variant: Variant) -> ctypes.CDLL | None:
     if cc is None:
         log.warning("quadopt: no C compiler found (set CC); the checker uses numpy")
         return None
-    symbols = [f"quadopt_eval_{k}" for k in ORDERS]
+    symbols = [f"quadopt_{kind}_{k}" for k in ORDERS for kind in ("eval", "rows")]
     src = cached_source(cache_dir(), "quadopt_rb", _source_recipe(variant), lambda: _source(variant))
     return compiled_library(src, cc, cache_dir(), symbols,
                             lambda lib: _known_answer(lib, variant))

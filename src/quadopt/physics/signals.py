@@ -21,13 +21,14 @@ import numpy as np
 
 from quadopt.physics import _kernel
 from quadopt.physics._kernel import Layout
+from quadopt.physics._kernel_rows import limit_params
 from quadopt.physics.dynamics import _times, numeric_jets
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.protocols import Trajectory
 
-__all__ = ["Layout", "Signals", "acceleration_derivatives", "path_order", "rotor_forces",
-           "signals", "signals_from_derivatives"]
+__all__ = ["Layout", "Signals", "acceleration_derivatives", "limit_rows", "limit_rows_from_derivatives",
+           "path_order", "rotor_forces", "signals", "signals_from_derivatives"]
 
 #: Samples per chunk of :func:`rotor_forces` (small enough to stay in cache, large enough that the
 #: per-call overhead vanishes).
@@ -119,6 +120,49 @@ def signals_from_derivatives(d: np.ndarray, yaw: Any, vehicle: Vehicle, order: i
         for c, x in enumerate(layout.pack(rb.thrust, rb.motors, rb.cos_roll, commands, roots)):
             data[k, c] = np.broadcast_to(x.c[k], (n,)) * fk
     return Signals(data, layout)
+
+
+def limit_rows_from_derivatives(d: np.ndarray, yaw: Any, vehicle: Vehicle, order: int,
+                                parallel: bool = True) -> np.ndarray | None:
+    """The checker's margin rows from path derivatives, written by the compiled kernel:
+    (K - 1, rows, T) in the checker's row order (:mod:`quadopt.physics._kernel_rows`), or None
+    when no compiled kernel is available (the checker then forms them from :func:`signals`).
+
+    Parameters as for :func:`signals_from_derivatives`.
+    """
+    kern = _kernel.kernel(order, _kernel.variant_of(vehicle))
+    if kern is None:
+        return None
+    if isinstance(yaw, (int, float)):
+        y = np.zeros((d.shape[0], path_order(vehicle, order) + 1))
+        y[:, 0] = yaw
+    else:
+        y = yaw
+    return kern.rows(d, y, _kernel.vehicle_params(vehicle), _limits(vehicle), parallel=parallel)
+
+
+def limit_rows(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int,
+               parallel: bool = True) -> np.ndarray | None:
+    """:func:`limit_rows_from_derivatives` of a trajectory at times ``t``."""
+    if _kernel.kernel(order, _kernel.variant_of(vehicle)) is None:
+        return None
+    jet_order = path_order(vehicle, order)
+    return limit_rows_from_derivatives(acceleration_derivatives(trajectory, t, jet_order),
+                                       _yaw_input(yaw, t, jet_order), vehicle, order, parallel)
+
+
+_LIMITS: dict[int, tuple] = {}
+
+
+def _limits(vehicle: Vehicle) -> np.ndarray:
+    """The rows' limit parameters of a vehicle, kept for the last few vehicles (frozen)."""
+    hit = _LIMITS.get(id(vehicle))
+    if hit is not None and hit[0] is vehicle:
+        return hit[1]
+    if len(_LIMITS) >= 16:
+        _LIMITS.clear()
+    _LIMITS[id(vehicle)] = (vehicle, limit_params(vehicle))  # kept alive with it: ids stay unique
+    return _LIMITS[id(vehicle)][1]
 
 
 def _yaw_input(yaw: Any, t: np.ndarray, jet_order: int) -> Any:
