@@ -221,8 +221,12 @@ class FourierPrimitive(TrajectoryBase):
         ``sqrt(a_k^2 + b_k^2) cos(k W t - phi_k)``; the window ``[t0, t1]`` is not needed. The
         checker's enclosures over a cell rest on it (:mod:`quadopt.checking._enclosure`).
         """
-        return fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order,
-                                        np.abs(self.a0))
+        cache = self.__dict__.setdefault("_bounds", {})  # the primitive is frozen: safe to keep
+        if order not in cache:
+            bound = fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order, np.abs(self.a0))
+            bound.setflags(write=False)  # shared by every caller
+            cache[order] = bound
+        return cache[order]
 
     def derivative(self, t: Any, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the position: (T, 3) for array t, (3,) for scalar t."""
@@ -291,8 +295,11 @@ class FourierYaw(YawBase):
 
     def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> float:
         """A bound of ``|alpha^(order)(t)|`` at every time, rad/s^order (as for a primitive)."""
-        return float(fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order,
-                                              abs(self.a0)))
+        cache = self.__dict__.setdefault("_bounds", {})  # the yaw is frozen: safe to keep
+        if order not in cache:
+            cache[order] = float(fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order,
+                                                          abs(self.a0)))
+        return cache[order]
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw and its derivatives 0..max_order at ``t``: array (max_order + 1, T), rad, rad/s, ..."""
