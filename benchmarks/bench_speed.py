@@ -111,20 +111,24 @@ class _Recorder:
     def __init__(self):
         self.calls: list[tuple] = []
 
+    #: Every entry into compiled code: the point kernel's signals and its margin rows, the
+    #: interval kernel's enclosures.
+    ENTRIES = (("_Kernel", "__call__"), ("_Kernel", "rows"), ("_IntervalKernel", "__call__"))
+
     def __enter__(self):
-        self._classes = [c for c in (getattr(_kernel, "_Kernel", None),
-                                     getattr(_kernel, "_IntervalKernel", None)) if c is not None]
-        self._saved = [c.__call__ for c in self._classes]
-        for cls, orig in zip(self._classes, self._saved):
+        self._saved = [(cls, name, getattr(cls, name)) for cls, name in
+                       ((getattr(_kernel, c, None), m) for c, m in self.ENTRIES)
+                       if cls is not None and hasattr(cls, name)]
+        for cls, name, orig in self._saved:
             def wrapped(kern, *args, _orig=orig, **kwargs):
                 self.calls.append((kern, _orig, args, kwargs))
                 return _orig(kern, *args, **kwargs)
-            cls.__call__ = wrapped
+            setattr(cls, name, wrapped)
         return self
 
     def __exit__(self, *exc):
-        for cls, orig in zip(self._classes, self._saved):
-            cls.__call__ = orig
+        for cls, name, orig in self._saved:
+            setattr(cls, name, orig)
 
     def replay(self) -> None:
         for kern, orig, args, kwargs in self.calls:

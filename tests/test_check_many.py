@@ -34,15 +34,19 @@ def _random_primitives(count: int, seed: int) -> list:
 
 
 class _CountKernelCalls:
+    """Calls of the compiled point kernel, through either entry (its signals, or the margin rows
+    it writes itself)."""
+
     def __init__(self, monkeypatch):
         self.calls = 0
-        orig = _kernel._Kernel.__call__
+        for name in ("__call__", "rows"):
+            orig = getattr(_kernel._Kernel, name)
 
-        def counted(kern, *args, **kwargs):
-            self.calls += 1
-            return orig(kern, *args, **kwargs)
+            def counted(kern, *args, _orig=orig, **kwargs):
+                self.calls += 1
+                return _orig(kern, *args, **kwargs)
 
-        monkeypatch.setattr(_kernel._Kernel, "__call__", counted)
+            monkeypatch.setattr(_kernel._Kernel, name, counted)
 
 
 def test_equal_to_a_loop_of_check_on_random_primitives():
