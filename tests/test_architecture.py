@@ -189,3 +189,78 @@ def test_cycle_finder_on_small_graphs():
                                                ("quadopt._validate", 0)])
 def test_layer_lookup(module, layer):
     assert layer_of(module) == layer
+
+
+# -- sizes: no function over ~80 lines, no module over ~550, without a reason beside it -------------
+#: Longest a function may be (decorators, signature, docstring and body), lines.
+MAX_FUNCTION_LINES = 80
+#: Longest a module may be, lines.
+MAX_MODULE_LINES = 550
+#: A function may be longer when this comment, with its reason, is on its def line or in the comment
+#: lines just above it.
+LONG_MARK = "# long:"
+#: Long functions ("module:function") and modules left today, each with whose it is. The test fails
+#: when one is fixed (then remove it here) as much as when a new one appears.
+LONG_ALLOWED: dict[str, str] = {
+    "quadopt.shows._separation:certify_separation": "(being split by another helper this session)",
+    # grew past the limits in other helpers' merges this session (fe1c716), while they still work
+    # in these files: theirs to split or to give a reason
+    "quadopt.shows._show_repair:repair_show": "(show repair, fe1c716: 104 lines)",
+    "quadopt.shows.export": "(the exporters, fe1c716: 558 lines; another helper works in it)",
+}
+
+
+def _has_reason(lines: list[str], node: ast.AST) -> bool:
+    """``# long:`` on the def line, or in the comment block just above the def (or its decorators)."""
+    if LONG_MARK in lines[node.lineno - 1]:
+        return True
+    i = min([node.lineno] + [d.lineno for d in node.decorator_list]) - 2
+    while i >= 0 and lines[i].lstrip().startswith("#"):
+        if LONG_MARK in lines[i]:
+            return True
+        i -= 1
+    return False
+
+
+def long_code(modules: dict[str, Path]) -> dict[str, int]:
+    """``module`` or ``module:function`` -> its length in lines, for those over the limits with no
+    ``# long:`` reason beside them (a module's reason goes in its first five lines)."""
+    out = {}
+    for module, path in modules.items():
+        text = path.read_text(encoding="utf-8")
+        lines = text.splitlines()
+        if len(lines) > MAX_MODULE_LINES and not any(LONG_MARK in line for line in lines[:5]):
+            out[module] = len(lines)
+        for node in ast.walk(ast.parse(text, str(path))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+                n = node.end_lineno - first + 1
+                if n > MAX_FUNCTION_LINES and not _has_reason(lines, node):
+                    out[f"{module}:{node.name}"] = n
+    return out
+
+
+def test_no_long_function_or_module_without_a_reason():
+    found = long_code(MODULES)
+    new = {k: n for k, n in found.items() if k not in LONG_ALLOWED}
+    assert not new, (f"longer than {MAX_FUNCTION_LINES} lines (functions) or {MAX_MODULE_LINES} "
+                     f"(modules): {new}; split them, or write '{LONG_MARK} <reason>' on the def line "
+                     "or the line above")
+    gone = sorted(set(LONG_ALLOWED) - set(found))
+    assert not gone, f"fixed: remove from LONG_ALLOWED: {gone}"
+
+
+def test_the_length_check_on_a_small_package(tmp_path):
+    pkg = tmp_path / PACKAGE
+    pkg.mkdir()
+    body = "".join(f"    x{i} = {i}\n" for i in range(MAX_FUNCTION_LINES))
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text(f"def long():\n{body}\n\ndef short():\n    return 1\n\n\n"
+                              f"# long: a reason\n# on two lines\n@staticmethod\ndef excused():\n{body}\n\n"
+                              f"# long: not this one: code between\nx = 1\ndef far():\n{body}\n\n"
+                              f"def excused_too():  # long: a reason\n{body}")
+    (pkg / "b.py").write_text("x = 1\n" * (MAX_MODULE_LINES + 1))
+    (pkg / "c.py").write_text("# long: a reason\n" + "x = 1\n" * (MAX_MODULE_LINES + 1))
+    assert long_code(_modules(tmp_path)) == {"quadopt.a:long": MAX_FUNCTION_LINES + 1,
+                                             "quadopt.a:far": MAX_FUNCTION_LINES + 1,
+                                             "quadopt.b": MAX_MODULE_LINES + 1}

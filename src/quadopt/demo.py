@@ -83,6 +83,33 @@ class DemoResult:
         return not self.failures
 
 
+@dataclasses.dataclass
+class _Run:
+    """The demo's state while it runs: where it writes, what it wrote, what could not run."""
+
+    out: Path
+    say: Callable[[str], Any]
+    progress: bool
+    files: list[Path] = dataclasses.field(default_factory=list)
+    failures: list[str] = dataclasses.field(default_factory=list)
+
+    def save(self, fig: Any, name: str) -> None:
+        from quadopt.plot import save_figure
+
+        self.files.append(save_figure(fig, self.out / name))
+
+    def write_text(self, name: str, text: str) -> Path:
+        path = self.out / name
+        path.write_text(text, encoding="utf-8")
+        self.files.append(path)
+        return path
+
+    def skip(self, step: str, reason: str, said: str = "") -> None:
+        """``step`` could not run for ``reason`` (``said`` put before it on the echoed line)."""
+        self.failures.append(reason)
+        self.say(f"{step}: {said}{reason}")
+
+
 def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
              echo: Callable[[str], Any] | None = None) -> DemoResult:
     """Run the demo into ``out_dir`` (created if needed).
@@ -96,119 +123,123 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
     echo : callable, optional
         Called with one line of text per step (the CLI passes ``print``).
     """
-    from quadopt.plot import plot_check, plot_repair, save_figure
-
-    say = echo or (lambda _line: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    files: list[Path] = []
-    failures: list[str] = []
+    run = _Run(out, echo or (lambda _line: None), progress)
     md: list[str] = ["# quadopt demo", "",
                      "Schoellig, Hehn, Lupashin, D'Andrea, \"Feasibility of Motion Primitives for "
                      "Choreographed Quadrocopter Flight\", ACC 2011, reproduced.", ""]
     table1 = Vehicle.preset("fma2011")
     start = time.perf_counter()
+    md += _fig1_step(run, table1)
+    md += _maps_step(run, table1)
+    md += _repair_step(run, table1)
+    md += [f"Demo time: {time.perf_counter() - start:.1f} s."]
+    if run.failures:
+        md += ["", "## Not run", ""] + [f"- {f}" for f in run.failures]
+    summary = "\n".join(md) + "\n"
+    run.write_text("summary.md", summary)
+    run.say(f"wrote {len(run.files)} files to {out.resolve()}/ (start with summary.md)")
+    return DemoResult(out, tuple(run.files), summary, tuple(run.failures))
 
-    # 1. Fig. 1
+
+def _fig1_step(run: _Run, table1: Vehicle) -> list[str]:
+    """1. The Fig. 1 primitive checked on the Table I vehicle; its lines of the summary."""
+    from quadopt.plot import plot_check
+
     prim = figure1()
     report = check(prim, table1)
-    files.append(save_figure(plot_check(prim, table1, 0.0, report, title="Fig. 1 primitive"),
-                             out / "fig1_check.png"))
+    run.save(plot_check(prim, table1, 0.0, report, title="Fig. 1 primitive"), "fig1_check.png")
     b = report.binding
-    say(f"Fig. 1 primitive: {'FEASIBLE' if report.feasible else 'INFEASIBLE'}, margin "
-        f"{report.margin:+.3f} m/s^2 ({b.quantity} {b.bound} at t = {b.time:.2f} s)")
-    md += ["## Fig. 1 primitive (T = 10 s) on the Table I vehicle", "",
-           f"**{'FEASIBLE' if report.feasible else 'INFEASIBLE'}**, smallest slack "
-           f"{report.margin:+.3f} m/s^2: {b.describe()}.", "",
-           f"- collective thrust margin {report.thrust_margin:+.3f} m/s^2 (eq. 18)",
-           f"- single-rotor margin {report.motor_margin:+.3f} m/s^2 (eq. 12)", "",
-           "![Fig. 1](fig1_check.png)", ""]
+    run.say(f"Fig. 1 primitive: {'FEASIBLE' if report.feasible else 'INFEASIBLE'}, margin "
+            f"{report.margin:+.3f} m/s^2 ({b.quantity} {b.bound} at t = {b.time:.2f} s)")
+    return ["## Fig. 1 primitive (T = 10 s) on the Table I vehicle", "",
+            f"**{'FEASIBLE' if report.feasible else 'INFEASIBLE'}**, smallest slack "
+            f"{report.margin:+.3f} m/s^2: {b.describe()}.", "",
+            f"- collective thrust margin {report.thrust_margin:+.3f} m/s^2 (eq. 18)",
+            f"- single-rotor margin {report.motor_margin:+.3f} m/s^2 (eq. 12)", "",
+            "![Fig. 1](fig1_check.png)", ""]
 
-    # 2. Figs. 4-6
-    md += ["## Figs. 4-6: feasible amplitudes and frequencies", "",
-           f"Thrust boundary (eqs. 22, 32): A W^2 = sqrt(f_max^2 - g^2) = "
-           f"{math.sqrt(table1.thrust_max**2 - G**2):.2f} m/s^2. Largest feasible amplitude, m:", "",
-           "| figure | " + " | ".join(f"thrust @ {w:g} rad/s | rotors @ {w:g} rad/s"
-                                       for w in SUMMARY_OMEGAS) + " |",
-           "|---|" + "---|" * (2 * len(SUMMARY_OMEGAS))]
+
+def _maps_step(run: _Run, table1: Vehicle) -> list[str]:
+    """2. Figs. 4-6: a feasibility map with its boundaries per :data:`FIGURE_CASES`; the summary's
+    table of boundaries at :data:`SUMMARY_OMEGAS`."""
+    md = ["## Figs. 4-6: feasible amplitudes and frequencies", "",
+          f"Thrust boundary (eqs. 22, 32): A W^2 = sqrt(f_max^2 - g^2) = "
+          f"{math.sqrt(table1.thrust_max**2 - G**2):.2f} m/s^2. Largest feasible amplitude, m:", "",
+          "| figure | " + " | ".join(f"thrust @ {w:g} rad/s | rotors @ {w:g} rad/s"
+                                      for w in SUMMARY_OMEGAS) + " |",
+          "|---|" + "---|" * (2 * len(SUMMARY_OMEGAS))]
     try:
         from quadopt.optimisation import feasibility_map, trace_boundary
         from quadopt.plot.maps import plot_feasibility_map
     except ImportError as e:
-        failures.append(f"Figs. 4-6 need quadopt.boundary and quadopt.plot.maps ({e})")
-        say("Figs. 4-6: skipped, " + failures[-1])
-    else:
-        for case in FIGURE_CASES:
-            vehicle = Vehicle.preset(case.vehicle)
-            bar = progress_bar(progress, case.name)
-            fmap = call_with_progress(feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS,
-                                      progress=bar)
-            curve = call_with_progress(trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
-                                       progress=progress_bar(progress, case.name + " boundary"))
-            ax = plot_feasibility_map(AMPLITUDES, OMEGAS, np.asarray(fmap), boundary=curve,
-                                      title=f"{case.title} ({vehicle.name})")
-            files.append(save_figure(ax.figure, out / f"{case.name}.png"))
-            cells = [f"{np.interp(w, curve.omegas, curve.thrust_limit):.3f} | "
-                     f"{np.interp(w, curve.omegas, curve.motor_limit):.3f}" for w in SUMMARY_OMEGAS]
-            md.append(f"| {case.title} | " + " | ".join(cells) + " |")
-            say(f"{case.title}: map {len(AMPLITUDES)} x {len(OMEGAS)}, "
+        run.skip("Figs. 4-6", f"Figs. 4-6 need quadopt.boundary and quadopt.plot.maps ({e})", "skipped, ")
+        return md
+    for case in FIGURE_CASES:
+        vehicle = Vehicle.preset(case.vehicle)
+        bar = progress_bar(run.progress, case.name)
+        fmap = call_with_progress(feasibility_map, case.shape, vehicle, AMPLITUDES, OMEGAS,
+                                  progress=bar)
+        curve = call_with_progress(trace_boundary, case.shape, vehicle, BOUNDARY_OMEGAS,
+                                   progress=progress_bar(run.progress, case.name + " boundary"))
+        ax = plot_feasibility_map(AMPLITUDES, OMEGAS, np.asarray(fmap), boundary=curve,
+                                  title=f"{case.title} ({vehicle.name})")
+        run.save(ax.figure, f"{case.name}.png")
+        cells = [f"{np.interp(w, curve.omegas, curve.thrust_limit):.3f} | "
+                 f"{np.interp(w, curve.omegas, curve.motor_limit):.3f}" for w in SUMMARY_OMEGAS]
+        md.append(f"| {case.title} | " + " | ".join(cells) + " |")
+        run.say(f"{case.title}: map {len(AMPLITUDES)} x {len(OMEGAS)}, "
                 f"{int(np.sum(np.asarray(fmap) == 0))} feasible cells; wrote {case.name}.png")
-        md += ["", "Interpolated from the traced boundaries. Figs. 5 and 6 differ only in k: "
-               "holding the Euler yaw at 0 on a banked circle takes yaw torque "
-               "(w_z = -sin(roll) pitch_rate != 0).", ""]
-        md += [f"![{c.title}]({c.name}.png)" for c in FIGURE_CASES] + [""]
+    md += ["", "Interpolated from the traced boundaries. Figs. 5 and 6 differ only in k: "
+           "holding the Euler yaw at 0 on a banked circle takes yaw torque "
+           "(w_z = -sin(roll) pitch_rate != 0).", ""]
+    return md + [f"![{c.title}]({c.name}.png)" for c in FIGURE_CASES] + [""]
 
-    # 3. repair of the sped-up Fig. 1 primitive
+
+def _repair_step(run: _Run, table1: Vehicle) -> list[str]:
+    """3. The Fig. 1 primitive sped up to :data:`REPAIR_PERIOD`, repaired with the tempo kept."""
     intent = figure1().with_omega(2 * math.pi / REPAIR_PERIOD)
     intent_report = check(intent, table1)
-    md += [f"## Fig. 1 primitive sped up to T = {REPAIR_PERIOD:g} s, repaired (tempo kept)", "",
-           f"Intent: **{'FEASIBLE' if intent_report.feasible else 'INFEASIBLE'}**, "
-           f"{intent_report.binding.describe()}.", ""]
+    md = [f"## Fig. 1 primitive sped up to T = {REPAIR_PERIOD:g} s, repaired (tempo kept)", "",
+          f"Intent: **{'FEASIBLE' if intent_report.feasible else 'INFEASIBLE'}**, "
+          f"{intent_report.binding.describe()}.", ""]
     try:
         from quadopt.optimisation import repair
     except ImportError as e:
-        failures.append(f"the repair needs quadopt.repair ({e})")
-        say("repair: skipped, " + failures[-1])
-    else:
-        try:
-            result = repair(intent, table1, fixed=("omega",))
-        except QuadoptError as e:
-            failures.append(f"the repair failed: {e}")
-            say("repair: " + failures[-1])
-        else:
-            from quadopt.problem import problem_to_toml
+        run.skip("repair", f"the repair needs quadopt.repair ({e})", "skipped, ")
+        return md
+    try:
+        result = repair(intent, table1, fixed=("omega",))
+    except QuadoptError as e:
+        run.skip("repair", f"the repair failed: {e}")
+        return md
+    return md + _repair_outputs(run, table1, intent, intent_report, result)
 
-            files.append(save_figure(
-                plot_repair(intent, result.primitive, table1, 0.0,
-                            title=f"Fig. 1 primitive at T = {REPAIR_PERIOD:g} s: intent and repair",
-                            intent_report=intent_report, repaired_report=result.report),
-                out / "fig1_fast_repair.png"))
-            toml_path = out / "fig1_fast_repaired.toml"
-            toml_path.write_text(problem_to_toml(
-                result.primitive, table1, 0.0, task="check",
-                title=f"Fig. 1 primitive at T = {REPAIR_PERIOD:g} s (repaired)",
-                comment=f"Written by `quadopt demo`: status {result.status}, distance "
-                        f"{result.distance:.6g} m from the intent."), encoding="utf-8")
-            files.append(toml_path)
-            verdict = "FEASIBLE" if result.feasible else "INFEASIBLE"
-            say(f"repair of Fig. 1 at T = {REPAIR_PERIOD:g} s: {result.status}, {verdict}, "
-                f"distance {result.distance:.4f} m, margin {result.report.margin:+.3f} m/s^2")
-            if not result.feasible:
-                failures.append(f"the repair did not certify (status {result.status})")
-            md += [f"Repair: status `{result.status}`, certified **{verdict}** "
-                   f"(margin {result.report.margin:+.3f} m/s^2), distance {result.distance:.4f} m, "
-                   f"{result.iterations} iterations, {result.solve_time:.2f} s.", "",
-                   "What changed:", "", "```", format_changes(intent, result.primitive), "```", "",
-                   "![repair](fig1_fast_repair.png)", "",
-                   f"The repaired primitive is `{toml_path.name}`: `quadopt check {toml_path.name}`.",
-                   ""]
 
-    md += [f"Demo time: {time.perf_counter() - start:.1f} s."]
-    if failures:
-        md += ["", "## Not run", ""] + [f"- {f}" for f in failures]
-    summary = "\n".join(md) + "\n"
-    summary_path = out / "summary.md"
-    summary_path.write_text(summary, encoding="utf-8")
-    files.append(summary_path)
-    say(f"wrote {len(files)} files to {out.resolve()}/ (start with summary.md)")
-    return DemoResult(out, tuple(files), summary, tuple(failures))
+def _repair_outputs(run: _Run, table1: Vehicle, intent: Any, intent_report: Any, result: Any) -> list[str]:
+    """The repair's figure and problem file; its lines of the summary."""
+    from quadopt.plot import plot_repair
+    from quadopt.problem import problem_to_toml
+
+    run.save(plot_repair(intent, result.primitive, table1, 0.0,
+                         title=f"Fig. 1 primitive at T = {REPAIR_PERIOD:g} s: intent and repair",
+                         intent_report=intent_report, repaired_report=result.report),
+             "fig1_fast_repair.png")
+    toml_path = run.write_text("fig1_fast_repaired.toml", problem_to_toml(
+        result.primitive, table1, 0.0, task="check",
+        title=f"Fig. 1 primitive at T = {REPAIR_PERIOD:g} s (repaired)",
+        comment=f"Written by `quadopt demo`: status {result.status}, distance "
+                f"{result.distance:.6g} m from the intent."))
+    verdict = "FEASIBLE" if result.feasible else "INFEASIBLE"
+    run.say(f"repair of Fig. 1 at T = {REPAIR_PERIOD:g} s: {result.status}, {verdict}, "
+            f"distance {result.distance:.4f} m, margin {result.report.margin:+.3f} m/s^2")
+    if not result.feasible:
+        run.failures.append(f"the repair did not certify (status {result.status})")
+    return [f"Repair: status `{result.status}`, certified **{verdict}** "
+            f"(margin {result.report.margin:+.3f} m/s^2), distance {result.distance:.4f} m, "
+            f"{result.iterations} iterations, {result.solve_time:.2f} s.", "",
+            "What changed:", "", "```", format_changes(intent, result.primitive), "```", "",
+            "![repair](fig1_fast_repair.png)", "",
+            f"The repaired primitive is `{toml_path.name}`: `quadopt check {toml_path.name}`.",
+            ""]

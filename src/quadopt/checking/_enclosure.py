@@ -249,6 +249,8 @@ def _split(cells: _Cells, pts: np.ndarray, own: np.ndarray, absorb: Callable, ro
                   cells.own[owner], cells.active[:, owner])
 
 
+# long: one refinement loop whose state (best values, cells, lower bounds, effort) every step
+# updates; its body is 65 lines, the rest its docstring, and pieces would pass all of it around
 def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows: int,
             budget: int = MAX_REFINE_POINTS):
     """Lower bounds of slack rows 0..rows-1 over [t[0], t[-1]], refined until each is within

@@ -166,6 +166,26 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
             raise top.error(other, f"table [{other}] given but task = {task!r} "
                                    f"(expected [{task}] or no options table)")
     vehicle_table = top.raw("vehicle")
+    vehicle, reserve = _vehicle_and_reserve(top, vehicle_table, source)
+    yaw = parse_yaw(top.raw("yaw"), source, "yaw") if top.has("yaw") else 0.0
+    top.used.add("yaw")
+    primitive, show, fleet = _motion(top, task, source, yaw)
+    options: Any = None
+    if task != "show":
+        opt = _Table(top.raw(task, {}), source, task)
+        options = _TASK_OPTIONS[task](opt, source, vehicle)
+        opt.done()
+    for other in ("drones", "fleet"):
+        if task != "show" and top.has(other):
+            raise top.error(other, f"[{other}] belongs to a show (task = \"show\"), not {task!r}")
+    envelope = _envelope(top, task, source, vehicle)
+    top.done(_TOP_KEYS)
+    return Problem(source, task, title, description, vehicle, primitive, yaw, options, show,
+                   vehicle_table, fleet, envelope, reserve)
+
+
+def _vehicle_and_reserve(top: _Table, vehicle_table: Any, source: str) -> tuple[Vehicle, float | None]:
+    """The vehicle narrowed by the file's top-level ``margin``, and that margin (None if not given)."""
     vehicle = parse_vehicle(vehicle_table, source, "vehicle")
     reserve = None  # the top-level margin; [repair] has a margin of its own
     if top.has("margin"):
@@ -174,85 +194,95 @@ def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
             vehicle = vehicle.with_margin(reserve)
         except InvalidInput as e:
             raise top.error("margin", f"{reserve:g} m/s^2 leaves no band: {e.expected}") from e
-    yaw = parse_yaw(top.raw("yaw"), source, "yaw") if top.has("yaw") else 0.0
-    top.used.add("yaw")
-    primitive = None
-    show = fleet = None
-    if task == "show":
-        if top.has("primitive"):
-            raise top.error("primitive", "a show takes its primitives from [show] segments, "
-                                         "not from [primitive]")
-        several = top.has("drones") or top.has("fleet")
-        show_table = top.raw("show", None if several else ...)
-        show = None if show_table is None else load_show(show_table, source, "show")
-        if several:
-            from quadopt._problem_fleet import parse_fleet
+    return vehicle, reserve
 
-            fleet = parse_fleet(top.raw("fleet", None), top.raw("drones", None), show, source, yaw)
-    else:
+
+def _motion(top: _Table, task: str, source: str, yaw: Any) -> tuple[Any, Any, Any]:
+    """``(primitive, show, fleet)``: ``[primitive]`` for a task on one primitive, else the show and
+    its fleet (``[[drones]]``, ``[fleet]``) if any."""
+    if task != "show":
         primitive = parse_primitive(top.raw("primitive"), source, "primitive",
                                     shape=task in ("boundary", "map"))
-    options: Any = None
-    opt = _Table(top.raw(task, {}), source, task) if task != "show" else None
-    if task == "check" and opt is not None:
-        options = CheckOptions(opt.integer("samples_per_feature", BASE_SAMPLES_PER_FEATURE, minimum=4))
-    elif task == "boundary" and opt is not None:
-        options = BoundaryOptions(parse_grid(opt.raw("omegas"), source, "boundary.omegas", positive=True,
-                                             within=OMEGA_RANGE, unit="rad/s"))
-    elif task == "map" and opt is not None:
-        amplitudes = parse_grid(opt.raw("amplitudes"), source, "map.amplitudes",
-                                within=(0.0, COEFFICIENT_MAX), unit="m")
-        omegas = parse_grid(opt.raw("omegas"), source, "map.omegas", positive=True, within=OMEGA_RANGE,
-                            unit="rad/s")
-        boundary = opt.raw("boundary", True)
-        if not isinstance(boundary, bool):
-            raise opt.error("boundary", f"expected true or false, got {_describe(boundary)}")
-        if amplitudes.size * omegas.size > MAX_GRID:
-            raise opt.error("amplitudes", f"expected at most {MAX_GRID} grid cells, got "
-                                          f"{amplitudes.size} x {omegas.size}")
-        options = MapOptions(amplitudes, omegas, boundary)
-    elif task == "repair" and opt is not None:
-        fixed_raw = opt.raw("fixed", ["omega"])
-        if not isinstance(fixed_raw, list) or not all(isinstance(f, str) for f in fixed_raw):
-            raise opt.error("fixed", f"expected a list of parameter names such as [\"omega\"], "
-                                     f"got {_describe(fixed_raw)}")
-        for i, f in enumerate(fixed_raw):
-            if f not in REPAIR_FIXABLE:
-                raise opt.error(f"fixed[{i}]", f"{f!r}: expected one of "
-                                               + ", ".join(repr(x) for x in REPAIR_FIXABLE))
-        margin = opt.number("margin", 0.0, nonnegative=True, unit="m/s^2")
-        try:  # the shrunk vehicle must still hover (Vehicle checks 4 f_min < g < 4 f_max)
-            vehicle.shrunk(margin)
-        except InvalidInput as e:
-            hi = min(G / 4 - vehicle.f_min, vehicle.f_max - G / 4)
-            raise opt.error("margin", f"expected a margin < {hi:.4g} m/s^2 so that {vehicle.name} can "
-                                      f"still hover within the shrunk rotor limits, got {margin:g}") from e
-        weights = None
-        if opt.has("weights"):
-            w = opt.sub("weights")
-            weights = {}
-            for name in list(w.table):
-                if name not in REPAIR_WEIGHTS:
-                    raise w.error(name, "unknown weight; expected one of "
-                                        + ", ".join(REPAIR_WEIGHTS))
-                weights[name] = w.number(name, positive=True)
-        options = RepairOptions(tuple(fixed_raw), margin, weights)
-    if opt is not None:
-        opt.done()
-    for other in ("drones", "fleet"):
-        if task != "show" and top.has(other):
-            raise top.error(other, f"[{other}] belongs to a show (task = \"show\"), not {task!r}")
-    envelope = None
-    if top.has("envelope"):
-        from quadopt._problem_envelope import parse_envelope
+        return primitive, None, None
+    if top.has("primitive"):
+        raise top.error("primitive", "a show takes its primitives from [show] segments, "
+                                     "not from [primitive]")
+    several = top.has("drones") or top.has("fleet")
+    show_table = top.raw("show", None if several else ...)
+    show = None if show_table is None else load_show(show_table, source, "show")
+    fleet = None
+    if several:
+        from quadopt._problem_fleet import parse_fleet
 
-        if task in ("boundary", "map", "repair"):
-            raise top.error("envelope", f"the envelope is certified by check and show; task {task!r} "
-                                        "does not take it yet")
-        envelope = parse_envelope(top.raw("envelope"), source, vehicle.name)
-    top.done(_TOP_KEYS)
-    return Problem(source, task, title, description, vehicle, primitive, yaw, options, show,
-                   vehicle_table, fleet, envelope, reserve)
+        fleet = parse_fleet(top.raw("fleet", None), top.raw("drones", None), show, source, yaw)
+    return None, show, fleet
+
+
+def _check_options(opt: _Table, source: str, vehicle: Vehicle) -> CheckOptions:
+    return CheckOptions(opt.integer("samples_per_feature", BASE_SAMPLES_PER_FEATURE, minimum=4))
+
+
+def _boundary_options(opt: _Table, source: str, vehicle: Vehicle) -> BoundaryOptions:
+    return BoundaryOptions(parse_grid(opt.raw("omegas"), source, "boundary.omegas", positive=True,
+                                      within=OMEGA_RANGE, unit="rad/s"))
+
+
+def _map_options(opt: _Table, source: str, vehicle: Vehicle) -> MapOptions:
+    amplitudes = parse_grid(opt.raw("amplitudes"), source, "map.amplitudes",
+                            within=(0.0, COEFFICIENT_MAX), unit="m")
+    omegas = parse_grid(opt.raw("omegas"), source, "map.omegas", positive=True, within=OMEGA_RANGE,
+                        unit="rad/s")
+    boundary = opt.raw("boundary", True)
+    if not isinstance(boundary, bool):
+        raise opt.error("boundary", f"expected true or false, got {_describe(boundary)}")
+    if amplitudes.size * omegas.size > MAX_GRID:
+        raise opt.error("amplitudes", f"expected at most {MAX_GRID} grid cells, got "
+                                      f"{amplitudes.size} x {omegas.size}")
+    return MapOptions(amplitudes, omegas, boundary)
+
+
+def _repair_options(opt: _Table, source: str, vehicle: Vehicle) -> RepairOptions:
+    fixed_raw = opt.raw("fixed", ["omega"])
+    if not isinstance(fixed_raw, list) or not all(isinstance(f, str) for f in fixed_raw):
+        raise opt.error("fixed", f"expected a list of parameter names such as [\"omega\"], "
+                                 f"got {_describe(fixed_raw)}")
+    for i, f in enumerate(fixed_raw):
+        if f not in REPAIR_FIXABLE:
+            raise opt.error(f"fixed[{i}]", f"{f!r}: expected one of "
+                                           + ", ".join(repr(x) for x in REPAIR_FIXABLE))
+    margin = opt.number("margin", 0.0, nonnegative=True, unit="m/s^2")
+    try:  # the shrunk vehicle must still hover (Vehicle checks 4 f_min < g < 4 f_max)
+        vehicle.shrunk(margin)
+    except InvalidInput as e:
+        hi = min(G / 4 - vehicle.f_min, vehicle.f_max - G / 4)
+        raise opt.error("margin", f"expected a margin < {hi:.4g} m/s^2 so that {vehicle.name} can "
+                                  f"still hover within the shrunk rotor limits, got {margin:g}") from e
+    weights = None
+    if opt.has("weights"):
+        w = opt.sub("weights")
+        weights = {}
+        for name in list(w.table):
+            if name not in REPAIR_WEIGHTS:
+                raise w.error(name, "unknown weight; expected one of " + ", ".join(REPAIR_WEIGHTS))
+            weights[name] = w.number(name, positive=True)
+    return RepairOptions(tuple(fixed_raw), margin, weights)
+
+
+#: The reader of each task's options table (``[check]``, ...), in the file's key path ``task``.
+_TASK_OPTIONS = {"check": _check_options, "boundary": _boundary_options, "map": _map_options,
+                 "repair": _repair_options}
+
+
+def _envelope(top: _Table, task: str, source: str, vehicle: Vehicle) -> Any:
+    """The ``[envelope]`` table (check and show only), or None."""
+    if not top.has("envelope"):
+        return None
+    from quadopt._problem_envelope import parse_envelope
+
+    if task in ("boundary", "map", "repair"):
+        raise top.error("envelope", f"the envelope is certified by check and show; task {task!r} "
+                                    "does not take it yet")
+    return parse_envelope(top.raw("envelope"), source, vehicle.name)
 
 
 #: Largest problem file read, bytes: a problem is a few kB; more is almost surely the wrong file.
