@@ -240,8 +240,40 @@ def _check_interval(field: str, warp: PolynomialWarp, base: Any) -> None:
         raise InvalidInput(f"{field}.base", base, "a trajectory (or yaw) with derivatives and time_scale")
 
 
+class _Warped:
+    """What a warped path and a warped yaw share: ``base`` played through ``warp``, whose interval
+    is theirs, and derivatives by composition (:func:`compose_derivatives`).
+
+    The subclasses are dataclasses with the fields ``base`` and ``warp``.
+    """
+
+    base: Any
+    warp: PolynomialWarp
+
+    def __post_init__(self) -> None:
+        _check_interval(type(self).__name__, self.warp, self.base)
+
+    @property
+    def t0(self) -> float:
+        return self.warp.t0
+
+    @property
+    def duration(self) -> float:
+        return self.warp.duration
+
+    @property
+    def time_scale(self) -> float:
+        """The base's divided by the warp's greatest rate (the base runs that much faster at most),
+        or the warp's own, whichever is shorter."""
+        return min(float(self.base.time_scale) / self.warp.rate_range[1], self.warp.time_scale)
+
+    def _composed(self, t: Any, max_order: int) -> np.ndarray:
+        inner = self.warp.derivatives(t, max_order)
+        return compose_derivatives(self.base.derivatives(inner[0], max_order), inner)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
-class WarpedTrajectory(TrajectoryBase):
+class WarpedTrajectory(_Warped, TrajectoryBase):
     """A path in its own time played through a warp: ``x(t) = base(warp(t))``.
 
     Parameters
@@ -261,29 +293,13 @@ class WarpedTrajectory(TrajectoryBase):
     base: Any
     warp: PolynomialWarp
 
-    def __post_init__(self) -> None:
-        _check_interval("WarpedTrajectory", self.warp, self.base)
-
-    @property
-    def t0(self) -> float:
-        return self.warp.t0
-
-    @property
-    def duration(self) -> float:
-        return self.warp.duration
-
     @property
     def t_end(self) -> float:
         return self.warp.t0 + self.warp.duration
 
-    @property
-    def time_scale(self) -> float:
-        return min(float(self.base.time_scale) / self.warp.rate_range[1], self.warp.time_scale)
-
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Exact derivatives 0..max_order at show times ``t``: (max_order + 1, T, 3), SI."""
-        inner = self.warp.derivatives(t, max_order)
-        return compose_derivatives(self.base.derivatives(inner[0], max_order), inner)
+        return self._composed(t, max_order)
 
     def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> Any:
         """A bound of ``|x^(order)|`` over the interval, (3,) array (see :func:`composed_bound`)."""
@@ -301,26 +317,11 @@ class WarpedTrajectory(TrajectoryBase):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class WarpedYaw(YawBase):
+class WarpedYaw(_Warped, YawBase):
     """A yaw in its own time played through the same warp as its segment's path."""
 
     base: Any
     warp: PolynomialWarp
-
-    def __post_init__(self) -> None:
-        _check_interval("WarpedYaw", self.warp, self.base)
-
-    @property
-    def t0(self) -> float:
-        return self.warp.t0
-
-    @property
-    def duration(self) -> float:
-        return self.warp.duration
-
-    @property
-    def time_scale(self) -> float:
-        return min(float(self.base.time_scale) / self.warp.rate_range[1], self.warp.time_scale)
 
     @property
     def constant(self) -> float | None:
@@ -337,5 +338,4 @@ class WarpedYaw(YawBase):
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw derivatives 0..max_order at show times ``t``: (max_order + 1, T), rad, rad/s, ..."""
-        inner = self.warp.derivatives(t, max_order)
-        return compose_derivatives(self.base.derivatives(inner[0], max_order), inner)
+        return self._composed(t, max_order)
