@@ -19,12 +19,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
-from quadopt import FourierPrimitive, FourierYaw, Vehicle, circle, figure1, hover, side_to_side
+from _oracles import G, bounded_primitives, simulate
+from _oracles import rotor_torque as thrust_torque
+from quadopt import FourierYaw, Vehicle, circle, figure1, hover, side_to_side
 from quadopt.physics.dynamics import casadi_rigid_body, nominal_inputs
-
-G = 9.81  # the paper's gravity (Sec. III-A), written here so the reference does not import it
 
 # -- tolerances --------------------------------------------------------------------------------
 #: Closed forms vs code, both in double precision through a few transcendental functions;
@@ -37,9 +36,8 @@ ATOL_FINITE_DIFFERENCE = 1e-6
 #: PHYSICS.md prints the circle's body rates to two decimals.
 ATOL_PRINTED = 5e-3
 #: The issue's requirement for the forward simulation: flown position within 1e-6 m of the
-#: primitive over a period. DOP853 at rtol = atol = SIM_TOL keeps its own error ~1e-10 m.
+#: primitive over a period. DOP853 at rtol = atol = _oracles.SIM_TOL keeps its own error ~1e-10 m.
 ATOL_FLOWN_POSITION = 1e-6
-SIM_TOL = 1e-12
 #: Numeric jets vs CasADi: the same arithmetic in a different order; the issue asks for 1e-10.
 ATOL_CASADI = 1e-10
 
@@ -62,27 +60,14 @@ def rot_z(a):
     return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
 
 
-def hat(w):
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
 def vee(m):
     return np.array([m[2, 1], m[0, 2], m[1, 0]])
 
 
 def rotor_torque(vehicle: Vehicle, f: np.ndarray) -> np.ndarray:
-    """Torque (N m) of rotor forces f (mass-normalised), eqs. (8), (10), (11) from the geometry.
-
-    "plus": eq. (11) as printed. "x": the same rotors turned by +45 deg (rotor 1 between +x and +y).
-    """
-    F = vehicle.mass * np.asarray(f)
-    L = vehicle.arm_length
-    if vehicle.configuration == "plus":
-        tx, ty = L * (F[1] - F[3]), L * (F[2] - F[0])
-    else:
-        c = L / math.sqrt(2.0)
-        tx, ty = c * (F[0] + F[1] - F[2] - F[3]), c * (-F[0] + F[1] + F[2] - F[3])
-    return np.array([tx, ty, vehicle.k * (F[0] - F[1] + F[2] - F[3])])
+    """Torque (N m) of rotor forces f (mass-normalised), eqs. (8), (10), (11) from the geometry
+    (:func:`_oracles.rotor_torque` on the thrusts F = m f)."""
+    return thrust_torque(vehicle, vehicle.mass * np.asarray(f))
 
 
 def printed_eq9(beta, gamma, dgamma, dbeta, dalpha):
@@ -99,29 +84,12 @@ def euler_zyx(r):
 
 
 # -- strategies: primitives a quadrotor can fly, away from free fall --------------------------------
-# (tiny non-zero coefficients only exercise floating-point underflow)
-coef = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False).map(
-    lambda x: 0.0 if abs(x) < 1e-100 else x)
-
-
 OMEGAS = st.floats(0.5, 3.0)
 
 
-@st.composite
-def flyable_primitives(draw, max_harmonics: int = 3, acc_fraction: float = 0.6,
-                       omegas=OMEGAS) -> FourierPrimitive:
+def flyable_primitives(max_harmonics: int = 3, acc_fraction: float = 0.6, omegas=OMEGAS):
     """Random eq. (2) primitives with |s_ddot| <= acc_fraction * g, so the thrust stays >= 0.4 g."""
-    n = draw(st.integers(1, max_harmonics))
-    omega = draw(omegas)
-    a = np.array(draw(st.lists(coef, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
-    b = np.array(draw(st.lists(coef, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
-    k = np.arange(1, n + 1)
-    bound = float(np.sum((k * omega) ** 2 * (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))))
-    if bound > 0:
-        s = min(1.0, acc_fraction * G / bound)
-        a, b = a * s, b * s
-    a0 = draw(st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3))
-    return FourierPrimitive(omega, a0, a, b, t0=draw(st.floats(-3.0, 3.0)))
+    return bounded_primitives((1, max_harmonics), acc_fraction, omegas, offsets=st.floats(-2.0, 2.0))
 
 
 @st.composite
@@ -309,38 +277,6 @@ def test_body_rates_are_vee_RT_Rdot_and_w_dot_their_derivative(p, yaw, u):
 
 
 # -- forward simulation ---------------------------------------------------------------------------
-def simulate(p, vehicle, yaw, n_eval=33, perturb=None):
-    """Fly the rigid body open loop over one duration of ``p`` from its initial nominal state.
-
-    State: position, velocity, R (row-major 9), w. Translation by eq. (7) with f = sum f_i (eq. 8);
-    rotation by R_dot = R [w]x and I w_dot = tau - w x I w (eq. 11), tau from the rotor forces by
-    the rotor geometry. Only the rotor forces come from quadopt (the inputs being tested).
-    ``perturb`` (4,) m/s^2 is added to them, to show that the reference notices a wrong input.
-    """
-    inertia = np.asarray(vehicle.inertia, dtype=float)
-    t0 = p.t0
-    init = nominal_inputs(p, vehicle, [t0], yaw=yaw)
-    x0 = np.concatenate([p.derivative(t0, 0), p.derivative(t0, 1), init.attitude[0].ravel(),
-                         init.body_rates[0]])
-
-    def rhs(t, x):
-        f = nominal_inputs(p, vehicle, [t], yaw=yaw).motor_forces[0]
-        if perturb is not None:
-            f = f + perturb
-        r = x[6:15].reshape(3, 3)
-        w = x[15:18]
-        acc = r[:, 2] * np.sum(f) - np.array([0.0, 0.0, G])
-        rdot = r @ hat(w)
-        wdot = (rotor_torque(vehicle, f) - np.cross(w, inertia * w)) / inertia  # N m / kg m^2
-        return np.concatenate([x[3:6], acc, rdot.ravel(), wdot])
-
-    t_eval = np.linspace(t0, t0 + p.duration, n_eval)
-    sol = solve_ivp(rhs, (t0, t0 + p.duration), x0, method="DOP853", rtol=SIM_TOL, atol=SIM_TOL,
-                    t_eval=t_eval)
-    assert sol.success, sol.message
-    return t_eval, sol.y.T
-
-
 @pytest.mark.parametrize("vehicle", [FMA, CF2], ids=lambda v: v.name)
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(p=flyable_primitives(max_harmonics=2, omegas=st.floats(1.0, 3.0)),

@@ -16,20 +16,17 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
+from _oracles import G, bounded_primitives, simulate_with_lag
 from quadopt import FourierPrimitive, FourierYaw, Vehicle, circle, figure1, side_to_side
 from quadopt.checking import check, margin_signals
 from quadopt.optimisation import max_amplitude
 from quadopt.physics.dynamics import nominal_inputs
 from quadopt.trajectories.fourier import as_yaw
 
-G = 9.81  # the paper's gravity (Sec. III-A)
-
 #: The issue's requirement: the flown position within 1e-6 m of the primitive over a period.
-#: DOP853 at rtol = atol = SIM_TOL keeps its own error far below that.
+#: DOP853 at rtol = atol = _oracles.SIM_TOL keeps its own error far below that.
 ATOL_FLOWN_POSITION = 1e-6
-SIM_TOL = 1e-12
 #: The issue's requirement for heading vs Z-Y-X Euler on the side-to-side motion.
 ATOL_SAME_CONVENTION = 1e-9
 #: Central differences with step FD_H on signals whose third derivative is O(1e4) per s^3 in
@@ -48,77 +45,17 @@ FMA = Vehicle.preset("fma2011")
 # the normalised forces do not depend on k_eta; the rad/s numbers do)
 FMA_LAG = FMA.replace(tau=0.05, k_eta=1e-5, name="fma2011_lag")
 
-coef = st.floats(-1.0, 1.0, allow_nan=False, allow_subnormal=False).map(
-    lambda x: 0.0 if abs(x) < 1e-100 else x)
-
-
 GENTLE_OMEGAS = st.floats(1.0, 4.0)
 
 
-@st.composite
-def gentle_primitives(draw, omegas=GENTLE_OMEGAS) -> FourierPrimitive:
+def gentle_primitives(omegas=GENTLE_OMEGAS):
     """Random eq. (2) primitives with |s_ddot| <= 0.3 g, so every rotor keeps pushing."""
-    n = draw(st.integers(1, 2))
-    omega = draw(omegas)
-    a = np.array(draw(st.lists(coef, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
-    b = np.array(draw(st.lists(coef, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
-    k = np.arange(1, n + 1)
-    bound = float(np.sum((k * omega) ** 2 * (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))))
-    if bound > 0:
-        s = min(1.0, 0.3 * G / bound)
-        a, b = a * s, b * s
-    return FourierPrimitive(omega, np.zeros(3), a, b, t0=draw(st.floats(-2.0, 2.0)))
+    return bounded_primitives((1, 2), 0.3, omegas, t0s=st.floats(-2.0, 2.0))
 
 
 yaws = st.one_of(st.floats(-math.pi, math.pi),
                  st.builds(lambda w, a0, a1, b1: FourierYaw(w, a0, [a1], [b1]), st.floats(1.0, 3.0),
                            st.floats(-math.pi, math.pi), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
-
-
-def hat(w):
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-def rotor_torque(vehicle: Vehicle, F: np.ndarray) -> np.ndarray:
-    """Torque (N m) of rotor thrusts F (N) from the rotor geometry (eqs. 10-11; "x" turned by
-    +45 degrees, rotor 1 between +x and +y)."""
-    L = vehicle.arm_length
-    if vehicle.configuration == "plus":
-        tx, ty = L * (F[1] - F[3]), L * (F[2] - F[0])
-    else:
-        c = L / math.sqrt(2.0)
-        tx, ty = c * (F[0] + F[1] - F[2] - F[3]), c * (-F[0] + F[1] + F[2] - F[3])
-    return np.array([tx, ty, vehicle.k * (F[0] - F[1] + F[2] - F[3])])
-
-
-def simulate_with_lag(p, vehicle, yaw, n_eval=33):
-    """Fly the rigid body with lagging motors, open loop, over one duration of ``p``.
-
-    State: position, velocity, R (row-major 9), w, rotor speeds (4, rad/s). The motors follow
-    ``omega' = (cmd - omega) / tau``; thrust ``F_i = k_eta omega_i^2`` along body z; torques from
-    the rotor geometry with drag torque k F_i; ``I w' = tau - w x I w``. Only the commands come from
-    quadopt (and the initial state, the nominal one at t0).
-    """
-    inertia = np.asarray(vehicle.inertia, dtype=float)
-    t0 = p.t0
-    init = nominal_inputs(p, vehicle, [t0], yaw=yaw)
-    x0 = np.concatenate([p.derivative(t0, 0), p.derivative(t0, 1), init.attitude[0].ravel(),
-                         init.body_rates[0], init.rotor_speeds[0]])
-
-    def rhs(t, x):
-        cmd = nominal_inputs(p, vehicle, [t], yaw=yaw).rotor_speed_commands[0]
-        r = x[6:15].reshape(3, 3)
-        w, speeds = x[15:18], x[18:22]
-        F = vehicle.k_eta * speeds**2
-        acc = r[:, 2] * np.sum(F) / vehicle.mass - np.array([0.0, 0.0, G])
-        wdot = (rotor_torque(vehicle, F) - np.cross(w, inertia * w)) / inertia
-        return np.concatenate([x[3:6], acc, (r @ hat(w)).ravel(), wdot, (cmd - speeds) / vehicle.tau])
-
-    t_eval = np.linspace(t0, t0 + p.duration, n_eval)
-    sol = solve_ivp(rhs, (t0, t0 + p.duration), x0, method="DOP853", rtol=SIM_TOL, atol=SIM_TOL,
-                    t_eval=t_eval)
-    assert sol.success, sol.message
-    return t_eval, sol.y.T
 
 
 @pytest.mark.parametrize("vehicle", [CF2, CF2_EULER, FMA_LAG], ids=["cf2-heading", "cf2-euler", "fma-lag"])
@@ -138,25 +75,8 @@ def test_forward_simulation_with_lag_notices_uncommanded_lag():
     p = circle(0.3, 4.0)
     fake = CF2.replace(tau=1e-9)  # its commands are the speeds, but the simulated lag is CF2's
 
-    def sim():
-        inertia = np.asarray(CF2.inertia)
-        init = nominal_inputs(p, CF2, [p.t0])
-        x0 = np.concatenate([p.derivative(p.t0, 0), p.derivative(p.t0, 1), init.attitude[0].ravel(),
-                             init.body_rates[0], init.rotor_speeds[0]])
-
-        def rhs(t, x):
-            cmd = nominal_inputs(p, fake, [t]).rotor_speed_commands[0]
-            r, w, speeds = x[6:15].reshape(3, 3), x[15:18], x[18:22]
-            F = CF2.k_eta * speeds**2
-            acc = r[:, 2] * np.sum(F) / CF2.mass - np.array([0.0, 0.0, G])
-            wdot = (rotor_torque(CF2, F) - np.cross(w, inertia * w)) / inertia
-            return np.concatenate([x[3:6], acc, (r @ hat(w)).ravel(), wdot, (cmd - speeds) / CF2.tau])
-
-        sol = solve_ivp(rhs, (p.t0, p.t0 + 0.5), x0, method="DOP853", rtol=1e-10, atol=1e-10,
-                        t_eval=[p.t0 + 0.5])
-        return sol.y[:3, -1]
-
-    assert np.max(np.abs(sim() - p.derivative(p.t0 + 0.5, 0))) > 1e3 * ATOL_FLOWN_POSITION
+    _, x = simulate_with_lag(p, CF2, 0.0, n_eval=2, commander=fake, duration=0.5, tol=1e-10)
+    assert np.max(np.abs(x[-1, :3] - p.derivative(p.t0 + 0.5, 0))) > 1e3 * ATOL_FLOWN_POSITION
 
 
 # -- rates and commands against finite differences ---------------------------------------------------
