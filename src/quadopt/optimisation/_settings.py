@@ -21,27 +21,55 @@ __all__ = ["BoundarySettings", "RepairSettings"]
 Options = tuple[tuple[str, Any], ...]  # solver options as (name, value) pairs: hashable, a cache key
 
 
-def _check_fields(obj: Any, positive: tuple[str, ...], nonnegative: tuple[str, ...] = ()) -> None:
-    """Every named field a number > 0 (``positive``) or >= 0 (``nonnegative``); a field whose
-    default is an int (a count) must be an int."""
-    defaults = {f.name: f.default for f in dataclasses.fields(obj)}
-    for name in positive + nonnegative:
-        value = getattr(obj, name)
-        count = isinstance(defaults[name], int)
-        types = (int,) if count else (int, float)
-        ok = isinstance(value, types) and not isinstance(value, bool) and not math.isnan(value)
-        if not ok or (value <= 0 if name in positive else value < 0):
-            what = ("an integer" if count else "a number") + (" > 0" if name in positive else " >= 0")
-            raise InvalidInput(f"{type(obj).__name__}.{name}", value, what)
-    for name in (f.name for f in dataclasses.fields(obj)):
-        value = getattr(obj, name)
-        if name.endswith("_options") and not (isinstance(value, tuple) and all(
-                isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) for p in value)):
-            raise InvalidInput(f"{type(obj).__name__}.{name}", value, "a tuple of (name, value) pairs")
+def _is_count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isnan(v)
+
+
+def _is_options(v: Any) -> bool:
+    return isinstance(v, tuple) and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str)
+                                        for p in v)
+
+
+def _is_sizes(v: Any) -> bool:
+    return (isinstance(v, tuple) and bool(v) and all(_is_count(s) and s > 0 for s in v)
+            and list(v) == sorted(v))
+
+
+#: Every kind of settings field: the test its value must pass and what the message expects.
+KINDS = {
+    "count": (lambda v: _is_count(v) and v > 0, "an integer > 0"),
+    "positive": (lambda v: _is_number(v) and v > 0, "a number > 0"),
+    "nonnegative": (lambda v: _is_number(v) and v >= 0, "a number >= 0"),
+    "options": (_is_options, "a tuple of (name, value) pairs"),
+    "sizes": (_is_sizes, "an increasing tuple of integers > 0"),
+    "flag": (lambda v: True, ""),  # any truth value, as ``if settings.warm_start`` reads it
+}
+#: The kind of a field by its annotation; a field's ``metadata={"kind": ...}`` overrides it.
+KIND_OF_TYPE = {"int": "count", "float": "positive", "Options": "options", "tuple[int, ...]": "sizes",
+                "bool": "flag"}
+
+
+def _nonnegative(default: float) -> Any:
+    return dataclasses.field(default=default, metadata={"kind": "nonnegative"})
+
+
+class _Settings:
+    """Checks every field of a settings dataclass against its kind (:data:`KINDS`), in field order."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            test, expected = KINDS[f.metadata.get("kind", KIND_OF_TYPE[f.type])]
+            value = getattr(self, f.name)
+            if not test(value):
+                raise InvalidInput(f"{type(self).__name__}.{f.name}", value, expected)
 
 
 @dataclasses.dataclass(frozen=True)
-class BoundarySettings:
+class BoundarySettings(_Settings):
     """Knobs of the amplitude searches (largest amplitude, boundaries over omega, maps).
 
     Attributes
@@ -122,13 +150,6 @@ class BoundarySettings:
     track_same: float = 1e-6
     predictor_points: int = 3
 
-    def __post_init__(self) -> None:
-        _check_fields(self, ("rtol_certify", "nlp_samples_per_feature", "nlp_extra_samples",
-                             "max_rounds", "scan_amplitudes", "grow", "screen_samples_per_feature",
-                             "screen_safety", "screen_refine", "screen_singular", "track_iterations",
-                             "track_rtol", "slope_step", "track_rounds", "track_max_times",
-                             "track_same", "predictor_points"))
-
     @property
     def track_max_step(self) -> float:
         """Largest step of a tracked time per Newton step, in shortest time scales of the primitive:
@@ -137,7 +158,7 @@ class BoundarySettings:
 
 
 @dataclasses.dataclass(frozen=True)
-class RepairSettings:
+class RepairSettings(_Settings):
     """Knobs of :func:`repair`.
 
     Attributes
@@ -207,7 +228,7 @@ class RepairSettings:
     max_refinements: int = 10
     add_per_refinement: int = 10
     grid_per_harmonic: int = 64
-    near_active: float = 0.0
+    near_active: float = _nonnegative(0.0)
     points_only_refinements: int = 3
     slot_tiers: int = 4
     active_fraction: float = 0.1
@@ -227,17 +248,6 @@ class RepairSettings:
     warm_options: Options = (("ipopt.warm_start_init_point", "yes"),
                              ("ipopt.warm_start_bound_push", 1e-9),
                              ("ipopt.warm_start_mult_bound_push", 1e-9), ("ipopt.mu_init", 1e-6))
-
-    def __post_init__(self) -> None:
-        _check_fields(self, ("samples_per_harmonic", "min_samples", "max_refinements",
-                             "add_per_refinement", "grid_per_harmonic", "points_only_refinements",
-                             "slot_tiers", "active_fraction", "polish_min", "backoff",
-                             "backoff_growth", "max_backoff", "phase_tol", "scale_scan", "scale_xtol",
-                             "omega_tie"), ("near_active",))
-        sizes = self.slot_sizes
-        if not (isinstance(sizes, tuple) and sizes and all(
-                isinstance(s, int) and s > 0 for s in sizes) and list(sizes) == sorted(sizes)):
-            raise InvalidInput("RepairSettings.slot_sizes", sizes, "an increasing tuple of integers > 0")
 
 
 DEFAULT_BOUNDARY = BoundarySettings()
