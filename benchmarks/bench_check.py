@@ -8,12 +8,10 @@ Writes ``benchmarks/results/check.md``. Run: ``.venv/bin/python benchmarks/bench
 
 from __future__ import annotations
 
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
-from _common import machine
+from _common import machine, median_time
 
 import quadopt as q
 from quadopt.physics import _kernel
@@ -32,17 +30,6 @@ def naive_margin(p, vehicle):
                vehicle.f_max - n.motor_forces.max(), n.motor_forces.min() - vehicle.f_min)
 
 
-def median_time(fn, repeats=REPEATS):
-    fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
-
 def main() -> None:
     rng = np.random.default_rng(3)
     cases = {
@@ -53,8 +40,8 @@ def main() -> None:
     }
     rows = []
     for name, p in cases.items():
-        ours = median_time(lambda: q.check(p, VEHICLE))
-        base = median_time(lambda: naive_margin(p, VEHICLE))
+        ours = median_time(lambda: q.check(p, VEHICLE), REPEATS)
+        base = median_time(lambda: naive_margin(p, VEHICLE), REPEATS)
         r = q.check(p, VEHICLE)
         m_naive = naive_margin(p, VEHICLE)
         rows.append(f"| check: {name} | {ours * 1e3:.3f} ms | {base * 1e3:.3f} ms | "
@@ -64,11 +51,11 @@ def main() -> None:
     p = q.figure1()
     t = np.linspace(0.0, p.period, THROUGHPUT_SAMPLES)
     kern = _kernel.kernel(2, _kernel.variant_of(VEHICLE))
-    ours = median_time(lambda: rotor_forces(p, VEHICLE, t), repeats=5)
+    ours = median_time(lambda: rotor_forces(p, VEHICLE, t), 5)
     tb = np.linspace(0.0, p.period, BASELINE_SAMPLES)
     chunks = THROUGHPUT_SAMPLES // BASELINE_SAMPLES
-    base = median_time(lambda: [q.nominal_inputs(p, VEHICLE, tb) for _ in range(chunks)], repeats=3)
-    big_numpy = median_time(lambda: q.nominal_inputs(p, VEHICLE, t), repeats=3)
+    base = median_time(lambda: [q.nominal_inputs(p, VEHICLE, tb) for _ in range(chunks)], 3)
+    big_numpy = median_time(lambda: q.nominal_inputs(p, VEHICLE, t), 3)
     err = np.max(np.abs(rotor_forces(p, VEHICLE, t[:50000]) -
                         q.nominal_inputs(p, VEHICLE, t[:50000]).motor_forces))
     n_base = chunks * BASELINE_SAMPLES

@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import importlib.util
 import math
-import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-from _common import machine
+from _common import machine, median_time
 
 import quadopt as q
 
@@ -42,16 +40,6 @@ def baseline_check():
     return module.check
 
 
-def median_time(fn, repeats=REPEATS):
-    fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def cases():
     rng = np.random.default_rng(3)
     w = 8 / 7
@@ -73,12 +61,12 @@ def main() -> None:
     old = baseline_check()
     rows = []
     for name, (p, yaw) in cases().items():
-        ours = median_time(lambda: q.check(p, VEHICLE, yaw))
+        ours = median_time(lambda: q.check(p, VEHICLE, yaw), REPEATS)
         r = q.check(p, VEHICLE, yaw)
         e = r.effort
         gap = max(b.margin - b.lower for b in r.bounds)
         if old is not None:
-            base = median_time(lambda: old(p, VEHICLE, yaw))
+            base = median_time(lambda: old(p, VEHICLE, yaw), REPEATS)
             rb = old(p, VEHICLE, yaw)
             verdict = "FEASIBLE" if rb.feasible else "infeasible"
             base_cell = f"{base * 1e3:.2f} ms | {ours / base:.1f}x | {rb.margin:+.3e} ({verdict})"
