@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import machine
+from _common import machine, median_time
 from _rapidquad import Segment, Verdict, thrust_test
 
 import quadopt as q
@@ -136,13 +136,7 @@ class _Recorder:
 
 
 def _median(fn, repeats: int = CHECK_REPEATS) -> float:
-    fn()
-    ts = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - start)
-    return statistics.median(ts)
+    return median_time(fn, repeats)
 
 
 def _floor_row(label: str, p) -> str:

@@ -162,3 +162,91 @@ def test_devices_and_fifos_are_refused_without_hanging(tmp_path):
 def test_show_values_that_crashed_name_their_key(capsys, tmp_path, old, new, key):
     p = _show_with(tmp_path, old, new)
     assert_one_line(*run(capsys, "show", p)[::2], str(p), key)
+
+
+# -- show -o and demo -o: validated first, staged, put in place only on success ----------------------
+FLEET = ROOT / "problems" / "show_fleet_canon.toml"
+
+
+def _half_written_then(error: Exception):
+    """A writer that leaves half a file at its path and then fails, as a full disk would."""
+    def writer(*args, **kwargs):
+        path = next(Path(a) for a in list(args) + list(kwargs.values()) if isinstance(a, (str, Path)))
+        path.write_text("half a fi", encoding="utf-8")
+        raise error
+    return writer
+
+
+@pytest.mark.parametrize("bad", ["folder", "input"])
+def test_show_with_a_bad_crazyflie_output_writes_not_even_the_samples(capsys, tmp_path, bad):
+    (tmp_path / "a_folder").mkdir()
+    target = {"folder": tmp_path / "a_folder", "input": SHOW}[bad]
+    code, out, err = run(capsys, "show", SHOW, "--csv", tmp_path / "s.csv", "-o", target)
+    assert_one_line(code, err, "-o")
+    assert sorted(os.listdir(tmp_path)) == ["a_folder"] and out == ""  # refused before the check
+
+
+def test_show_interrupted_while_writing_the_crazyflie_file_leaves_no_file(capsys, tmp_path, monkeypatch):
+    import quadopt.shows.export as export
+
+    monkeypatch.setattr(export, "write_crazyflie_csv", _half_written_then(OSError(28, "No space left")))
+    code, _, err = run(capsys, "show", SHOW, "--csv", tmp_path / "s.csv", "-o", tmp_path / "cf.csv")
+    assert_one_line(code, err, "No space left")
+    assert os.listdir(tmp_path) == []  # neither output, nor a temporary file
+
+
+def test_show_writes_its_crazyflie_file_whole_and_nothing_else(capsys, tmp_path):
+    code, out, err = run(capsys, "show", SHOW, "-o", tmp_path / "cf.csv")
+    assert code == 0, err
+    assert os.listdir(tmp_path) == ["cf.csv"]
+    assert f"Crazyflie trajectory {tmp_path / 'cf.csv'}" in out  # the final path, not the staged one
+
+
+def test_fleet_into_a_file_is_refused_before_any_work(capsys, tmp_path):
+    target = write(tmp_path, "not_a_folder", "keep me")
+    code, out, err = run(capsys, "show", FLEET, "-o", target)
+    assert_one_line(code, err, "not a folder")
+    assert target.read_text() == "keep me" and os.listdir(tmp_path) == ["not_a_folder"] and out == ""
+
+
+def test_fleet_interrupted_while_exporting_leaves_no_folder(capsys, tmp_path, monkeypatch):
+    import quadopt.shows.export as export
+
+    monkeypatch.setattr(export, "export_crazyflie", _half_written_then(OSError(28, "No space left")))
+    code, _, err = run(capsys, "show", FLEET, "-o", tmp_path / "crew" / "files")
+    assert_one_line(code, err, "No space left")
+    assert os.listdir(tmp_path) == []  # not the folder, not its parent, no temporary folder
+
+
+def test_demo_into_a_file_is_refused_before_any_work(capsys, tmp_path):
+    target = write(tmp_path, "not_a_folder", "keep me")
+    code, out, err = run(capsys, "demo", "-o", target, "--no-progress")
+    assert_one_line(code, err, "not a folder")
+    assert target.read_text() == "keep me" and out == ""
+
+
+def test_demo_that_fails_midway_leaves_no_file(capsys, tmp_path, monkeypatch):
+    import quadopt.demo as demo
+
+    def broken(run, table1):  # after Fig. 1 was written: the maps fail
+        raise OSError(28, "No space left")
+    monkeypatch.setattr(demo, "_maps_step", broken)
+    code, _, err = run(capsys, "demo", "-o", tmp_path / "out" / "demo", "--no-progress")
+    assert_one_line(code, err, "No space left")
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(OSError, match="No space left"):  # the Python API stages its files too
+        demo.run_demo(tmp_path / "api")
+    assert os.listdir(tmp_path) == []
+
+
+def test_demo_that_reports_a_failure_exits_2_and_leaves_no_file(capsys, tmp_path, monkeypatch):
+    import quadopt.demo as demo
+
+    def skipped(run, table1):
+        run.skip("Figs. 4-6", "not available here", "skipped, ")
+        return []
+    monkeypatch.setattr(demo, "_maps_step", skipped)
+    monkeypatch.setattr(demo, "_repair_step", lambda run, table1: [])
+    code, out, _ = run(capsys, "demo", "-o", tmp_path / "demo", "--no-progress")
+    assert code == 2 and "skipped, not available here" in out
+    assert os.listdir(tmp_path) == []

@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from quadopt._console import call_with_progress, format_changes, progress_bar
+from quadopt._outputs import Outputs
 from quadopt.checking._feasibility import check
 from quadopt.errors import QuadoptError
 from quadopt.physics.vehicle import G, Vehicle
@@ -85,22 +86,25 @@ class DemoResult:
 
 @dataclasses.dataclass
 class _Run:
-    """The demo's state while it runs: where it writes, what it wrote, what could not run."""
+    """The demo's state while it runs: where it writes (every file staged by ``outputs``), what it
+    wrote, what could not run."""
 
     out: Path
     say: Callable[[str], Any]
     progress: bool
+    outputs: Outputs
     files: list[Path] = dataclasses.field(default_factory=list)
     failures: list[str] = dataclasses.field(default_factory=list)
 
     def save(self, fig: Any, name: str) -> None:
         from quadopt.plot import save_figure
 
-        self.files.append(save_figure(fig, self.out / name))
+        self.outputs.write(self.out / name, lambda p: save_figure(fig, p), None)
+        self.files.append(self.out / name)
 
     def write_text(self, name: str, text: str) -> Path:
         path = self.out / name
-        path.write_text(text, encoding="utf-8")
+        self.outputs.write(path, lambda p: p.write_text(text, encoding="utf-8"), None)
         self.files.append(path)
         return path
 
@@ -111,7 +115,7 @@ class _Run:
 
 
 def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
-             echo: Callable[[str], Any] | None = None) -> DemoResult:
+             echo: Callable[[str], Any] | None = None, outputs: Outputs | None = None) -> DemoResult:
     """Run the demo into ``out_dir`` (created if needed).
 
     Parameters
@@ -122,10 +126,21 @@ def run_demo(out_dir: str | Path = "quadopt-demo", *, progress: bool = False,
         Progress bars on stderr for the sweeps.
     echo : callable, optional
         Called with one line of text per step (the CLI passes ``print``).
+    outputs : Outputs, optional
+        Stages every file; the caller commits them (the CLI: only when the command succeeds).
+        Without it the files are staged here and all put in place at the end: a demo that fails
+        with an exception leaves no file, and none is ever seen half written.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    run = _Run(out, echo or (lambda _line: None), progress)
+    if outputs is not None:
+        return _run_demo(Path(out_dir), progress, echo, outputs)
+    with Outputs() as own:
+        result = _run_demo(Path(out_dir), progress, echo, own)
+        own.commit()
+    return result
+
+
+def _run_demo(out: Path, progress: bool, echo: Callable[[str], Any] | None, outputs: Outputs) -> DemoResult:
+    run = _Run(out, echo or (lambda _line: None), progress, outputs)
     md: list[str] = ["# quadopt demo", "",
                      "Schoellig, Hehn, Lupashin, D'Andrea, \"Feasibility of Motion Primitives for "
                      "Choreographed Quadrocopter Flight\", ACC 2011, reproduced.", ""]

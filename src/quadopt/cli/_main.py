@@ -41,6 +41,7 @@ _OUTPUT_OPTIONS = {
     "beats": (("output", "-o", "figure"),),
     "fly": (("output", "-o", "figure"),),
     "fig7": (("output", "-o", "figure"),),
+    "demo": (("output", "-o", "folder"),),
 }
 
 

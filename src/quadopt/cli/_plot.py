@@ -60,6 +60,7 @@ def make_figure(problem: Any, show_progress: bool = False):
 def cmd_demo(args: argparse.Namespace) -> int:
     from quadopt.demo import run_demo
 
-    result = run_demo(args.output, progress=wants_progress(args), echo=print)
+    # its files are staged: they appear only when the command succeeds (exit 0)
+    result = run_demo(args.output, progress=wants_progress(args), echo=print, outputs=args.out)
     return EXIT_OK if result.ok else EXIT_ERROR
 

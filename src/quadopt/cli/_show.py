@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+from pathlib import Path
 from typing import Any
 
 from quadopt.cli._common import (
@@ -20,7 +22,10 @@ from quadopt.cli._common import (
 
 def cmd_show(args: argparse.Namespace) -> int:
     problem = load(args.file, ("show",), "show")  # run_show applies --margin itself
-    if getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None:
+    several = getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None
+    # -o is a Crazyflie file (or the stem of its parts) or, for a fleet, a folder: checked before any work
+    args.output = args.out.path("-o", args.output, "folder" if several else "csv")
+    if several:
         return _cmd_fleet(args, problem)  # a show with an envelope: a fleet of one
     chor = optional_module("shows")
     # --margin replaces the file's top-level margin, as for every other command
@@ -32,30 +37,7 @@ def cmd_show(args: argparse.Namespace) -> int:
                            lengthen=args.lengthen_transitions,
                            # a repair keeps room for the export at the fit's tolerance
                            fit_tolerance=args.tolerance)
-    flown = refused = None
-    if args.csv or args.output:
-        export = optional_module("shows.export")
-        too_long = None
-        if args.output:  # decided before anything is written: no partial output on a refusal
-            uploads = optional_module("shows.uploads")
-            too_long = uploads.too_long(export.fit_crazyflie(report.choreography,
-                                                             tolerance=args.tolerance))
-            if too_long and not args.split:
-                raise Fail(too_long)
-        if args.csv:
-            args.out.write(args.csv, lambda p: export.write_samples_csv(report.choreography,
-                                                                        problem.vehicle, p),
-                           "(samples of the nominal inputs)")
-        why = None if report.feasible else "the show's report is INFEASIBLE (" + (", ".join(
-            r.item.name for r in report.infeasible) or "the whole show") + ")"
-        if args.output and too_long and why and not args.force:
-            refused = why  # the parts of a long show are not written uncertified either
-        elif args.output and too_long:
-            flown = uploads.export_uploads(report.choreography, args.output, report.vehicle,
-                                           tolerance=args.tolerance)
-        elif args.output:
-            flown = export.export_crazyflie(report.choreography, args.output, report.vehicle,
-                                            tolerance=args.tolerance, force=args.force, uncertified=why)
+    flown, refused = _export(args, problem, report)
     first = report.choreography.items()[0]
     start = first.trajectory.derivatives(first.t0, 0)[0, 0]
     start_yaw = float(first.yaw.derivatives(first.t0, 0)[0, 0])
@@ -109,8 +91,9 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
         if executor is not None:
             executor.shutdown()
     manifest = None
-    if args.output:
-        manifest = fleet.export_fleet(report, args.output, split=args.split, tolerance=args.tolerance)
+    if args.output:  # staged in a folder beside it; its files move in only when the command succeeds
+        manifest = args.out.write_folder(args.output, lambda d: fleet.export_fleet(
+            report, d, split=args.split, tolerance=args.tolerance), None)
     if args.json:
         doc = {"command": "show", "file": problem.path, "title": problem.name,
                "fleet": report.as_dict()}
@@ -130,3 +113,44 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     flown_ok = manifest is None or all(d["flown_feasible"] for d in manifest["drones"])
     return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
 
+
+
+def _export(args: argparse.Namespace, problem: Any, report: Any) -> tuple[Any, str | None]:
+    """``--csv`` and ``-o`` of one show, staged (they appear only when the command succeeds): what
+    was exported (a Crazyflie export or an upload plan, or None) and why ``-o`` was refused."""
+    if not (args.csv or args.output):
+        return None, None
+    export = optional_module("shows.export")
+    too_long = None
+    if args.output:  # decided before anything is written: no partial output on a refusal
+        uploads = optional_module("shows.uploads")
+        too_long = uploads.too_long(export.fit_crazyflie(report.choreography, tolerance=args.tolerance))
+        if too_long and not args.split:
+            raise Fail(too_long)
+    if args.csv:
+        args.out.write(args.csv, lambda p: export.write_samples_csv(report.choreography,
+                                                                    problem.vehicle, p),
+                       "(samples of the nominal inputs)")
+    why = None if report.feasible else "the show's report is INFEASIBLE (" + (", ".join(
+        r.item.name for r in report.infeasible) or "the whole show") + ")"
+    out = args.output
+    if out is None:
+        return None, None
+    if too_long and why and not args.force:
+        return None, why  # the parts of a long show are not written uncertified either
+    if too_long:  # the parts and the plan, staged in a folder beside them
+        plan = args.out.write_folder(out.parent, lambda d: uploads.export_uploads(
+            report.choreography, d / out.name, report.vehicle, tolerance=args.tolerance), None)
+        return _moved_plan(plan, out.parent), None
+    flown = args.out.write(out, lambda p: export.export_crazyflie(
+        report.choreography, p, report.vehicle, tolerance=args.tolerance, force=args.force,
+        uncertified=why), None)
+    if not flown.written:
+        args.out.drop(out)
+    return dataclasses.replace(flown, path=out), None
+
+
+def _moved_plan(plan: Any, folder: Path) -> Any:
+    """An upload plan written in a staging folder, with the paths its files will have in ``folder``."""
+    parts = tuple(dataclasses.replace(p, path=folder / p.path.name) for p in plan.parts)
+    return dataclasses.replace(plan, parts=parts, plan_path=folder / plan.plan_path.name)
