@@ -179,3 +179,27 @@ def test_a_fleet_envelope_names_the_binding_limit():
     speed = next(m for m in bad.drones[0].show.envelope if m.quantity == "horizontal speed")
     assert speed.value == pytest.approx(0.5 * math.pi, rel=1e-9)
     assert "horizontal speed" in str(bad)
+
+
+def test_cli_an_uncertified_fleet_is_exported_only_with_force(tmp_path, capsys):
+    # issue 14 item 9 for fleets: two drones 0.5 m apart collide; without --force nothing is written
+    text = (ROOT / "problems" / "show_fleet_canon.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("position = [1.5, 0, 0]", "position = [0.5, 0, 0.1]"))
+    out = tmp_path / "files"
+    code = main(["show", str(bad), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "not exported" in err and "separation INFEASIBLE" in err and "--force" in err
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["bad.toml"]  # no scratch folder left either
+    code = main(["show", str(bad), "-o", str(out), "--force"])
+    assert code == 1
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["written"] and "separation INFEASIBLE" in manifest["uncertified"]
+    for entry in manifest["drones"]:
+        text = (out / entry["file"]).read_text()
+        assert "UNCERTIFIED" in text
+        read_crazyflie_csv(out / entry["file"])  # the readers skip the comment line
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [e["file"] for e in manifest["drones"]] + ["manifest.json"])

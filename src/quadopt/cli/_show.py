@@ -93,7 +93,9 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     manifest = None
     if args.output:  # staged in a folder beside it; its files move in only when the command succeeds
         manifest = args.out.write_folder(args.output, lambda d: fleet.export_fleet(
-            report, d, split=args.split, tolerance=args.tolerance), None)
+            report, d, split=args.split, force=args.force, tolerance=args.tolerance), None)
+        if not manifest["written"]:
+            args.out.drop(args.output)  # an uncertified fleet without --force: nothing is written
     if args.json:
         doc = {"command": "show", "file": problem.path, "title": problem.name,
                "fleet": report.as_dict()}
@@ -103,13 +105,17 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     else:
         print(header(problem))
         print(str(report))
-        if manifest is not None:
+        if manifest is not None and manifest["written"]:
             print(f"wrote {len(manifest['drones'])} Crazyflie files and manifest.json to {args.output}")
             for d in manifest["drones"]:
                 print(f"  {d['file']}: {d['n_pieces']} pieces, {d['uploads']} upload(s), as flown "
                       f"{'feasible' if d['flown_feasible'] else 'INFEASIBLE'}")
                 for step in d.get("how_to_fly", []):
                     print(f"    {step}")
+    if manifest is not None and not manifest["written"]:
+        print(f"quadopt: not exported: {args.output}: not certified ({manifest['uncertified']}); "
+              "--force writes the files, each uncertified one marked UNCERTIFIED in a comment line "
+              "after the header", file=sys.stderr)
     flown_ok = manifest is None or all(d["flown_feasible"] for d in manifest["drones"])
     return EXIT_OK if report.feasible and flown_ok else EXIT_INFEASIBLE
 
