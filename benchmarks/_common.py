@@ -6,6 +6,7 @@ import os
 import platform
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -34,3 +35,13 @@ def median_time(fn: Callable[[], Any], repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+def process_env(src: Path | str) -> dict[str, str]:
+    """The environment of a timed whole process with ``src`` first on the path: as a user's
+    install runs it, with its bytecode cached (``PYTHONDONTWRITEBYTECODE``, set in some sessions,
+    would make every process compile quadopt's modules again, ~0.17 s here), kept in a temporary
+    directory so that the source tree stays clean; no display for matplotlib."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPATH"] = str(src)
+    env["MPLBACKEND"] = "Agg"
+    env["PYTHONPYCACHEPREFIX"] = str(Path(tempfile.gettempdir()) / "quadopt-bench-pyc")
+    return env

@@ -22,14 +22,13 @@ restructuring beside the tree before it, ``ab_cold_start.md`` the issue 13 cold 
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from _common import machine
+from _common import machine, process_env
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -75,7 +74,7 @@ CLI = {"cli repair": ["repair", "problems/repair_fig1_fast.toml"],
 
 def run(src: Path, what: str) -> float:
     """Wall time of one measurement with ``src`` first on the path, s."""
-    env = {**os.environ, "PYTHONPATH": str(src), "MPLBACKEND": "Agg"}
+    env = process_env(src)
     if what in CLI:
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "quadopt", *CLI[what]], cwd=ROOT, env=env, check=True,

@@ -4,7 +4,9 @@
   problems/fig1_check.toml`` as whole processes, beside the process floor of the same interpreter
   (``python -c pass``) and of ``import quadopt`` (repeated runs, min / median / max);
 - ``repairs``: the first and three later repairs in one fresh process, N = 1, 3, 6, 12 (the later
-  repair is the first's baseline);
+  repair is the first's baseline), by the defaults (the SQP rotor stage, IPOPT as its fallback,
+  the grid screen) beside the old path behind settings (IPOPT only, no screen, the full polish)
+  in alternating processes;
 - ``floor``: :func:`quadopt.check` beside its kernel floor, the compiled kernel's time for exactly
   the samples that check evaluated (recorded from the kernel calls of one check, replayed), for
   N = 1..24 and for Fig. 1 over 1..100 periods;
@@ -18,7 +20,6 @@ Writes ``benchmarks/results/speed.md``. Run: ``python benchmarks/bench_speed.py 
 
 from __future__ import annotations
 
-import os
 import statistics
 import subprocess
 import sys
@@ -26,7 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import machine, median_time
+from _common import machine, median_time, process_env
 from _rapidquad import Segment, Verdict, thrust_test
 
 import quadopt as q
@@ -39,12 +40,12 @@ CHECK_REPEATS = 30
 RAPIDQUAD_CASES = 200
 
 
-def _stats(ts: list[float], unit: float = 1e3) -> str:
-    return f"{statistics.median(ts) * unit:.1f} ({min(ts) * unit:.1f}-{max(ts) * unit:.1f})"
+def _stats(ts: list[float], unit: float = 1e3, fmt: str = ".1f") -> str:
+    return f"{statistics.median(ts) * unit:{fmt}} ({min(ts) * unit:{fmt}}-{max(ts) * unit:{fmt}})"
 
 
 def _process(args: list[str]) -> float:
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "MPLBACKEND": "Agg"}
+    env = process_env(ROOT / "src")
     start = time.perf_counter()
     subprocess.run([sys.executable, *args], cwd=ROOT, env=env, check=False, capture_output=True)
     return time.perf_counter() - start
@@ -70,13 +71,20 @@ _REPAIR_SCRIPT = """
 import time, numpy as np, quadopt as q
 v = q.Vehicle.preset("fma2011")
 a, b = np.array({a}), np.array({b})
+s = q.RepairSettings(**{settings!r})
 intent = q.FourierPrimitive(2 * np.pi / 4, [0, 0, 2], a, b)
-t = time.perf_counter(); r = q.repair(intent, v); first = time.perf_counter() - t
+t = time.perf_counter(); r = q.repair(intent, v, settings=s); first = time.perf_counter() - t
 later = []
 for _ in range(3):
-    t = time.perf_counter(); r2 = q.repair(intent, v); later.append(time.perf_counter() - t)
-print(first, *later, r.feasible, r2.feasible, r.distance)
+    t = time.perf_counter(); r2 = q.repair(intent, v, settings=s); later.append(time.perf_counter() - t)
+print(first, *later, r.feasible and q.check(r.primitive, v).feasible, r2.feasible, r.distance)
 """
+#: Fresh processes per N and path (each: one first repair, three later ones).
+REPAIR_PROCESSES = 3
+#: The default, and the path at the session's start (817f7fe) behind settings: IPOPT alone, the
+#: checker on every refinement, the polish to the width of its bracket.
+PATHS = {"default": {}, "old path (baseline)": {"rotor_solvers": ("ipopt",), "screen_refinements": False,
+                                                  "polish_margin": 0.0}}
 
 
 def _intent(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -90,19 +98,29 @@ def _intent(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def repairs() -> list[str]:
-    rows = ["| N | first repair, s | later repair, s (median of 3) | first / later | certified | "
-            "distance, m |", "|---:|---:|---:|---:|---|---:|"]
+    rows = ["| N | rotor stage | first repair, s, median (min-max) | later repair, s, median (min-max) | "
+            "first / later | certified | distance, m |", "|---:|---|---:|---:|---:|---|---:|"]
     for n in (1, 3, 6, 12):
         a, b = _intent(n)
-        script = _REPAIR_SCRIPT.format(a=a.tolist(), b=b.tolist())
-        env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
-        out = subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=env, check=True,
-                             capture_output=True, text=True).stdout.split()
-        first, later = float(out[0]), statistics.median(float(x) for x in out[1:4])
-        rows.append(f"| {n} | {first:.3f} | {later:.3f} (min {min(float(x) for x in out[1:4]):.3f}) | "
-                    f"{first / later:.1f}x | {out[4]}/{out[5]} | {float(out[6]):.4f} |")
-        print(rows[-1], flush=True)
-    return ["## First and later repairs in one process (tempo kept, T = 4 s)", "", *rows, ""]
+        runs: dict[str, list[list[str]]] = {k: [] for k in PATHS}
+        for _ in range(REPAIR_PROCESSES):  # alternating, so that the machine's load falls on both alike
+            for name, settings in PATHS.items():
+                script = _REPAIR_SCRIPT.format(a=a.tolist(), b=b.tolist(), settings=settings)
+                runs[name].append(subprocess.run([sys.executable, "-c", script], cwd=ROOT,
+                                                 env=process_env(ROOT / "src"), check=True,
+                                                 capture_output=True, text=True).stdout.split())
+        for name, outs in runs.items():
+            first = [float(o[0]) for o in outs]
+            later = [float(x) for o in outs for x in o[1:4]]
+            ok = all(o[4] == "True" and o[5] == "True" for o in outs)
+            rows.append(f"| {n} | {name} | {_stats(first, 1, '.3f')} | {_stats(later, 1, '.3f')} | "
+                        f"{statistics.median(first) / statistics.median(later):.1f}x | {ok} | "
+                        f"{float(outs[0][6]):.4f} |")
+            print(rows[-1], flush=True)
+    return ["## First and later repairs in one process (tempo kept, T = 4 s)", "",
+            f"{REPAIR_PROCESSES} fresh processes per N and rotor stage, alternating; each times its "
+            "first repair (solver builds included) and three later ones of the same intent. "
+            "Certified: the checker accepts every answer.", "", *rows, ""]
 
 
 class _Recorder:

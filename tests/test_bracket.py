@@ -49,6 +49,20 @@ def test_shrink_relative_tolerance_and_fewer_evaluations_than_bisection():
     assert len(calls) - 2 < bisection_steps / 2  # superlinear: Illinois, not halving
 
 
+def test_shrink_stops_at_an_accepted_point_within_mtol_of_the_boundary():
+    calls: list[int] = []
+    ev = accept_below(math.pi, calls)
+    full = shrink(ev, Bracket(0.0, 10.0, ev(0.0)[1], ev(10.0)[1]), xtol=1e-12)
+    n_full = len(calls)
+    calls.clear()
+    mtol = 1e-6  # margin pi^2 - x^2: x within mtol / (2 pi) of the root
+    br = shrink(ev, Bracket(0.0, 10.0, ev(0.0)[1], ev(10.0)[1]), xtol=1e-12, mtol=mtol)
+    assert ev(br.lo)[0] and 0.0 <= ev(br.lo)[1] <= mtol  # accepted, on the boundary to mtol
+    assert br.info == ("report at", br.lo)
+    assert math.pi - br.lo <= mtol / (2 * math.pi) * (1 + 1e-9) and br.lo <= full.lo + 1e-12
+    assert len(calls) < n_full
+
+
 def test_shrink_reports_every_rejected_point():
     rejected = []
     ev = accept_below(1.0)
@@ -114,7 +128,9 @@ def test_both_optimisers_share_the_one_cache():
     (q.BoundarySettings, "screen_safety", math.nan), (q.BoundarySettings, "ipopt_options", {"a": 1}),
     (q.RepairSettings, "active_fraction", -0.1), (q.RepairSettings, "slot_sizes", (16, 8)),
     (q.RepairSettings, "backoff", "1e-7"), (q.RepairSettings, "near_active", -1.0),
-    (q.BoundarySettings, "max_rounds", 2.5), (q.RepairSettings, "slot_tiers", 4.0)])
+    (q.BoundarySettings, "max_rounds", 2.5), (q.RepairSettings, "slot_tiers", 4.0),
+    (q.RepairSettings, "rotor_solvers", ("slsqp",)), (q.RepairSettings, "rotor_solvers", "ipopt"),
+    (q.RepairSettings, "rotor_solvers", ())])
 def test_settings_reject_bad_values_naming_the_field(cls, field, value):
     with pytest.raises(InvalidInput, match=f"{cls.__name__}.{field}"):
         cls(**{field: value})
@@ -187,3 +203,25 @@ def test_boundary_reports_the_checker_calls_it_made(monkeypatch):
     assert b.checks == len(calls) > 0
     assert b.solves >= 1 and b.iterations >= b.solves
     assert b.as_dict()["checks"] == b.checks
+
+
+def test_checker_keeps_reports_by_value_and_counts_only_real_checks(monkeypatch):
+    import quadopt.optimisation._bracket as bracket
+
+    calls = []
+    real = bracket.check
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(bracket, "check", counting)
+    checker = bracket.Checker(FMA, 0.0)
+    p = q.figure1().with_omega(2 * math.pi / 4)
+    first = checker(p)
+    again = checker(p.scaled(1.0))  # a new object, the same values
+    assert again is first and checker.calls == len(calls) == 1
+    nudged = q.FourierPrimitive(p.omega, p.a0, p.a, p.b + np.nextafter(0.0, 1.0))
+    assert checker(nudged) == q.check(nudged, FMA) and checker.calls == len(calls) == 2
+    assert checker(p.with_interval(0.0, 2 * p.period)).feasible == q.check(
+        p.with_interval(0.0, 2 * p.period), FMA).feasible and checker.calls == 3

@@ -10,11 +10,13 @@ checker verdict, never an interpolation.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
-from typing import Any, Callable
+from typing import Any, Callable, Hashable
 
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import SolverFailed
+from quadopt.trajectories.fourier import FourierPrimitive
 
 __all__ = ["Bracket", "Checker", "expand", "shrink"]
 
@@ -42,8 +44,9 @@ class Bracket:
 
 
 def shrink(evaluate: Evaluate, br: Bracket, *, rtol: float = 0.0, xtol: float = 0.0,
-           on_reject: Callable[[float, Any], None] | None = None) -> Bracket:
-    """Shrink ``[lo, hi]`` until ``hi - lo <= max(xtol, rtol * lo)``, by Illinois regula falsi.
+           on_reject: Callable[[float, Any], None] | None = None, mtol: float = 0.0) -> Bracket:
+    """Shrink ``[lo, hi]`` until ``hi - lo <= max(xtol, rtol * lo)``, by Illinois regula falsi (or,
+    with ``mtol`` > 0, until an accepted ``lo`` found here has a margin of at most ``mtol``).
 
     Parameters
     ----------
@@ -56,6 +59,10 @@ def shrink(evaluate: Evaluate, br: Bracket, *, rtol: float = 0.0, xtol: float = 
     on_reject : callable, optional
         ``on_reject(x, info)`` for every rejected x (the boundary collects the checker's worst
         times there).
+    mtol : float, m/s^2
+        Stop as soon as an accepted x has a margin <= ``mtol``: it is on the boundary to that
+        accuracy, whatever the width (the repair's polish: the last steps would move the answer
+        by far less than the checker's own accuracy).
 
     Notes
     -----
@@ -77,6 +84,8 @@ def shrink(evaluate: Evaluate, br: Bracket, *, rtol: float = 0.0, xtol: float = 
         ok, m, info = evaluate(x)
         if ok:
             br.lo, br.m_lo, br.info = x, max(m, 1e-300), info
+            if mtol > 0 and m <= mtol:
+                break
             if last == 1:
                 br.m_hi *= 0.5
             last = 1
@@ -106,15 +115,42 @@ def expand(evaluate: Evaluate, lo: float, m_lo: float, cap: float, step: float, 
         x = lo + step
 
 
+#: Reports a :class:`Checker` keeps: a repair asks about the intent up to three times (its first
+#: verdict, the polish's far end, the scaling guard's scale 1, a dozen checks apart), each a full
+#: check otherwise. A Checker lives for one call (a repair, a search): the memo dies with it.
+MEMO_SIZE = 32
+
+
+def _memo_key(prim: Any) -> Hashable | None:
+    """What a Fourier primitive's report depends on, by value (None for other paths: not kept)."""
+    if not isinstance(prim, FourierPrimitive):
+        return None
+    return (type(prim), prim.omega, prim.t0, prim.duration, prim.a.shape, prim.a0.tobytes(),
+            prim.a.tobytes(), prim.b.tobytes())
+
+
 class Checker:
-    """The checker on one vehicle and yaw, counted: the effort a result reports (``checks``)."""
+    """The checker on one vehicle and yaw, counted: the effort a result reports (``checks``).
+
+    The last :data:`MEMO_SIZE` reports on Fourier primitives are kept by value, so that asking
+    again about the same primitive costs no check (and is not counted).
+    """
 
     def __init__(self, vehicle: Any, yaw: Any):
         self.vehicle, self.yaw, self.calls = vehicle, yaw, 0
+        self._memo: collections.OrderedDict[Hashable, FeasibilityReport] = collections.OrderedDict()
 
     def __call__(self, prim: Any) -> FeasibilityReport:
+        key = _memo_key(prim)
+        if key is not None and key in self._memo:
+            return self._memo[key]
         self.calls += 1
-        return check(prim, self.vehicle, self.yaw)
+        rep = check(prim, self.vehicle, self.yaw)
+        if key is not None:
+            self._memo[key] = rep
+            if len(self._memo) > MEMO_SIZE:
+                self._memo.popitem(last=False)
+        return rep
 
     def verdict(self, prim: Any) -> tuple[bool, float, FeasibilityReport]:
         """(accepted, margin, report); the margin is -1 m/s^2 where the attitude is undefined."""

@@ -103,14 +103,13 @@ def _solve_active(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, sam
     kept = np.flatnonzero(active[:samples.used])
     slots = _slot_tier(kept.size, settings.slot_sizes)
     warm = lam is not None and settings.warm_start
-    nlp = nlp_for(slots, warm=warm)
     phases = np.full(slots, pool[kept[0]])
     phases[: kept.size] = pool[kept]
     on = np.arange(slots) < kept.size
     c0 = np.vstack([intent.a, intent.b])
     rms2 = 0.5 * float(np.sum(w * c0**2))
     p = [phases, c0.T.ravel(), w.T.ravel(), [intent.omega], [settings.omega_tie * rms2]]
-    if nlp.varying_yaw:
+    if yaw.constant is None:
         p.append(yaw.derivatives(phases / intent.omega, 3 if veh.has_lag else 2).T.ravel())
     lbg, ubg, _ = _bounds(veh, on, backoff)
     blocks = 2 if veh.has_lag else 1  # rotor rows, then (with lag) command rows, 4 per slot each
@@ -120,8 +119,17 @@ def _solve_active(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, sam
         for j, i in enumerate(kept):
             lam0[:, j] = np.reshape(lam.get(int(i), 0.0) * np.ones(4 * blocks), (blocks, 4))
         lam0 = lam0.ravel()
-    res: NlpResult = solve_ipopt(nlp.solver, x, lbx=bounds_x[0], ubx=bounds_x[1], lbg=lbg, ubg=ubg,
-                                 p=np.concatenate([np.ravel(v) for v in p]), lam_g0=lam0)
+    pv = np.concatenate([np.ravel(v) for v in p])
+    spent = 0
+    for method in settings.rotor_solvers:  # each the fallback of the one before, from the same start
+        nlp = nlp_for(slots, warm=warm, method=method)
+        res: NlpResult = solve_ipopt(nlp.solver, x, lbx=bounds_x[0], ubx=bounds_x[1], lbg=lbg, ubg=ubg,
+                                     p=pv, lam_g0=lam0, status=nlp.method.status)
+        spent += res.iterations
+        res = dataclasses.replace(res, native_status=f"{nlp.method.name}: {res.native_status}",
+                                  iterations=spent)
+        if res.status.ok and np.all(np.isfinite(res.x)):
+            break
     per = res.lam_g.reshape(blocks, slots, 4)
     return res, {int(i): per[:, j].ravel() for j, i in enumerate(kept)}
 
@@ -162,27 +170,44 @@ def _solve_refined(intent: FourierPrimitive, checker: Checker, nlp_for, x0: np.n
             return out
         x = res.x
         cand, scale = _candidate(intent, nlp_for, x)
-        rep = checker(cand)
-        out.primitive, out.report, out.scale = cand, rep, scale
-        if rep.feasible:
-            out.backoff = backoff
-            if last_bad is not None:
-                _polish(intent, checker, nlp_for, x, out, cfg)
-            return out
-        if rep.singular is not None:
-            return out
+        times, violation = _screen(cand, veh, yaw, cfg, last=it == cfg.max_refinements)
+        if times is None:  # the grid does not show a violation: the checker decides
+            rep = checker(cand)
+            out.primitive, out.report, out.scale = cand, rep, scale
+            if rep.feasible:
+                out.backoff = backoff
+                if last_bad is not None:
+                    _polish(intent, checker, nlp_for, x, out, cfg)
+                return out
+            if rep.singular is not None:
+                return out
+            times, violation = _refinement_times(cand, veh, yaw, rep, cfg), -rep.margin
         last_bad = x
         start = samples.used
-        added = samples.add_checker_times(cand, _refinement_times(cand, veh, yaw, rep, cfg),
-                                          nlp_for.omega_free or yaw.constant is not None, cfg)
+        added = samples.add_checker_times(cand, times, nlp_for.omega_free or yaw.constant is not None, cfg)
         # samples that the new optimum brought near a limit join the active set
         added |= _grow_active(cand, veh, yaw, samples.pool[:start], samples.active[:start],
                               cfg.active_fraction)
         if not added or it + 1 >= cfg.points_only_refinements:
             # capped: beyond it the sampled problem no longer resembles the true one
-            backoff = min(backoff + cfg.backoff_growth * -rep.margin,
+            backoff = min(backoff + cfg.backoff_growth * violation,
                           cfg.max_backoff * min(G / 4 - veh.f_min, veh.f_max - G / 4))
     return out
+
+
+def _screen(cand: FourierPrimitive, veh: Vehicle, yaw: Any, settings: RepairSettings,
+            last: bool) -> tuple[list[float] | None, float]:
+    """The refinement times and the violation (m/s^2) without the checker, when the grid of
+    :func:`_grid_minima` already shows a rotor limit violated (a sampled slack is a true value, so
+    a negative one is a certain violation: the checker would reject); (None, NaN) otherwise, and
+    always on the ``last`` round (whose answer must carry the checker's report) or without
+    ``settings.screen_refinements``. The violation found on the grid is at most the true one."""
+    if last or not settings.screen_refinements:
+        return None, math.nan
+    times, lowest = _grid_minima(cand, veh, yaw, dataclasses.replace(settings, near_active=0.0))
+    if not lowest < 0.0 or not times:  # NaN (undefined attitude) or nothing violated on the grid
+        return None, math.nan
+    return times, -lowest
 
 
 def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any, rep: FeasibilityReport,
@@ -196,6 +221,14 @@ def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any, rep: Feasi
     grid only proposes samples; the checker still decides.
     """
     times = [b.time for b in sorted(rep.violations, key=lambda b: b.margin)]
+    return times + _grid_minima(cand, veh, yaw, settings)[0]
+
+
+def _grid_minima(cand: FourierPrimitive, veh: Vehicle, yaw: Any,
+                 settings: RepairSettings) -> tuple[list[float], float]:
+    """The times of every local minimum of a rotor's slack below ``near_active`` on the grid of
+    :func:`_refinement_times`, lowest first, and the lowest slack on the grid, m/s^2 (NaN where
+    the grid meets an undefined attitude)."""
     periods = max(1.0, cand.duration / cand.period)
     m = int(math.ceil(periods * settings.grid_per_harmonic * cand.n_harmonics))
     t = cand.t0 + np.linspace(0.0, cand.duration, m, endpoint=False)
@@ -203,8 +236,8 @@ def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any, rep: Feasi
     left, right = np.roll(slack, 1, axis=1), np.roll(slack, -1, axis=1)  # periodic grid
     r, c = np.nonzero((slack <= left) & (slack < right) & (slack < settings.near_active))
     order = np.argsort(slack[r, c], kind="stable")
-    times += [float(t[k]) for k in c[order]]
-    return times
+    lowest = float(np.min(slack)) if np.all(np.isfinite(slack)) else math.nan
+    return [float(t[k]) for k in c[order]], lowest
 
 
 def _rotor_slacks(cand: FourierPrimitive, veh: Vehicle, t: np.ndarray, yaw: Any) -> np.ndarray:
@@ -243,14 +276,21 @@ def _polish(intent: FourierPrimitive, checker: Checker, nlp: Any, x: np.ndarray,
         target = np.concatenate([target, [x[-1]]])  # the tempo stays where IPOPT put it
 
     def evaluate(lam: float):
-        cand, scale = _candidate(intent, nlp, x + lam * (target - x))
+        # the far end exactly (x + (target - x) is not target in floating point): at a fixed
+        # tempo it is the intent, whose report the checker already holds
+        cand, scale = _candidate(intent, nlp, target if lam == 1.0 else x + lam * (target - x))
+        if lam != 1.0 and settings.screen_refinements:
+            lowest = _grid_minima(cand, checker.vehicle, checker.yaw, settings)[1]
+            if lowest < 0.0:  # a certain violation: rejected without the checker
+                return False, lowest, None
         ok, m, rep = checker.verdict(cand)
         return ok, m, (cand, scale, rep)
 
     ok_end, m_end, _ = evaluate(1.0)
     if ok_end or out.report is None or out.report.margin <= settings.polish_min:
         return
-    br = shrink(evaluate, Bracket(0.0, 1.0, out.report.margin, m_end), xtol=settings.scale_xtol)
+    br = shrink(evaluate, Bracket(0.0, 1.0, out.report.margin, m_end), xtol=settings.scale_xtol,
+                mtol=settings.polish_margin)
     if br.info is None:  # nothing accepted beyond the start
         return
     cand, scale, rep = br.info

@@ -13,10 +13,12 @@ Two stages, as designed:
    ``||s_ddot + g e3|| >= 4 f_min`` is not convex; it is replaced by the stronger, linear
    ``z_ddot + g >= 4 f_min`` (which implies it). The objective is the Parseval distance, so the
    projection is exact for the sampled problem.
-2. **Single rotors, nonlinear** (CasADi/IPOPT) from that warm start: the rotor forces of eq. (12)
-   through the one copy of the physics (:func:`quadopt.dynamics.casadi_rigid_body`) at sample
-   phases. The checker certifies the result over the whole interval; where it disagrees, its worst
-   times are added to the samples and IPOPT solves again, until the checker accepts.
+2. **Single rotors, nonlinear** (CasADi: an SQP with dense QPs by DAQP, IPOPT as its fallback)
+   from that warm start: the rotor forces of eq. (12) through the one copy of the physics
+   (:func:`quadopt.dynamics.casadi_rigid_body`) at sample phases. The checker certifies the result
+   over the whole interval; where it (or, before it, a dense grid showing a certain violation)
+   disagrees, the worst times are added to the samples and the NLP is solved again, until the
+   checker accepts.
 
 The result is never called feasible unless :func:`quadopt.check` accepts it (against the limits
 shrunk by ``margin``). A certified pure scaling of the intent is computed alongside, so a repair is
@@ -166,8 +168,9 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     Objective (Parseval, over one period of the time-normalised paths):
     ``mean |s - s'|^2 = |a0 - a0'|^2 + 1/2 sum_k |a_k - a_k'|^2 + |b_k - b_k'|^2``.
     Stage 1 (omega fixed, coefficients free): :func:`thrust_projection` with Clarabel. Stage 2:
-    IPOPT with eqs. (12)-(13) at sample phases through :func:`quadopt.dynamics.casadi_rigid_body`,
-    refined with the checker's worst times until :func:`quadopt.check` certifies. With
+    an SQP (IPOPT as its fallback, ``settings.rotor_solvers``) with eqs. (12)-(13) at sample
+    phases through :func:`quadopt.dynamics.casadi_rigid_body`, refined with the checker's worst
+    times until :func:`quadopt.check` certifies. With
     ``"shape"`` and ``"omega"`` fixed, the scale is the largest the checker accepts (a scan, then
     the bracketing search on the certified margin), which is the shape's maximum amplitude.
     With the coefficients free the best pure scaling is computed too and returned if it is nearer.
@@ -250,7 +253,7 @@ def _rotor_start(req: _Request, c_best: float | None):
 def _describe(out: _Outcome, stage1: str, settings: RepairSettings) -> str:
     """What the optimisers did, in words."""
     backed_off = out.backoff > 2 * settings.backoff
-    return (f"IPOPT: {out.native} after {out.refinements} refinement(s) of the samples"
+    return (f"{out.native} after {out.refinements} refinement(s) of the samples"
             + (f" (bounds backed off {out.backoff:.3g} m/s^2" if backed_off else "")
             + ("; then moved back towards the intent as far as the checker allows)" if out.polished
                else ")" if backed_off else "")

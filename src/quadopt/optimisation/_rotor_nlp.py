@@ -1,16 +1,25 @@
-"""Stage 2 of the repair, the solvers: IPOPT on the single-rotor limits (12) at sample phases that
-are parameters, through the one copy of the physics; built once per problem family and size."""
+"""Stage 2 of the repair, the solvers: an SQP (dense QPs by DAQP) or IPOPT on the single-rotor limits
+(12) at sample phases that are parameters, through the one copy of the physics; built once per
+problem family, size and method."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from quadopt.optimisation._settings import DEFAULT_REPAIR, RepairSettings
-from quadopt.optimisation._solvers import SOLVERS, make_ipopt, vehicle_key
+from quadopt.optimisation._solvers import (
+    SOLVERS,
+    Status,
+    ipopt_status,
+    make_ipopt,
+    make_sqp,
+    sqp_status,
+    vehicle_key,
+)
 from quadopt.physics.vehicle import Vehicle
 
 
@@ -31,6 +40,21 @@ def _symbolic_derivatives(coef: Any, omega: Any, phases: Any, n: int, order: int
 
 
 @dataclasses.dataclass(frozen=True)
+class _Method:
+    """One way to solve the rotor stage's NLP: its name in words, how a solver is built, how its
+    native status maps onto :class:`Status`."""
+
+    name: str
+    make: Callable[..., Any]
+    status: Callable[[str], Status]
+
+
+#: The rotor stage's methods by their :attr:`RepairSettings.rotor_solvers` name.
+METHODS = {"sqp": _Method("SQP (DAQP)", make_sqp, sqp_status),
+           "ipopt": _Method("IPOPT", make_ipopt, ipopt_status)}
+
+
+@dataclasses.dataclass(frozen=True)
 class _Nlp:
     solver: Any
     slots: int
@@ -38,27 +62,45 @@ class _Nlp:
     mode: str  # "coef" (coefficients free) or "scale" (one common scale)
     omega_free: bool
     varying_yaw: bool
+    method: _Method = METHODS["ipopt"]
+
+
+def _method_options(settings: RepairSettings, method: str, warm: bool) -> tuple:
+    if method == "sqp":
+        return settings.sqp_options
+    return settings.nlp_options + (settings.warm_options if warm else ())
 
 
 def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool,
                yaw_value: float | None, warm: bool = False,
-               settings: RepairSettings = DEFAULT_REPAIR) -> _Nlp:
-    """IPOPT on the sampled limits (12)-(13), built once per vehicle geometry, N, slot count, mode
-    and constant yaw (the limits themselves are bounds, passed per solve).
+               settings: RepairSettings = DEFAULT_REPAIR, method: str = "ipopt") -> _Nlp:
+    """The NLP on the sampled limits (12)-(13) solved by ``method`` (a key of :data:`METHODS`),
+    built once per vehicle geometry, N, slot count, mode and constant yaw (the limits themselves
+    are bounds, passed per solve).
 
     Parameters p: phases (slots), target coefficients (2N x 3), weights (2N x 3), the intent's
     omega, the tie weight, and for a varying yaw its (alpha, alpha', alpha'') per slot.
     """
-    options = settings.nlp_options + (settings.warm_options if warm else ())
-    key = ("rotor", vehicle_key(vehicle, limits=False), n, slots, mode, omega_free, yaw_value, options)
-    return SOLVERS.get(key, lambda: _build(vehicle, n, slots, mode, omega_free, yaw_value, dict(options)))
+    options = _method_options(settings, method, warm)
+    key = ("rotor", method, vehicle_key(vehicle, limits=False), n, slots, mode, omega_free, yaw_value,
+           options)
+    return SOLVERS.get(key, lambda: _build(vehicle, n, slots, mode, omega_free, yaw_value, dict(options),
+                                           METHODS[method]))
+
+
+def _one_sample(vehicle: Vehicle, yaw_value: float | None):
+    """:func:`quadopt.dynamics.casadi_rigid_body` of one sample (with the command terms), traced
+    once per geometry and yaw: the tracing is half of a solver's build, and a repair builds one
+    solver per sample count."""
+    from quadopt.physics.dynamics import casadi_rigid_body
+
+    key = ("rigid body", vehicle_key(vehicle, limits=False), yaw_value)
+    return SOLVERS.get(key, lambda: casadi_rigid_body(vehicle, yaw=yaw_value, commands=True))
 
 
 def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw_value: float | None,
-           options: dict[str, Any]) -> _Nlp:
+           options: dict[str, Any], method: _Method) -> _Nlp:
     import casadi as ca
-
-    from quadopt.physics.dynamics import casadi_rigid_body
 
     phases = ca.MX.sym("phases", slots)
     target = ca.MX.sym("target", 2 * n, 3)
@@ -88,9 +130,9 @@ def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, ya
     if yaw_value is None:
         yaw_d = ca.MX.sym("yaw", len(derivs), slots)
         params.append(ca.vec(yaw_d))
-        out = casadi_rigid_body(vehicle, yaw=None, commands=True).map(slots)(*derivs, yaw_d)
+        out = _one_sample(vehicle, None).map(slots)(*derivs, yaw_d)
     else:
-        out = casadi_rigid_body(vehicle, yaw=yaw_value, commands=True).map(slots)(*derivs)
+        out = _one_sample(vehicle, yaw_value).map(slots)(*derivs)
     # Rotors only, slot by slot: the rotor forces sum to the thrust (the mixer inverts eq. 8,
     # sum f_i = f), so 4 f_min <= f <= 4 f_max (eq. 13) follows from eq. (12) at every sample, and
     # the thrust rows would only make every IPOPT iteration dearer (its cost grows with the rows).
@@ -99,9 +141,8 @@ def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, ya
     g = ca.vec(out[1])
     if lag:
         g = ca.vertcat(g, ca.vec(out[3] / out[4]))
-    solver = make_ipopt(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params),
-                        options=options)
-    return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None)
+    solver = method.make(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params), options=options)
+    return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None, method)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -115,9 +156,9 @@ class _NlpFamily:
     yaw_value: float | None
     settings: RepairSettings = DEFAULT_REPAIR
 
-    def __call__(self, slots: int, warm: bool = False) -> _Nlp:
+    def __call__(self, slots: int, warm: bool = False, method: str = "ipopt") -> _Nlp:
         return _rotor_nlp(self.vehicle, self.n, slots, self.mode, self.omega_free, self.yaw_value,
-                          warm, self.settings)
+                          warm, self.settings, method)
 
 
 def _bounds(vehicle: Vehicle, active: np.ndarray, backoff: float):

@@ -47,10 +47,12 @@ KINDS = {
     "options": (_is_options, "a tuple of (name, value) pairs"),
     "sizes": (_is_sizes, "an increasing tuple of integers > 0"),
     "flag": (lambda v: True, ""),  # any truth value, as ``if settings.warm_start`` reads it
+    "methods": (lambda v: isinstance(v, tuple) and bool(v) and all(m in ("sqp", "ipopt") for m in v),
+                'a non-empty tuple of "sqp" and "ipopt", in the order tried'),
 }
 #: The kind of a field by its annotation; a field's ``metadata={"kind": ...}`` overrides it.
 KIND_OF_TYPE = {"int": "count", "float": "positive", "Options": "options", "tuple[int, ...]": "sizes",
-                "bool": "flag"}
+                "bool": "flag", "tuple[str, ...]": "methods"}
 
 
 def _nonnegative(default: float) -> Any:
@@ -177,6 +179,13 @@ class RepairSettings(_Settings):
         looked for (rotor forces carry harmonics well above N: they are nonlinear).
     near_active : float, m/s^2
         Local minima of a rotor's slack below this on that grid are proposed as samples.
+    screen_refinements : bool
+        After a solve, the grid of ``grid_per_harmonic`` first: where a rotor's slack on it is
+        negative (a certain violation), its local minima are added as samples and the violation
+        it shows backs the bounds off, without a checker call; the checker is asked only when the
+        grid shows none (and on the last round), so it certifies every answer as before. Off by
+        default: it saves 1-4 checks per repair, but on 5 of 12 benchmark intents its answers
+        were farther from the intent (by up to 1.6 %; benchmarks/results/tuning.md).
     points_only_refinements : int
         Re-solves that only add samples before the bounds are also backed off (a pattern that does
         not slide is certified by added samples alone, at no cost in distance).
@@ -192,6 +201,11 @@ class RepairSettings(_Settings):
     polish_min : float, m/s^2
         A certified answer with more slack than this after backing off is moved back towards the
         intent along a line, as far as the checker allows.
+    polish_margin : float, m/s^2
+        The polish stops once the checker accepts a point this close to a limit (or the line
+        parameter is known to ``scale_xtol``): its last steps would otherwise move the answer by
+        ~1e-10 of the distance, each a full check. With ``screen_refinements``, a point whose
+        grid (``grid_per_harmonic``) shows a negative rotor slack is rejected without the checker.
     backoff : float, m/s^2
         The optimiser works on limits shrunk by this much more than ``margin``, so that an optimum
         on a sampled bound (IPOPT's constraint tolerance is 1e-9) still passes the checker.
@@ -221,6 +235,15 @@ class RepairSettings(_Settings):
     warm_start : bool
         Re-solves after a refinement start from the last primal-dual point, with ``warm_options``.
     warm_options : tuple of (str, value)
+    rotor_solvers : tuple of {"sqp", "ipopt"}
+        The rotor stage's methods, in the order tried on each solve: the next one starts from the
+        same point when one does not end "solved". ``"sqp"``: CasADi's ``sqpmethod`` with the
+        dense active-set QP solver DAQP and a BFGS Hessian (the problem has 6N + 1 variables and
+        a few hundred rows: dense QPs fit, and the objective's Hessian is the identity BFGS starts
+        from); ``"ipopt"``: IPOPT with ``nlp_options``. ``("ipopt",)`` is the path before the SQP.
+    sqp_options : tuple of (str, value)
+        ``sqpmethod`` options: tolerances as IPOPT's (``tol_du`` as its ``tol``, ``tol_pr`` as its
+        ``constr_viol_tol``), no expansion for the same reason as ``nlp_options``.
     """
 
     samples_per_harmonic: int = 12
@@ -229,11 +252,13 @@ class RepairSettings(_Settings):
     add_per_refinement: int = 10
     grid_per_harmonic: int = 64
     near_active: float = _nonnegative(0.0)
+    screen_refinements: bool = False
     points_only_refinements: int = 3
     slot_tiers: int = 4
     active_fraction: float = 0.1
     slot_sizes: tuple[int, ...] = (8, 12, 16, 24, 32, 48, 64, 96, 128)
     polish_min: float = 1e-6
+    polish_margin: float = _nonnegative(1e-8)
     backoff: float = 1e-7
     backoff_growth: float = 1.5
     max_backoff: float = 0.5
@@ -248,6 +273,11 @@ class RepairSettings(_Settings):
     warm_options: Options = (("ipopt.warm_start_init_point", "yes"),
                              ("ipopt.warm_start_bound_push", 1e-9),
                              ("ipopt.warm_start_mult_bound_push", 1e-9), ("ipopt.mu_init", 1e-6))
+    rotor_solvers: tuple[str, ...] = ("sqp", "ipopt")
+    sqp_options: Options = (("expand", False), ("qpsol", "daqp"),
+                            ("qpsol_options", (("error_on_fail", False),)),
+                            ("hessian_approximation", "limited-memory"), ("tol_du", 1e-6),
+                            ("tol_pr", 1e-9), ("max_iter", 100))
 
 
 DEFAULT_BOUNDARY = BoundarySettings()

@@ -1,4 +1,5 @@
-"""One small interface over the back-ends: IPOPT through CasADi, Clarabel directly and through cvxpy.
+"""One small interface over the back-ends: IPOPT and an SQP (CasADi's ``sqpmethod`` with the dense
+active-set QP solver DAQP) through CasADi, Clarabel directly and through cvxpy.
 
 Each back-end's native status is mapped onto :class:`Status`, the way cvxpy maps its solvers'
 statuses onto one shared set. An "almost solved" is never reported as solved.
@@ -60,6 +61,15 @@ _CLARABEL = {
 }
 
 
+#: CasADi's ``sqpmethod`` (``solver.stats()["return_status"]``); anything else (a failed QP, a line
+#: search that stalls, "Search_Direction_Becomes_Too_Small" short of the tolerances) is a failure,
+#: and the rotor stage falls back to IPOPT.
+_SQP = {
+    "Solve_Succeeded": Status.SOLVED,
+    "Maximum_Iterations_Exceeded": Status.MAX_ITERATIONS,
+}
+
+
 def clarabel_status(status: str) -> Status:
     """Map Clarabel's own ``SolverStatus`` (its name, ``str(solution.status)``) onto :class:`Status`,
     as cvxpy's ``clarabel_conif.py`` does for cvxpy's statuses."""
@@ -69,6 +79,11 @@ def clarabel_status(status: str) -> Status:
 def ipopt_status(return_status: str) -> Status:
     """Map IPOPT's ``return_status`` (from ``solver.stats()``) onto :class:`Status`."""
     return _IPOPT.get(return_status, Status.FAILED)
+
+
+def sqp_status(return_status: str) -> Status:
+    """Map ``sqpmethod``'s ``return_status`` onto :class:`Status`."""
+    return _SQP.get(return_status, Status.FAILED)
 
 
 def cvxpy_status(status: str | None) -> Status:
@@ -124,9 +139,35 @@ def make_ipopt(x: Any, f: Any, g: Any, params: Any = None, options: dict[str, An
     return ca.nlpsol("quadopt_nlp", "ipopt", nlp, {**IPOPT_DEFAULTS, **(options or {})})
 
 
+#: sqpmethod defaults: silent, and a failed QP or line search returns (then mapped to FAILED)
+#: instead of raising, so that the caller can fall back to IPOPT.
+SQP_DEFAULTS: dict[str, Any] = {
+    "print_time": False,
+    "print_header": False,
+    "print_iteration": False,
+    "print_status": False,
+    "error_on_fail": False,
+}
+
+
+def make_sqp(x: Any, f: Any, g: Any, params: Any = None, options: dict[str, Any] | None = None):
+    """Build CasADi's ``sqpmethod`` for the same problem as :func:`make_ipopt`; ``options`` are
+    sqpmethod's (``qpsol``, ``hessian_approximation``, ``tol_pr``, ``tol_du``, ...)."""
+    import casadi as ca
+
+    nlp = {"x": x, "f": f, "g": g}
+    if params is not None:
+        nlp["p"] = params
+    # nested options arrive as (name, value) pairs (hashable, a cache key); CasADi wants dicts
+    opts = {k: dict(v) if k.endswith("_options") else v for k, v in (options or {}).items()}
+    return ca.nlpsol("quadopt_sqp", "sqpmethod", nlp, {**SQP_DEFAULTS, **opts})
+
+
 def solve_ipopt(solver: Any, x0: Any, lbx: Any = -np.inf, ubx: Any = np.inf, lbg: Any = -np.inf,
-                ubg: Any = np.inf, p: Any = None, lam_g0: Any = None) -> NlpResult:
-    """Run a solver from :func:`make_ipopt` and map its status."""
+                ubg: Any = np.inf, p: Any = None, lam_g0: Any = None,
+                status: Callable[[str], Status] = ipopt_status) -> NlpResult:
+    """Run a solver from :func:`make_ipopt` (or :func:`make_sqp`, with ``status=sqp_status``) and
+    map its status."""
     args = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
     if p is not None:
         args["p"] = p
@@ -139,7 +180,7 @@ def solve_ipopt(solver: Any, x0: Any, lbx: Any = -np.inf, ubx: Any = np.inf, lbg
     native = str(stats.get("return_status", "unknown"))
     return NlpResult(
         x=np.asarray(sol["x"], dtype=float).ravel(), objective=float(sol["f"]),
-        status=ipopt_status(native), native_status=native,
+        status=status(native), native_status=native,
         iterations=int(stats.get("iter_count", 0)), solve_time=elapsed,
         lam_g=np.asarray(sol["lam_g"], dtype=float).ravel())
 
