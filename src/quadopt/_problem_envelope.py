@@ -1,7 +1,7 @@
 """The ``[envelope]`` table of a problem file: the safety envelope (:class:`quadopt.Envelope`).
 
-Kept beside :mod:`quadopt.problem` (which calls :func:`parse_envelope`). The schema is
-:data:`ENVELOPE_TABLE_DOC`.
+Kept beside :mod:`quadopt.problem` (which calls :func:`parse_envelope`). The schema is in
+``docs/problem-files.md`` ("The safety envelope"), the one copy; every task takes the table.
 """
 
 from __future__ import annotations
@@ -11,29 +11,6 @@ from typing import Any
 
 from quadopt.checking._envelope import Envelope
 from quadopt.errors import InvalidInput, ProblemFileError
-
-ENVELOPE_TABLE_DOC = '''
-The ``[envelope]`` table (any task that checks: check, show)
------------------------------------------------------------
-
-    [envelope]                     # every key optional; a limit left out is no limit
-    defaults = ["vehicle", "show"] # start from the vehicle preset's cited limits (Crazyflie: the
-                                   # gyro's 2000 deg/s) and/or Skybrush's show defaults (8 m/s
-                                   # horizontal, 3 m/s vertical, 4 m/s^2, 150 m, the floor)
-    horizontal_speed = 2.0         # m/s
-    climb_speed = 1.0              # m/s, upwards
-    descent_speed = 1.0            # m/s, downwards
-    acceleration = 4.0             # m/s^2, |s_ddot|
-    tilt = 0.6                     # rad, thrust axis from the vertical
-    body_rate = 10.0               # rad/s, each body axis
-    yaw_rate = 3.0                 # rad/s
-    floor = 0.1                    # m
-    ceiling = 2.5                  # m
-    arena = [-2, 2, -2, 2]         # m: x_min, x_max, y_min, y_max
-
-A key given overrides the defaults. Every limit is certified over the whole interval, like the
-rotor limits, and the report names the binding one. In a show the floor is always a limit.
-'''
 
 _KEYS = ("defaults", "horizontal_speed", "climb_speed", "descent_speed", "acceleration", "tilt",
          "body_rate", "yaw_rate", "floor", "ceiling", "arena")

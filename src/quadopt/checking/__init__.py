@@ -1,6 +1,6 @@
 """Checking: is a trajectory feasible over its whole interval? The certified verdict."""
 
-from quadopt.checking._envelope import Envelope, EnvelopeMargin
+from quadopt.checking._envelope import Envelope, EnvelopeMargin, binding_limit
 from quadopt.checking._feasibility import (
     BoundMargin,
     FeasibilityReport,
@@ -11,6 +11,5 @@ from quadopt.checking._feasibility import (
 )
 from quadopt.checking._many import check_many
 
-__all__ = ["BoundMargin", "Envelope", "EnvelopeMargin", "FeasibilityReport", "MarginRows", "check",
-           "check_many", "margin_rows",
-           "margin_signals"]
+__all__ = ["BoundMargin", "Envelope", "EnvelopeMargin", "FeasibilityReport", "MarginRows",
+           "binding_limit", "check", "check_many", "margin_rows", "margin_signals"]

@@ -24,8 +24,8 @@ from quadopt.physics.envelope import (
 )
 from quadopt.physics.jet import Jet
 
-__all__ = ["Envelope", "EnvelopeMargin", "envelope_rows", "envelope_margins", "envelope_jets",
-           "CRAZYFLIE_GYRO_RANGE", "FLOOR_CLEARANCE", "SKYBRUSH_DEFAULTS"]
+__all__ = ["Envelope", "EnvelopeMargin", "binding_limit", "envelope_rows", "envelope_margins",
+           "envelope_jets", "CRAZYFLIE_GYRO_RANGE", "FLOOR_CLEARANCE", "SKYBRUSH_DEFAULTS"]
 
 
 def envelope_rows(trajectory: Any, vehicle: Any, t: np.ndarray, yaw: Any, order: int,
@@ -142,3 +142,20 @@ def envelope_margins(envelope: Envelope, rows: np.ndarray, times: np.ndarray) ->
             margin = r
         out.append(EnvelopeMargin(q, b, float(lim), float(margin), float(t), float(value)))
     return tuple(out)
+
+
+def binding_limit(report: Any) -> str:
+    """The limit that binds a :class:`~quadopt.checking.FeasibilityReport`, in words.
+
+    ``"collective thrust (thrust max)"``, ``"rotor force (rotor 2 max)"``, ``"motor command (rotor
+    1 command max)"`` or ``"envelope: horizontal speed max 8"``: of the rotor bounds and the
+    envelope limits, the one nearest its bound relative to its size (a rotor margin over
+    f_max - f_min, an envelope margin over its limit, :attr:`EnvelopeMargin.relative`).
+    """
+    b = report.binding
+    kind = {"thrust": "collective thrust", "force": "rotor force", "command": "motor command"}[b.kind]
+    span = report.bound("rotor 1", "max").limit - report.bound("rotor 1", "min").limit
+    e = report.envelope_binding
+    if e is not None and e.relative < b.margin / span:
+        return f"envelope: {e.quantity} {e.bound} {e.limit:.4g}"
+    return f"{kind} ({b.quantity} {b.bound})"

@@ -130,6 +130,27 @@ def header(problem: Any) -> str:
 
 
 
+def envelope_kw(problem: Any) -> dict[str, Any]:
+    """``envelope=`` for the library calls when the problem file has an ``[envelope]`` table."""
+    env = getattr(problem, "envelope", None)
+    return {} if env is None else {"envelope": env}
+
+
+def envelope_json(envelope: Any) -> Any:
+    """An envelope's limits for ``--json`` (None without one)."""
+    import dataclasses
+
+    return None if envelope is None else dataclasses.asdict(envelope)
+
+
+def envelope_words(envelope: Any) -> str:
+    """Which limits an answer respects, in words."""
+    if envelope is None or envelope.empty:
+        return "rotor limits only (--envelope show adds Skybrush's show limits)"
+    return "rotor limits and the envelope: " + ", ".join(
+        f"{q} {b} {lim:.4g}" for q, b, lim in envelope.limits())
+
+
 def note(args: argparse.Namespace, text: str) -> None:
     # with --json, stdout carries only the document: notes go to stderr
     print(text, file=sys.stderr if getattr(args, "json", False) else sys.stdout)

@@ -14,6 +14,9 @@ from quadopt.cli._common import (
     EXIT_ERROR,
     EXIT_INFEASIBLE,
     EXIT_OK,
+    envelope_json,
+    envelope_kw,
+    envelope_words,
     format_report_table,
     header,
     load,
@@ -31,7 +34,8 @@ def boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool, paper: bo
     boundary = optional_module("optimisation")
     vehicle = problem.vehicle.replace(tau=0.0) if paper else problem.vehicle
     return call_with_progress(boundary.trace_boundary, problem.primitive, vehicle, omegas,
-                               yaw=problem.yaw, progress=progress_bar(show_progress, "boundary"))
+                               yaw=problem.yaw, progress=progress_bar(show_progress, "boundary"),
+                               **envelope_kw(problem))
 
 
 def paper_boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
@@ -42,12 +46,15 @@ def paper_boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
     return boundary_of(problem, omegas, show_progress, paper=True)
 
 
-def format_boundary_table(b: Any) -> str:
-    lines = [f"  {'omega [rad/s]':>13} {'thrust A [m]':>13} {'rotors A [m]':>13} {'rotors/thrust':>14}",
-             "  " + "-" * 56]
-    for w, at, am in zip(b.omegas, b.thrust_limit, b.motor_limit):
+def format_boundary_table(b: Any, binding: bool = False) -> str:
+    """The boundary as a table; ``binding``: with the limit that binds at each omega."""
+    lines = [f"  {'omega [rad/s]':>13} {'thrust A [m]':>13} {'rotors A [m]':>13} {'rotors/thrust':>14}"
+             + ("  binding" if binding else ""), "  " + "-" * (56 + (40 if binding else 0))]
+    names = b.binding if binding and len(b.binding) == b.omegas.size else [""] * b.omegas.size
+    for w, at, am, bind in zip(b.omegas, b.thrust_limit, b.motor_limit, names):
         ratio = am / at if at > 0 else float("nan")
-        lines.append(f"  {w:>13.3f} {at:>13.4f} {am:>13.4f} {ratio:>14.3f}")
+        tail = f"  {bind}" if binding else ""
+        lines.append(f"  {w:>13.3f} {at:>13.4f} {am:>13.4f} {ratio:>14.3f}{tail}")
     return "\n".join(lines)
 
 
@@ -59,14 +66,17 @@ def cmd_boundary(args: argparse.Namespace) -> int:
     if args.json:
         doc = {"command": "boundary", "file": problem.path, "title": problem.name,
                "vehicle": problem.vehicle.name, "omegas": b.omegas,
-               "thrust_limit": b.thrust_limit, "motor_limit": b.motor_limit}
+               "thrust_limit": b.thrust_limit, "motor_limit": b.motor_limit,
+               "binding": list(b.binding), "envelope": envelope_json(problem.envelope)}
         if paper is not None:
             doc["paper_motor_limit"] = paper.motor_limit
         print_json(doc)
     else:
         print(header(problem))
-        print("largest feasible amplitude of the shape at each frequency:")
-        print(format_boundary_table(b))
+        with_env = problem.envelope is not None
+        print("largest feasible amplitude of the shape at each frequency"
+              + (f" ({envelope_words(problem.envelope)}; 'rotors' is every limit):" if with_env else ":"))
+        print(format_boundary_table(b, binding=with_env))
         if paper is not None:
             print(f"with motor lag (tau = {problem.vehicle.tau:g} s); the paper's model (tau = 0) "
                   "allows, in m:")
@@ -108,7 +118,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     show = wants_progress(args)
     fmap = call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
                                opts.amplitudes, opts.omegas, yaw=problem.yaw,
-                               progress=progress_bar(show, "map"))
+                               progress=progress_bar(show, "map"), **envelope_kw(problem))
     fmap = np.asarray(fmap, dtype=int)
     b = boundary_of(problem, opts.omegas, show) if opts.boundary else None
     paper = paper_boundary_of(problem, opts.omegas, show) if opts.boundary else None
@@ -118,11 +128,13 @@ def cmd_map(args: argparse.Namespace) -> int:
         doc = {"command": "map", "file": problem.path, "title": problem.name,
                "vehicle": problem.vehicle.name, "amplitudes": opts.amplitudes, "omegas": opts.omegas,
                "map": fmap, "counts": counts,
-               "legend": {"0": "feasible", "1": "infeasible by single rotors only",
-                          "2": "infeasible by collective thrust"}}
+               "legend": {"0": "feasible", "1": "infeasible by single rotors only"
+                          + (" or the envelope" if problem.envelope is not None else ""),
+                          "2": "infeasible by collective thrust"},
+               "envelope": envelope_json(problem.envelope)}
         if b is not None:
             doc["boundary"] = {"omegas": b.omegas, "thrust_limit": b.thrust_limit,
-                               "motor_limit": b.motor_limit}
+                               "motor_limit": b.motor_limit, "binding": list(b.binding)}
             if paper is not None:
                 doc["boundary"]["paper_motor_limit"] = paper.motor_limit
         print_json(doc)
@@ -131,7 +143,8 @@ def cmd_map(args: argparse.Namespace) -> int:
         print(format_map(opts.amplitudes, opts.omegas, fmap))
         total = fmap.size
         print(f"cells: {counts['feasible']}/{total} feasible, {counts['infeasible_motors']} infeasible "
-              f"by single rotors only, {counts['infeasible_thrust']} by collective thrust")
+              f"by single rotors only" + (" or the envelope" if problem.envelope is not None else "")
+              + f", {counts['infeasible_thrust']} by collective thrust")
     if args.csv:
         rows = ((a, w, int(fmap[i, j])) for i, a in enumerate(opts.amplitudes)
                 for j, w in enumerate(opts.omegas))
@@ -154,7 +167,7 @@ def repair_of(problem: Any):
     rep = optional_module("optimisation")
     o = problem.options
     return rep.repair(problem.primitive, problem.vehicle, fixed=o.fixed, margin=o.margin,
-                      yaw=problem.yaw, weights=o.weights)
+                      yaw=problem.yaw, weights=o.weights, **envelope_kw(problem))
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
@@ -166,7 +179,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
         from quadopt.problem import RepairOptions
 
         problem = _replace_options(problem, RepairOptions())
-    intent_report = check(problem.primitive, problem.vehicle, problem.yaw)
+    intent_report = check(problem.primitive, problem.vehicle, problem.yaw, **envelope_kw(problem))
     result = repair_of(problem)
     if args.json:
         print_json({"command": "repair", "file": problem.path, "title": problem.name,

@@ -193,6 +193,10 @@ def _add_library(sub: Any) -> None:
     p.add_argument("--beats-per-period", type=float, default=4.0,
                    help="beats in one period of each primitive (default 4)")
     p.add_argument("--vehicle", default="fma2011", help="vehicle preset (default fma2011)")
+    p.add_argument("--envelope", choices=("none", "vehicle", "show"), default="none",
+                   help="limit the motion too: 'vehicle' the preset's cited limits (Crazyflie: the "
+                        "gyro's range), 'show' those and Skybrush's show defaults (8 m/s horizontal, "
+                        "3 m/s vertical, 4 m/s^2); default none, the rotor limits alone")
     p.add_argument("--json", action="store_true", help="print the answers as JSON")
 
 

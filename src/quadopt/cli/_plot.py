@@ -8,7 +8,16 @@ from typing import Any
 import numpy as np
 
 from quadopt._console import call_with_progress, progress_bar
-from quadopt.cli._common import EXIT_ERROR, EXIT_OK, Fail, load, optional_module, save, wants_progress
+from quadopt.cli._common import (
+    EXIT_ERROR,
+    EXIT_OK,
+    Fail,
+    envelope_kw,
+    load,
+    optional_module,
+    save,
+    wants_progress,
+)
 from quadopt.cli._optimise import boundary_of, map_figure, paper_boundary_of, repair_of
 
 
@@ -36,7 +45,7 @@ def make_figure(problem: Any, show_progress: bool = False):
         o = problem.options
         fmap = call_with_progress(boundary.feasibility_map, problem.primitive, problem.vehicle,
                                    o.amplitudes, o.omegas, yaw=problem.yaw,
-                                   progress=progress_bar(show_progress, "map"))
+                                   progress=progress_bar(show_progress, "map"), **envelope_kw(problem))
         b = boundary_of(problem, o.omegas, show_progress) if o.boundary else None
         paper = paper_boundary_of(problem, o.omegas, show_progress) if o.boundary else None
         return map_figure(problem, np.asarray(fmap, dtype=int), b, paper)

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from quadopt.cli._common import EXIT_OK, Fail, optional_module, print_json
+from quadopt.cli._common import EXIT_OK, Fail, envelope_json, envelope_words, optional_module, print_json
 
 
 def _tempo_in_range(library: Any, bpm: float, beats_per_period: float) -> None:
@@ -38,15 +38,26 @@ def _tempo_or_song(text: str) -> float | None:
 
 def _answers_json(answers: Any) -> list[dict[str, Any]]:
     return [{"name": a.name, "size_parameter": a.size_parameter, "max_size_m": a.max_size,
-             "omega_rad_s": a.omega} for a in answers]
+             "omega_rad_s": a.omega, "binding": a.binding} for a in answers]
 
 
 def _print_answers(answers: Any) -> None:
-    print(f"  {'primitive':<16} {'size':<10} {'largest':>10}")
-    print("  " + "-" * 40)
+    print(f"  {'primitive':<16} {'size':<10} {'largest':>10}    binding")
+    print("  " + "-" * 72)
     for a in answers:
         unit = "x" if a.size_parameter == "scale" else "m"  # a scale multiplies the shape as given
-        print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}")
+        print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}  {a.binding}")
+
+
+def _tempo_envelope(name: str, vehicle: Any) -> Any:
+    """The envelope of `quadopt tempo --envelope NAME`: none, the vehicle preset's cited limits, or
+    those and Skybrush's show defaults (the motion limits; a show certifies the placement)."""
+    if name == "none":
+        return None
+    from quadopt.physics.envelope import Envelope
+
+    env = Envelope.preset(vehicle.name)
+    return (env.merged(Envelope.show_defaults()) if name == "show" else env).motion()
 
 
 
@@ -59,14 +70,16 @@ def cmd_tempo(args: argparse.Namespace) -> int:
     if bpm is None:
         return _tempo_of_song(args, library, vehicle)
     _tempo_in_range(library, bpm, args.beats_per_period)
-    answers = library.what_at_tempo(vehicle, bpm, args.beats_per_period)
+    envelope = _tempo_envelope(args.envelope, vehicle)
+    answers = library.what_at_tempo(vehicle, bpm, args.beats_per_period, envelope=envelope)
     if args.json:
         print_json({"command": "tempo", "bpm": bpm, "beats_per_period": args.beats_per_period,
-                     "vehicle": vehicle.name, "answers": _answers_json(answers)})
+                     "vehicle": vehicle.name, "envelope": envelope_json(envelope),
+                     "answers": _answers_json(answers)})
         return EXIT_OK
     omega = answers[0].omega if answers else float("nan")
     print(f"{bpm:g} bpm, {args.beats_per_period:g} beats per period: omega = {omega:.4g} rad/s "
-          f"on {vehicle.name}")
+          f"on {vehicle.name}; {envelope_words(envelope)}")
     _print_answers(answers)
     print("(every size certified by the checker at this tempo; cached, see quadopt.shows.library)")
     return EXIT_OK
@@ -75,10 +88,13 @@ def cmd_tempo(args: argparse.Namespace) -> int:
 def _tempo_of_song(args: argparse.Namespace, library: Any, vehicle: Any) -> int:
     """`quadopt tempo SONG`: the answers at the fastest tempo of each of the song's tempo sections."""
     song = optional_module("music").analyse(args.tempo)
-    per_section = [library.what_at_tempo(vehicle, s.bpm_max, args.beats_per_period) for s in song.sections]
+    envelope = _tempo_envelope(args.envelope, vehicle)
+    per_section = [library.what_at_tempo(vehicle, s.bpm_max, args.beats_per_period, envelope=envelope)
+                   for s in song.sections]
     if args.json:
         print_json({"command": "tempo", "song": song.path, "tempo_bpm": song.tempo,
                      "beats_per_period": args.beats_per_period, "vehicle": vehicle.name,
+                     "envelope": envelope_json(envelope),
                      "sections": [{**s.as_dict(), "answered_at_bpm": s.bpm_max, "answers": _answers_json(a)}
                                   for s, a in zip(song.sections, per_section)]})
         return EXIT_OK

@@ -17,10 +17,18 @@ import numpy as np
 from quadopt.checking._feasibility import FeasibilityReport
 from quadopt.errors import InvalidInput
 from quadopt.optimisation._bracket import Bracket, expand, shrink
-from quadopt.optimisation._context import _in_limit, _margin, _ok, _Problem, _sample_times
-from quadopt.optimisation._inputs import Limit, _limit, _shape_at, _vehicle
+from quadopt.optimisation._context import (
+    _envelope_times,
+    _in_limit,
+    _margin,
+    _ok,
+    _Problem,
+    _sample_times,
+)
+from quadopt.optimisation._inputs import Limit, _envelope, _limit, _shape_at, _vehicle
 from quadopt.optimisation._screen import screen
 from quadopt.optimisation._settings import BoundarySettings, boundary_settings
+from quadopt.physics.envelope import Envelope
 from quadopt.physics.vehicle import G, Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
@@ -53,7 +61,8 @@ def _refine(pb: _Problem, prim: FourierPrimitive, br: _Bracket) -> _Bracket:
 
 
 def _worst_times(rep: FeasibilityReport, prim: FourierPrimitive, limit: Limit) -> list[float]:
-    return [(b.time - prim.t0) / prim.duration for b in rep.bounds if b.margin < 0 and _in_limit(b, limit)]
+    times = [b.time for b in rep.bounds if b.margin < 0 and _in_limit(b, limit)]
+    return [(t - prim.t0) / prim.duration for t in times + _envelope_times(rep, limit)]
 
 
 def _cap(prim: FourierPrimitive, vehicle: Vehicle, settings: BoundarySettings) -> float:
@@ -150,6 +159,10 @@ class _Unbounded(Exception):
 
 def _hover_ok(pb: _Problem, prim: FourierPrimitive) -> None:
     rep = pb.check(prim, 0.0)
+    if not _ok(rep, pb.limit) and rep.thrust_feasible and rep.motors_feasible and rep.singular is None:
+        bad = "; ".join(m.describe() for m in rep.envelope if not m.ok)
+        raise InvalidInput("envelope", pb.envelope, "limits the shape meets at amplitude 0 (its centre "
+                           f"a0 = {list(prim.a0)} m, hovering), which fails: {bad}")
     if not _ok(rep, pb.limit):
         raise InvalidInput("yaw", pb.yaw, "a yaw the vehicle can follow while hovering (amplitude 0 "
                            f"is infeasible: {rep.binding.describe()})")
@@ -157,7 +170,7 @@ def _hover_ok(pb: _Problem, prim: FourierPrimitive) -> None:
 
 def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float | None = None,
                   limit: Limit | str = "motors", yaw: Any = 0.0, *, margin: float | None = None,
-                  settings: BoundarySettings | None = None) -> float:
+                  settings: BoundarySettings | None = None, envelope: Envelope | None = None) -> float:
     """The largest amplitude A such that "A times ``shape``" is feasible for every A' in [0, A].
 
     Parameters
@@ -179,6 +192,12 @@ def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float 
         ``vehicle.with_margin(margin)``.
     settings : BoundarySettings, optional
         Tuning knobs (defaults: ``BoundarySettings()``); none of them changes what is certified.
+    envelope : Envelope, optional
+        A safety envelope (speed, acceleration, tilt, body and yaw rates, altitude, arena;
+        :class:`quadopt.Envelope`), with ``limit="motors"``: A is then the largest amplitude that
+        satisfies the rotor limits and the envelope (its rows in the NLP, every verdict by
+        ``check(..., envelope=...)``). Altitude and arena limits apply to the shape where it is,
+        about its centre a0.
 
     Returns
     -------
@@ -199,7 +218,8 @@ def max_amplitude(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float 
     so the checker's worst times are added and the NLP re-solved until the checker agrees.
     """
     prim = _shape_at(shape, omega)
-    pb = _Problem(_vehicle(vehicle, margin), yaw, _limit(limit), boundary_settings(settings))
+    pb = _Problem(_vehicle(vehicle, margin), yaw, _limit(limit), boundary_settings(settings),
+                  _envelope(envelope, limit))
     _hover_ok(pb, prim)
     try:
         return _first_boundary(pb, prim).lo

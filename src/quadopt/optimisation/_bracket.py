@@ -130,22 +130,27 @@ def _memo_key(prim: Any) -> Hashable | None:
 
 
 class Checker:
-    """The checker on one vehicle and yaw, counted: the effort a result reports (``checks``).
+    """The checker on one vehicle, yaw and (optional) safety envelope, counted: the effort a result
+    reports (``checks``).
 
     The last :data:`MEMO_SIZE` reports on Fourier primitives are kept by value, so that asking
     again about the same primitive costs no check (and is not counted).
     """
 
-    def __init__(self, vehicle: Any, yaw: Any):
+    def __init__(self, vehicle: Any, yaw: Any, envelope: Any = None):
         self.vehicle, self.yaw, self.calls = vehicle, yaw, 0
         self._memo: collections.OrderedDict[Hashable, FeasibilityReport] = collections.OrderedDict()
+        self.envelope = None if envelope is None or envelope.empty else envelope
 
     def __call__(self, prim: Any) -> FeasibilityReport:
         key = _memo_key(prim)
         if key is not None and key in self._memo:
             return self._memo[key]
         self.calls += 1
-        rep = check(prim, self.vehicle, self.yaw)
+        if self.envelope is None:
+            rep = check(prim, self.vehicle, self.yaw)
+        else:
+            rep = check(prim, self.vehicle, self.yaw, envelope=self.envelope)
         if key is not None:
             self._memo[key] = rep
             if len(self._memo) > MEMO_SIZE:
@@ -153,7 +158,11 @@ class Checker:
         return rep
 
     def verdict(self, prim: Any) -> tuple[bool, float, FeasibilityReport]:
-        """(accepted, margin, report); the margin is -1 m/s^2 where the attitude is undefined."""
+        """(accepted, margin, report); the margin is -1 m/s^2 where the attitude is undefined.
+        With an envelope the margin is the smallest of the rotor margin and the envelope's (each
+        in its own unit: the searches need its sign, and that it changes continuously)."""
         rep = self(prim)
         m = rep.margin if rep.singular is None else -1.0
+        if rep.envelope and rep.singular is None:
+            m = min(m, min(e.margin for e in rep.envelope))
         return m >= 0, m, rep

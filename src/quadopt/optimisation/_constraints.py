@@ -144,3 +144,36 @@ def coefficient_matrix(primitive: FourierPrimitive) -> np.ndarray:
 def uniform_phases(samples: int) -> np.ndarray:
     """``samples`` phases evenly over one period, [0, 2 pi)."""
     return np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+
+
+def envelope_limits_at(vehicle: Vehicle, envelope: Any, derivatives: Any, yaw: Any = 0.0):
+    """The safety envelope's rows at S samples, as ``(g, lbg, ubg)`` with ``0 <= g``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    envelope : Envelope
+        Its rows are :func:`quadopt.physics.envelope.envelope_jets` (through
+        :func:`~quadopt.physics.envelope.casadi_envelope`): the expressions the checker certifies.
+    derivatives : sequence of 5 (3, S) CasADi expressions (or arrays)
+        The path's position, velocity, acceleration, jerk and snap at each sample, m, m/s, ...
+    yaw : float or (>= 3, S) expression
+        A constant yaw (rad), or the yaw and its derivatives at each sample (the first three rows
+        are used).
+
+    Returns
+    -------
+    g : (R S,) expression, sample by sample (the R rows of ``Envelope.limits()`` of each sample)
+    lbg, ubg : (R S,) arrays of 0 and inf
+    """
+    from quadopt.physics.envelope import casadi_envelope
+
+    s = int(derivatives[2].shape[1])
+    n_rows = len(envelope.limits())
+    if isinstance(yaw, (int, float)):
+        out = casadi_envelope(vehicle, envelope, float(yaw)).map(s)(*derivatives)
+    else:
+        out = casadi_envelope(vehicle, envelope, None).map(s)(*derivatives, yaw[:3, :])
+    import casadi as ca
+
+    return ca.vec(out), np.zeros(n_rows * s), np.full(n_rows * s, np.inf)

@@ -12,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from quadopt.checking._feasibility import FeasibilityReport, check
+from quadopt.checking._envelope import binding_limit, envelope_rows
+from quadopt.checking._feasibility import FeasibilityReport, check, margin_rows, margin_signals
+from quadopt.optimisation._constraints import envelope_limits_at
 from quadopt.optimisation._inputs import Limit
 from quadopt.optimisation._settings import DEFAULT_BOUNDARY, BoundarySettings
 from quadopt.optimisation._solvers import SOLVERS, make_ipopt, solve_ipopt, vehicle_key
@@ -22,6 +24,7 @@ from quadopt.trajectories.fourier import FourierPrimitive, as_yaw
 
 
 def _ok(report: FeasibilityReport, limit: Limit) -> bool:
+    """Whether the checker accepts for ``limit`` (with ``MOTORS``, the envelope in the report too)."""
     if limit == Limit.THRUST_MAX:  # the convex part of eq. (18) alone: the SOC program's question
         return report.bound("thrust", "max").ok
     return bool(report.feasible if limit == Limit.MOTORS else report.thrust_feasible)
@@ -31,9 +34,23 @@ def _margin(report: FeasibilityReport, limit: Limit) -> float:
     if limit == Limit.THRUST_MAX:
         return float(report.bound("thrust", "max").margin)
     m = report.margin if limit == Limit.MOTORS else report.thrust_margin
+    if limit == Limit.MOTORS and report.envelope:
+        # the envelope's margins in their own units (m/s, m/s^2, rad, m): only the sign and a
+        # roughly linear change near the boundary matter to the bracket search
+        m = min(m, min(e.margin for e in report.envelope))
     if limit == Limit.MOTORS and report.singular and m >= 0:
         return -SINGULAR_EPS  # infeasible although every bound holds: keep the sign honest
     return float(m)
+
+
+def _envelope_times(report: FeasibilityReport, limit: Limit) -> list[float]:
+    """When each violated envelope limit is at its worst, s (none unless ``limit`` is MOTORS)."""
+    return [e.time for e in report.envelope if e.margin < 0] if limit == Limit.MOTORS else []
+
+
+def _binding(report: FeasibilityReport, vehicle: Vehicle) -> str:
+    """The binding limit of a report, in words (:func:`quadopt.checking.binding_limit`)."""
+    return binding_limit(report)
 
 
 def _in_limit(bound: Any, limit: Limit) -> bool:
@@ -49,11 +66,18 @@ def _sample_times(prim: FourierPrimitive, per_feature: int, minimum: int, endpoi
 
 
 class _Problem:
-    """Vehicle, yaw and limit of one family of questions, with its NLP built once and reused, and
-    the effort spent on them: checker calls, NLP solves and their iterations."""
+    """Vehicle, yaw, limit and safety envelope of one family of questions, with its NLP built once
+    and reused, and the effort spent on them: checker calls, NLP solves and their iterations.
+
+    ``envelope`` (an :class:`~quadopt.physics.envelope.Envelope`, with ``Limit.MOTORS`` only) adds
+    its rows to the NLP (:func:`quadopt.optimisation._constraints.envelope_limits_at`), to the
+    checker's verdicts, the screen and the continuation's tracked margins."""
 
     def __init__(self, vehicle: Vehicle, yaw: Any, limit: Limit | str,
-                 settings: BoundarySettings = DEFAULT_BOUNDARY):
+                 settings: BoundarySettings = DEFAULT_BOUNDARY, envelope: Any = None):
+        self.envelope = None if envelope is None or envelope.empty else envelope
+        if self.envelope is not None and Limit(limit) != Limit.MOTORS:
+            raise ValueError("an envelope is posed with Limit.MOTORS (every limit) only")
         self.vehicle = vehicle
         self.yaw = as_yaw(yaw)
         self.limit = Limit(limit)
@@ -66,7 +90,23 @@ class _Problem:
     # the checker, the last word
     def check(self, prim: FourierPrimitive, amplitude: float) -> FeasibilityReport:
         self.checks += 1
-        return check(prim.scaled(amplitude), self.vehicle, self.yaw)
+        if self.envelope is None:
+            return check(prim.scaled(amplitude), self.vehicle, self.yaw)
+        return check(prim.scaled(amplitude), self.vehicle, self.yaw, envelope=self.envelope)
+
+    def signals(self, trajectory: Any, t: np.ndarray, order: int) -> list[np.ndarray]:
+        """The checker's margin rows at ``t`` (:func:`quadopt.checking.margin_signals`), and the
+        envelope's below them (offset :attr:`envelope_offset`), with their time derivatives."""
+        rows = margin_signals(trajectory, self.vehicle, t, self.yaw, order)
+        if self.envelope is None:
+            return rows
+        env = envelope_rows(trajectory, self.vehicle, t, self.yaw, order, self.envelope)
+        return [np.vstack([a, b]) for a, b in zip(rows, env)]
+
+    @property
+    def envelope_offset(self) -> int:
+        """The row of the first envelope limit in :meth:`signals`."""
+        return margin_rows(self.vehicle).size
 
     def evaluator(self, prim: FourierPrimitive):
         """``evaluate(A) -> (accepted, margin, report)`` of "A times ``prim``", for the bracket search."""
@@ -79,6 +119,8 @@ class _Problem:
     def nlp(self, n: int):
         key = ("amplitude", vehicle_key(self.vehicle), self.const_yaw is None, self.const_yaw,
                str(self.limit), n, self.settings.ipopt_options)
+        if self.envelope is not None:
+            key += (self.envelope,)
         return SOLVERS.get(key, lambda: self._build(n))
 
     def _build(self, n: int):
@@ -93,6 +135,16 @@ class _Problem:
         yaw = self.const_yaw if self.const_yaw is not None else ca.reshape(p[3 * m * n:], m, n)
         lim = limits_at(self.vehicle, d[0], d[1], d[2], yaw, crackle=d[3] if m > 3 else None)
         g, lbg, ubg = lim.rows(self.vehicle, self.limit)
+        if self.envelope is not None:
+            # the position and velocity of "A times the shape" (the centre a0 kept, eq. 2), then
+            # the envelope's rows through the same jets the checker certifies
+            q = ca.SX.sym("q", 6 * n + 3)
+            a0 = q[6 * n:]
+            pos = ca.repmat(a0, 1, n) + amp * ca.reshape(q[:3 * n], 3, n)
+            vel = amp * ca.reshape(q[3 * n: 6 * n], 3, n)
+            g_e, lb_e, ub_e = envelope_limits_at(self.vehicle, self.envelope, [pos, vel, *d[:3]], yaw)
+            g, lbg, ubg = ca.vertcat(g, g_e), np.concatenate([lbg, lb_e]), np.concatenate([ubg, ub_e])
+            p = ca.vertcat(p, q)
         return make_ipopt(amp, -amp, g, params=p, options=dict(self.settings.ipopt_options)), lbg, ubg
 
     def _orders(self) -> tuple[int, ...]:
@@ -104,6 +156,9 @@ class _Problem:
         parts = [d[r].T.ravel(order="F") for r in orders]
         if self.const_yaw is None:
             parts.append(self.yaw.derivatives(t, len(orders) - 1).ravel(order="F"))
+        if self.envelope is not None:  # the shape's position about its centre, and velocity
+            a0 = np.asarray(prim.a0, dtype=float)
+            parts += [(d[0] - a0).T.ravel(order="F"), d[1].T.ravel(order="F"), a0]
         return np.concatenate(parts)
 
     def solve(self, prim: FourierPrimitive, t: np.ndarray, guess: float, cap: float):

@@ -13,10 +13,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from quadopt.checking._feasibility import FeasibilityReport
-from quadopt.checking._feasibility import margin_signals as _margin_signals
 from quadopt.errors import InvalidInput
 from quadopt.optimisation._amplitude import _Bracket, _first_below, _first_boundary, _hover_ok, _Unbounded
 from quadopt.optimisation._context import (
+    _binding,
     _in_limit,
     _margin,
     _ok,
@@ -24,8 +24,9 @@ from quadopt.optimisation._context import (
     _scales_with_omega,
     _whole_periods,
 )
-from quadopt.optimisation._inputs import Limit, _sweep_inputs
+from quadopt.optimisation._inputs import Limit, _envelope, _sweep_inputs
 from quadopt.optimisation._settings import BoundarySettings, boundary_settings
+from quadopt.physics.envelope import Envelope
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
@@ -44,6 +45,10 @@ class Boundary:
     motor_limit : (W,) array, m
         First amplitude at which a single-rotor limit, eq. (12), fails (the light gray edge);
         never above ``thrust_limit``.
+    binding : tuple of str
+        The limit that binds ``motor_limit`` at each omega, in words: ``"rotor force (rotor 2
+        max)"``, ``"motor command (...)"``, ``"collective thrust (...)"`` or, with a safety
+        envelope, ``"envelope: horizontal speed max 8"`` (empty where not traced).
     checks : int
         Checker calls spent on the curves (as scipy's ``OptimizeResult.nfev``).
     solves : int
@@ -55,6 +60,7 @@ class Boundary:
     omegas: np.ndarray
     thrust_limit: np.ndarray
     motor_limit: np.ndarray
+    binding: tuple[str, ...] = ()
     checks: int = 0
     solves: int = 0
     iterations: int = 0
@@ -70,7 +76,8 @@ class Boundary:
 
     def as_dict(self) -> dict[str, Any]:
         curves = {k: getattr(self, k).tolist() for k in ("omegas", "thrust_limit", "motor_limit")}
-        return curves | {"checks": self.checks, "solves": self.solves, "iterations": self.iterations}
+        return curves | {"binding": list(self.binding), "checks": self.checks, "solves": self.solves,
+                         "iterations": self.iterations}
 
 
 def _thrust_curve(pb: _Problem, shape: FourierPrimitive, omegas: np.ndarray) -> np.ndarray:
@@ -99,7 +106,8 @@ def _continuation_seeds(br: _Bracket, prim: FourierPrimitive, frac_prev: np.ndar
     where it will be, extrapolated linearly from the last two omegas (bounds matched by index)."""
     if br.report is None:
         return list(br.times[-keep:]), None
-    frac = np.array([(b.time - prim.t0) / prim.duration for b in br.report.bounds])
+    times = [b.time for b in br.report.bounds] + [e.time for e in br.report.envelope]
+    frac = np.array([(t - prim.t0) / prim.duration for t in times])
     seeds = list(frac)
     if frac_prev is not None and w_prev is not None and done < omegas.size and w != w_prev:
         w_next = float(omegas[order[done]])
@@ -109,10 +117,22 @@ def _continuation_seeds(br: _Bracket, prim: FourierPrimitive, frac_prev: np.ndar
 
 
 # -- continuation in omega: predictor, Newton corrector on the checker's margins, certification -------
-def _bound_rows(rep: FeasibilityReport, limit: Any) -> np.ndarray:
-    """Which of the checker's bounds belong to ``limit``, chosen by their names; an index is also
-    the row of that bound in :func:`quadopt.checking._feasibility.margin_signals`."""
-    return np.array([i for i, b in enumerate(rep.bounds) if _in_limit(b, limit)], dtype=int)
+def _bound_rows(pb: _Problem, rep: FeasibilityReport) -> np.ndarray:
+    """Which of the checker's bounds belong to the problem's limit, chosen by their names, and
+    every envelope limit: each index is the row in :meth:`_Problem.signals` (the bounds first, as
+    in :func:`quadopt.checking._feasibility.margin_signals`, the envelope from its offset)."""
+    rows = [i for i, b in enumerate(rep.bounds) if _in_limit(b, pb.limit)]
+    if pb.envelope is not None:
+        rows += [pb.envelope_offset + j for j in range(len(rep.envelope))]
+    return np.array(rows, dtype=int)
+
+
+def _row_minimum(pb: _Problem, rep: FeasibilityReport, row: int) -> tuple[float, float]:
+    """(margin, time) of row ``row`` of :meth:`_Problem.signals` in the checker's report."""
+    if row < len(rep.bounds):
+        return rep.bounds[row].margin, rep.bounds[row].time
+    m = rep.envelope[row - pb.envelope_offset]
+    return m.margin, m.time
 
 
 @dataclasses.dataclass
@@ -141,12 +161,12 @@ class _Tracked:
             [self.frac[base:], np.asarray(frac, dtype=float)])[-keep:]])
 
 
-def _tracked_from(rep: FeasibilityReport, prim: FourierPrimitive, limit: Any, cfg: BoundarySettings,
+def _tracked_from(pb: _Problem, rep: FeasibilityReport, prim: FourierPrimitive, cfg: BoundarySettings,
                   extra: _Tracked | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The checker's minima of the limit's bounds first, then the extra tracked times (deduplicated
     against them), as (rows, fractions)."""
-    rows = _bound_rows(rep, limit)
-    frac = np.array([(rep.bounds[r].time - prim.t0) / prim.duration for r in rows])
+    rows = _bound_rows(pb, rep)
+    frac = np.array([(_row_minimum(pb, rep, r)[1] - prim.t0) / prim.duration for r in rows])
     if extra is not None:  # the times the checker added, less those that joined a bound's minimum
         seen = list(zip(rows.tolist(), frac.tolist(), strict=True))
         for r, f in zip(extra.rows[rows.size:].tolist(), extra.frac[rows.size:].tolist(), strict=True):
@@ -181,7 +201,7 @@ class _Scaled:
 def _tracked_margins(pb: _Problem, prim: FourierPrimitive, amp: float, t: np.ndarray,
                      rows: np.ndarray) -> np.ndarray:
     """Margin j of "amp times ``prim``" at time t_j, m/s^2: true values at real times."""
-    return _margin_signals(_Scaled(prim, amp), pb.vehicle, t, pb.yaw, 2)[0][rows, np.arange(rows.size)]
+    return pb.signals(_Scaled(prim, amp), t, 2)[0][rows, np.arange(rows.size)]
 
 
 def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
@@ -205,7 +225,7 @@ def _correct(pb: _Problem, prim: FourierPrimitive, amp: float, rows: np.ndarray,
     cols = np.arange(rows.size)
     for _ in range(cfg.track_iterations):
         pb.iterations += 1
-        m, m1, m2 = (s[rows, cols] for s in _margin_signals(_Scaled(prim, amp), pb.vehicle, t, pb.yaw, 4))
+        m, m1, m2 = (s[rows, cols] for s in pb.signals(_Scaled(prim, amp), t, 4))
         m_up = _tracked_margins(pb, prim, amp * (1 + cfg.slope_step), t, rows)
         slope = (m_up - m) / (amp * cfg.slope_step)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -248,9 +268,9 @@ def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bra
         lo, hi = amp * (1 - 0.45 * cfg.rtol_certify), amp * (1 + 0.45 * cfg.rtol_certify)
         rep = pb.check(prim, lo)
         if not _ok(rep, pb.limit):
-            rows = _bound_rows(rep, pb.limit)
-            bad = [r for r in rows if rep.bounds[r].margin < 0]
-            tr.add(rows.size, bad, [(rep.bounds[r].time - prim.t0) / prim.duration for r in bad],
+            rows = _bound_rows(pb, rep)
+            bad = [r for r in rows if _row_minimum(pb, rep, r)[0] < 0]
+            tr.add(rows.size, bad, [(_row_minimum(pb, rep, r)[1] - prim.t0) / prim.duration for r in bad],
                    cfg.track_max_times)
             amp = lo
             continue
@@ -267,7 +287,8 @@ def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bra
 
 def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any, yaw: Any = 0.0,
                    progress: Callable[[int, int], None] | None = None, *,
-                   margin: float | None = None, settings: BoundarySettings | None = None) -> Boundary:
+                   margin: float | None = None, settings: BoundarySettings | None = None,
+                   envelope: Envelope | None = None) -> Boundary:
     """Thrust and single-rotor boundaries of "A times ``shape``" at each omega, by continuation.
 
     Parameters
@@ -283,11 +304,16 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
         ``vehicle.with_margin(margin)``.
     settings : BoundarySettings, optional
         Tuning knobs (defaults: ``BoundarySettings()``).
+    envelope : Envelope, optional
+        A safety envelope: ``motor_limit`` is then the first amplitude at which a rotor limit or
+        an envelope limit fails (the envelope's rows join the NLP, the corrector's tracked margins
+        and every verdict); ``thrust_limit`` stays eq. (18) alone. ``binding`` names which.
 
     Returns
     -------
     Boundary
-        With the effort spent (checker calls, NLP solves, iterations).
+        With the binding limit per omega and the effort spent (checker calls, NLP solves,
+        iterations).
 
     Notes
     -----
@@ -304,12 +330,13 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
     """
     omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress, margin)
     cfg = boundary_settings(settings)
-    motors = _Problem(v, yaw, Limit.MOTORS, cfg)
+    motors = _Problem(v, yaw, Limit.MOTORS, cfg, _envelope(envelope))
     _hover_ok(motors, shape)
     thrust_pb = _Problem(v, yaw, Limit.THRUST, cfg)
     thrust = _thrust_curve(thrust_pb, shape, omegas)
     order = np.argsort(omegas)
     motor = np.empty(omegas.size)
+    binding = [""] * omegas.size
     guess: float | None = None
     seeds: list[float] = []
     w_prev = None
@@ -334,14 +361,15 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
                                                    cfg.nlp_extra_samples)
             guess, w_prev = br.lo, w
             rep = br.report if br.report is not None else motors.check(prim, br.lo)
-            rows, frac = _tracked_from(rep, prim, motors.limit, cfg, tracked)
+            binding[i] = _binding(rep, v) if br.lo <= thrust[i] else "collective thrust (thrust max)"
+            rows, frac = _tracked_from(motors, rep, prim, cfg, tracked)
             history = ([] if tracked is None else tracked.history)[-cfg.predictor_points + 1:] + [(w, br.lo)]
             tracked = _Tracked(rows, frac, history)
         except _Unbounded:
             motor[i] = np.inf
         if progress is not None:
             progress(done, omegas.size)
-    return Boundary(omegas=omegas, thrust_limit=thrust, motor_limit=motor,
+    return Boundary(omegas=omegas, thrust_limit=thrust, motor_limit=motor, binding=tuple(binding),
                     checks=motors.checks + thrust_pb.checks, solves=motors.solves + thrust_pb.solves,
                     iterations=motors.iterations + thrust_pb.iterations)
 

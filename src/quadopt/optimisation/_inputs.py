@@ -55,6 +55,22 @@ def _vehicle(vehicle: Any, margin: Any = None) -> Vehicle:
     return vehicle
 
 
+def _envelope(envelope: Any, limit: Any = Limit.MOTORS) -> Any:
+    """A safety envelope (None or an empty one: none), posed with the rotor limits only."""
+    from quadopt.physics.envelope import Envelope
+
+    if envelope is None:
+        return None
+    if not isinstance(envelope, Envelope):
+        raise InvalidInput("envelope", envelope, "a quadopt.Envelope or None")
+    if envelope.empty:
+        return None
+    if limit != Limit.MOTORS:
+        raise InvalidInput("limit", limit, "'motors' with an envelope (the envelope is certified with "
+                           "every rotor limit; 'thrust' asks about eq. 18 alone)")
+    return envelope
+
+
 def _limit(limit: Any) -> Limit:
     if not isinstance(limit, str) or limit not in _LIMITS:
         raise InvalidInput("limit", limit, "'motors' (eq. 12, includes the thrust) or 'thrust' (eq. 18)")

@@ -13,9 +13,10 @@ import numpy as np
 
 from quadopt.optimisation._context import _Problem, _sample_times, _scales_with_omega
 from quadopt.optimisation._convex import thrust_limit_convex
-from quadopt.optimisation._inputs import Limit, _grid, _sweep_inputs
+from quadopt.optimisation._inputs import Limit, _envelope, _grid, _sweep_inputs
 from quadopt.optimisation._screen import screen
 from quadopt.optimisation._settings import BoundarySettings, boundary_settings
+from quadopt.physics.envelope import Envelope
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
@@ -24,7 +25,8 @@ __all__ = ["feasibility_map"]
 
 def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes: Any, omegas: Any,
                     yaw: Any = 0.0, progress: Callable[[int, int], None] | None = None, *,
-                    margin: float | None = None, settings: BoundarySettings | None = None) -> np.ndarray:
+                    margin: float | None = None, settings: BoundarySettings | None = None,
+                    envelope: Envelope | None = None) -> np.ndarray:
     """Feasibility of "A times ``shape``" on a grid: what Figs. 4-6 shade.
 
     Parameters
@@ -41,13 +43,17 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
         ``vehicle.with_margin(margin)``.
     settings : BoundarySettings, optional
         Tuning knobs (defaults: ``BoundarySettings()``).
+    envelope : Envelope, optional
+        A safety envelope, screened with the rotors (its rows on the same samples) and certified by
+        ``check(..., envelope=...)``: a cell inside eq. (18) that breaks it is class 1.
 
     Returns
     -------
     (M, W) int array
         0 feasible; 1 infeasible by single rotors only (eq. 12; light gray); 2 infeasible by
         collective thrust (eq. 18; dark gray). A cell is what :func:`quadopt.check` says of it:
-        2 if not ``thrust_feasible``, else 1 if not ``feasible`` (a singular attitude counts as 1).
+        2 if not ``thrust_feasible``, else 1 if not ``feasible`` (a singular attitude counts as 1,
+        and so does an envelope limit broken).
 
     Notes
     -----
@@ -61,7 +67,7 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     amps = _grid("amplitudes", amplitudes, positive=False)
     omegas, v, progress = _sweep_inputs(shape, vehicle, omegas, progress, margin)
     cfg = boundary_settings(settings)
-    pb = _Problem(v, yaw, Limit.MOTORS, cfg)
+    pb = _Problem(v, yaw, Limit.MOTORS, cfg, _envelope(envelope))
     out = np.empty((amps.size, omegas.size), dtype=int)
     u_max = math.inf
     if _scales_with_omega(shape):

@@ -46,12 +46,16 @@ def _slot_tier(samples: int, sizes: tuple[int, ...]) -> int:
 
 
 def _grow_active(cand: FourierPrimitive, veh: Vehicle, yaw: Any, phases: np.ndarray,
-                 active: np.ndarray, fraction: float) -> bool:
+                 active: np.ndarray, fraction: float, envelope: Any = None) -> bool:
     """Mark active (in place) every sample at which some rotor's slack at ``cand`` is below
     ``fraction`` of f_max - f_min (the rotor forces, and with motor lag the commands, through the
-    one copy of the physics; see :attr:`RepairSettings.active_fraction`). True when the set grew."""
+    one copy of the physics; see :attr:`RepairSettings.active_fraction`), or an envelope row's
+    below ``fraction`` of its scale. True when the set grew."""
     slack = _rotor_slacks(cand, veh, phases / cand.omega, yaw).min(axis=0)  # phase = omega t
-    new = (slack < fraction * (veh.f_max - veh.f_min)) & ~active
+    near = slack < fraction * (veh.f_max - veh.f_min)
+    if envelope is not None:
+        near |= (_envelope_slacks(cand, veh, phases / cand.omega, yaw, envelope) < fraction).any(axis=0)
+    new = near & ~active
     active |= new
     return bool(new.any())
 
@@ -94,9 +98,11 @@ class _Samples:
 
 def _solve_active(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, samples: _Samples,
                   x: np.ndarray, bounds_x: tuple[np.ndarray, np.ndarray], w: np.ndarray,
-                  backoff: float, lam: dict[int, np.ndarray] | None, settings: RepairSettings):
+                  backoff: float, lam: dict[int, np.ndarray] | None, settings: RepairSettings,
+                  env_backoff: float = 0.0):
     """One IPOPT solve on the active samples, warm-started from the multipliers ``lam`` of the
-    samples carried over. Returns the result and the new multipliers by sample index."""
+    samples carried over; the envelope's rows (if any) are kept ``env_backoff`` times their scales
+    inside. Returns the result and the new multipliers by sample index."""
     active, pool = samples.active, samples.pool
     if not active[:samples.used].any():  # nothing near a limit: keep one sample so IPOPT has rows
         active[0] = True
@@ -112,13 +118,23 @@ def _solve_active(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, sam
     if yaw.constant is None:
         p.append(yaw.derivatives(phases / intent.omega, 3 if veh.has_lag else 2).T.ravel())
     lbg, ubg, _ = _bounds(veh, on, backoff)
+    env = getattr(nlp_for, "envelope", None)  # its rows (>= 0) follow the rotors', R per slot
+    rows = 0 if env is None else len(env.limits())
+    n_env = rows * slots
+    if rows:
+        p.append(np.asarray(intent.a0, dtype=float))
+        inside = np.tile(env_backoff * np.asarray(env.row_scales()), slots)
+        lbg = np.concatenate([lbg, np.where(np.repeat(on, rows), inside, -np.inf)])
+        ubg = np.concatenate([ubg, np.full(n_env, np.inf)])
     blocks = 2 if veh.has_lag else 1  # rotor rows, then (with lag) command rows, 4 per slot each
     lam0 = None
-    if warm:  # the multipliers of the samples carried over
+    if warm:  # the multipliers of the samples carried over (the envelope's start from zero)
         lam0 = np.zeros((blocks, slots, 4))
         for j, i in enumerate(kept):
             lam0[:, j] = np.reshape(lam.get(int(i), 0.0) * np.ones(4 * blocks), (blocks, 4))
         lam0 = lam0.ravel()
+        if n_env:
+            lam0 = np.concatenate([lam0, np.zeros(n_env)])
     pv = np.concatenate([np.ravel(v) for v in p])
     spent = 0
     for method in settings.rotor_solvers:  # each the fallback of the one before, from the same start
@@ -130,7 +146,7 @@ def _solve_active(intent: FourierPrimitive, veh: Vehicle, yaw: Any, nlp_for, sam
                                   iterations=spent)
         if res.status.ok and np.all(np.isfinite(res.x)):
             break
-    per = res.lam_g.reshape(blocks, slots, 4)
+    per = res.lam_g[:blocks * slots * 4].reshape(blocks, slots, 4)
     return res, {int(i): per[:, j].ravel() for j, i in enumerate(kept)}
 
 
@@ -154,14 +170,17 @@ def _solve_refined(intent: FourierPrimitive, checker: Checker, nlp_for, x0: np.n
     samples = _Samples.start(_base_phases(intent, yaw, nlp_for.omega_free, cfg), cfg)
     bounds_x = _variable_bounds(nlp_for, x0.size, omega_bounds)
     backoff = cfg.backoff
+    env_backoff = cfg.backoff / (veh.f_max - veh.f_min)  # relative, as the rotors' start
     out = _Outcome()
     x = x0
     lam: dict[int, np.ndarray] | None = None
     last_bad = None
+    env = checker.envelope
     _grow_active(_candidate(intent, nlp_for, x)[0], veh, yaw, samples.pool[:samples.used],
-                 samples.active[:samples.used], cfg.active_fraction)
+                 samples.active[:samples.used], cfg.active_fraction, env)
     for it in range(cfg.max_refinements + 1):
-        res, lam = _solve_active(intent, veh, yaw, nlp_for, samples, x, bounds_x, w, backoff, lam, cfg)
+        res, lam = _solve_active(intent, veh, yaw, nlp_for, samples, x, bounds_x, w, backoff, lam, cfg,
+                                 env_backoff)
         out.iterations += res.iterations
         out.solves += 1
         out.status, out.native = res.status, res.native_status
@@ -170,6 +189,7 @@ def _solve_refined(intent: FourierPrimitive, checker: Checker, nlp_for, x0: np.n
             return out
         x = res.x
         cand, scale = _candidate(intent, nlp_for, x)
+        rep = None  # the checker's report of this round, if the grid screen leaves it to it
         times, violation = _screen(cand, veh, yaw, cfg, last=it == cfg.max_refinements)
         if times is None:  # the grid does not show a violation: the checker decides
             rep = checker(cand)
@@ -181,17 +201,22 @@ def _solve_refined(intent: FourierPrimitive, checker: Checker, nlp_for, x0: np.n
                 return out
             if rep.singular is not None:
                 return out
-            times, violation = _refinement_times(cand, veh, yaw, rep, cfg), -rep.margin
+            times, violation = _refinement_times(cand, veh, yaw, rep, cfg), -min(rep.margin, 0.0)
         last_bad = x
         start = samples.used
         added = samples.add_checker_times(cand, times, nlp_for.omega_free or yaw.constant is not None, cfg)
         # samples that the new optimum brought near a limit join the active set
         added |= _grow_active(cand, veh, yaw, samples.pool[:start], samples.active[:start],
-                              cfg.active_fraction)
+                              cfg.active_fraction, env)
         if not added or it + 1 >= cfg.points_only_refinements:
-            # capped: beyond it the sampled problem no longer resembles the true one
-            backoff = min(backoff + cfg.backoff_growth * violation,
+            # capped: beyond it the sampled problem no longer resembles the true one (the rotor
+            # margin is < 0 here unless only the envelope failed: then the rotors keep theirs)
+            backoff = min(backoff + cfg.backoff_growth * max(violation, 0.0),
                           cfg.max_backoff * min(G / 4 - veh.f_min, veh.f_max - G / 4))
+            worst = min((e.relative for e in rep.envelope), default=0.0) if rep is not None else 0.0
+            env_backoff = min(env_backoff + cfg.backoff_growth * -min(worst, 0.0), cfg.max_backoff)
+            worst = min((e.relative for e in rep.envelope), default=0.0)
+            env_backoff = min(env_backoff + cfg.backoff_growth * -min(worst, 0.0), cfg.max_backoff)
     return out
 
 
@@ -221,6 +246,7 @@ def _refinement_times(cand: FourierPrimitive, veh: Vehicle, yaw: Any, rep: Feasi
     grid only proposes samples; the checker still decides.
     """
     times = [b.time for b in sorted(rep.violations, key=lambda b: b.margin)]
+    times += [e.time for e in sorted(rep.envelope, key=lambda e: e.relative) if e.margin < 0]
     return times + _grid_minima(cand, veh, yaw, settings)[0]
 
 
@@ -254,6 +280,17 @@ def _rotor_slacks(cand: FourierPrimitive, veh: Vehicle, t: np.ndarray, yaw: Any)
         u, r = sig.commands[0], sig.roots[0]
         parts += [math.sqrt(veh.f_max) * r - u, u - math.sqrt(veh.f_min) * r]
     return np.concatenate(parts, axis=0)
+
+
+def _envelope_slacks(cand: FourierPrimitive, veh: Vehicle, t: np.ndarray, yaw: Any,
+                     envelope: Any) -> np.ndarray:
+    """The envelope's rows at times ``t`` over their scales (:meth:`Envelope.row_scales`), (R, T):
+    through :func:`quadopt.physics.envelope.envelope_jets`, as the checker evaluates them."""
+    from quadopt.checking._envelope import envelope_rows
+    from quadopt.trajectories.fourier import as_yaw
+
+    rows = envelope_rows(cand, veh, np.asarray(t, dtype=float), as_yaw(yaw), 2, envelope)[0]
+    return rows / np.asarray(envelope.row_scales())[:, None]
 
 
 def _candidate(intent: FourierPrimitive, nlp: Any, x: np.ndarray):

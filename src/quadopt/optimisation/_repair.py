@@ -39,7 +39,7 @@ from quadopt.errors import InvalidInput
 from quadopt.limits import within_limit
 from quadopt.optimisation._bracket import Checker
 from quadopt.optimisation._coefficients import _base_phases, parseval_distance
-from quadopt.optimisation._inputs import FIXABLE, _certification_vehicle, _fixed, _weights
+from quadopt.optimisation._inputs import FIXABLE, _certification_vehicle, _envelope, _fixed, _weights
 from quadopt.optimisation._projection import ThrustProjection, _clarabel_projection, thrust_projection
 from quadopt.optimisation._refinement import _Outcome, _solve_refined
 from quadopt.optimisation._repair_result import STATUSES, RepairResult, RepairStatus
@@ -47,6 +47,7 @@ from quadopt.optimisation._rotor_nlp import _NlpFamily
 from quadopt.optimisation._scaling import _best_scale, _largest_feasible, _scaling_guard
 from quadopt.optimisation._settings import RepairSettings, repair_settings
 from quadopt.optimisation._solvers import Status
+from quadopt.physics.envelope import Envelope
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, as_yaw
 
@@ -103,7 +104,7 @@ def _omega_factors(omega_bounds: Any) -> tuple[float, float]:
 
 
 def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weights: Any,
-             omega_bounds: Any, settings: Any, start: float) -> _Request:
+             omega_bounds: Any, settings: Any, start: float, envelope: Any = None) -> _Request:
     """Validate the arguments of :func:`repair`."""
     if not isinstance(intent, FourierPrimitive):
         raise InvalidInput("intent", intent, "a FourierPrimitive")
@@ -123,13 +124,13 @@ def _request(intent: Any, vehicle: Any, fixed: Any, margin: Any, yaw: Any, weigh
     if omega_free and yaw.constant is None:
         raise InvalidInput("yaw", yaw, 'a constant yaw when omega is free (fix "omega" for a varying yaw)')
     return _Request(intent, vehicle, veh, fx, margin, yaw, w, (lo_f * intent.omega, hi_f * intent.omega),
-                    omega_free, "shape" in fx, cfg, Checker(veh, yaw), start)
+                    omega_free, "shape" in fx, cfg, Checker(veh, yaw, _envelope(envelope)), start)
 
 
 def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("omega",),
            margin: float = 0.0, yaw: Any = 0.0, weights: dict | None = None, *,
            omega_bounds: tuple[float, float] | None = None,
-           settings: RepairSettings | None = None) -> RepairResult:
+           settings: RepairSettings | None = None, envelope: Envelope | None = None) -> RepairResult:
     """The nearest primitive to ``intent`` that ``vehicle`` can fly, keeping what is ``fixed``.
 
     Parameters
@@ -158,6 +159,12 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
         :data:`OMEGA_BOUNDS`, 0.5 and 2). Given with ``fixed=("shape",)``, it frees the tempo.
     settings : RepairSettings, optional
         Tuning knobs (defaults: ``RepairSettings()``); none of them changes what is certified.
+    envelope : Envelope, optional
+        A safety envelope (:class:`quadopt.Envelope`) the result must stay inside too: its rows
+        join the rotor NLP's (:func:`quadopt.optimisation._constraints.envelope_limits_at`), every
+        candidate and every pure scaling is certified by ``check(..., envelope=...)``, and the
+        report names the binding limit. Altitude and arena limits apply where the intent is (its
+        centre a0 is kept).
 
     Returns
     -------
@@ -175,7 +182,8 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     the bracketing search on the certified margin), which is the shape's maximum amplitude.
     With the coefficients free the best pure scaling is computed too and returned if it is nearer.
     """
-    req = _request(intent, vehicle, fixed, margin, yaw, weights, omega_bounds, settings, time.perf_counter())
+    req = _request(intent, vehicle, fixed, margin, yaw, weights, omega_bounds, settings, time.perf_counter(),
+                   envelope)
     first = req.checker(req.intent)
     if first.feasible:
         return req.result(req.intent, first, RepairStatus.ALREADY_FEASIBLE,
@@ -235,7 +243,8 @@ def _rotor_start(req: _Request, c_best: float | None):
     intent = req.intent
     yaw_value = req.yaw.constant
     if req.shape:  # omega free, one common scale
-        nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "scale", True, yaw_value, req.settings)
+        nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "scale", True, yaw_value, req.settings,
+                         req.checker.envelope)
         return nlp, np.array([1.0 if c_best is None else c_best, intent.omega]), ""
     coef0 = np.vstack([intent.a, intent.b])
     base = _base_phases(intent, req.yaw, req.omega_free, req.settings)
@@ -243,7 +252,8 @@ def _rotor_start(req: _Request, c_best: float | None):
     req.iterations += it1
     req.solves += 1
     warm = proj if (proj is not None and st1 in (Status.SOLVED, Status.ALMOST_SOLVED)) else coef0
-    nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "coef", req.omega_free, yaw_value, req.settings)
+    nlp = _NlpFamily(req.vehicle, intent.n_harmonics, "coef", req.omega_free, yaw_value, req.settings,
+                     req.checker.envelope)
     x0 = warm.T.ravel()
     if req.omega_free:
         x0 = np.concatenate([x0, [intent.omega]])

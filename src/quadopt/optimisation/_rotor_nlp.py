@@ -73,19 +73,23 @@ def _method_options(settings: RepairSettings, method: str, warm: bool) -> tuple:
 
 def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool,
                yaw_value: float | None, warm: bool = False,
-               settings: RepairSettings = DEFAULT_REPAIR, method: str = "ipopt") -> _Nlp:
+               settings: RepairSettings = DEFAULT_REPAIR, method: str = "ipopt",
+               envelope: Any = None) -> _Nlp:
     """The NLP on the sampled limits (12)-(13) solved by ``method`` (a key of :data:`METHODS`),
-    built once per vehicle geometry, N, slot count, mode and constant yaw (the limits themselves
-    are bounds, passed per solve).
+    built once per vehicle geometry, N, slot count, mode, constant yaw and envelope (the limits
+    themselves are bounds, passed per solve).
 
     Parameters p: phases (slots), target coefficients (2N x 3), weights (2N x 3), the intent's
-    omega, the tie weight, and for a varying yaw its (alpha, alpha', alpha'') per slot.
+    omega, the tie weight, for a varying yaw its (alpha, alpha', alpha'') per slot, and with an
+    envelope the centre a0 (3,). With an envelope its rows follow the rotor rows (R per slot).
     """
     options = _method_options(settings, method, warm)
     key = ("rotor", method, vehicle_key(vehicle, limits=False), n, slots, mode, omega_free, yaw_value,
            options)
+    if envelope is not None:
+        key += (envelope,)
     return SOLVERS.get(key, lambda: _build(vehicle, n, slots, mode, omega_free, yaw_value, dict(options),
-                                           METHODS[method]))
+                                           METHODS[method], envelope))
 
 
 def _one_sample(vehicle: Vehicle, yaw_value: float | None):
@@ -99,7 +103,7 @@ def _one_sample(vehicle: Vehicle, yaw_value: float | None):
 
 
 def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw_value: float | None,
-           options: dict[str, Any], method: _Method) -> _Nlp:
+           options: dict[str, Any], method: _Method, envelope: Any = None) -> _Nlp:
     import casadi as ca
 
     phases = ca.MX.sym("phases", slots)
@@ -141,6 +145,16 @@ def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, ya
     g = ca.vec(out[1])
     if lag:
         g = ca.vertcat(g, ca.vec(out[3] / out[4]))
+    if envelope is not None:  # the envelope's rows, through the jets the checker certifies
+        from quadopt.optimisation._constraints import envelope_limits_at
+
+        a0 = ca.MX.sym("a0", 3)
+        params.append(a0)
+        low = [_symbolic_derivatives(coef, omega, phases, n, r) for r in (0, 1)]
+        low[0] = low[0] + ca.repmat(a0, 1, slots)
+        g_env, _, _ = envelope_limits_at(vehicle, envelope, low + derivs[:3],
+                                         yaw_value if yaw_value is not None else yaw_d)
+        g = ca.vertcat(g, g_env)
     solver = method.make(ca.vertcat(*xs), objective, g, params=ca.vertcat(*params), options=options)
     return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None, method)
 
@@ -155,10 +169,11 @@ class _NlpFamily:
     omega_free: bool
     yaw_value: float | None
     settings: RepairSettings = DEFAULT_REPAIR
+    envelope: Any = None
 
     def __call__(self, slots: int, warm: bool = False, method: str = "ipopt") -> _Nlp:
         return _rotor_nlp(self.vehicle, self.n, slots, self.mode, self.omega_free, self.yaw_value,
-                          warm, self.settings, method)
+                          warm, self.settings, method, self.envelope)
 
 
 def _bounds(vehicle: Vehicle, active: np.ndarray, backoff: float):

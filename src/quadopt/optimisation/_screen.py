@@ -15,6 +15,9 @@ import numpy as np
 
 from quadopt.optimisation._context import _Problem, _sample_times
 from quadopt.physics._kernel import Layout
+from quadopt.physics.dynamics import numeric_guard
+from quadopt.physics.envelope import envelope_jets
+from quadopt.physics.jet import Jet
 from quadopt.physics.signals import acceleration_derivatives, path_order, signals_from_derivatives
 from quadopt.trajectories.fourier import FourierPrimitive
 
@@ -45,6 +48,9 @@ def screen(pb: _Problem, prim: FourierPrimitive, amplitudes: np.ndarray, t: np.n
         u, r = sig[:, :, Layout.commands], sig[:, :, Layout.roots]
         slack = np.concatenate([math.sqrt(v.f_max) * r - u, u - math.sqrt(v.f_min) * r], axis=2)
         groups[1].append((slack, slack.min(axis=1)))
+    if pb.envelope is not None:  # the envelope's rows count with the rotors ("feasible")
+        rows = _envelope_values(pb, prim, amps, t)
+        groups[1].append((rows, rows.min(axis=1)))
     classes = []
     for group in groups:
         q = np.concatenate([g[0] for g in group], axis=2)
@@ -74,6 +80,26 @@ def _values(pb: _Problem, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarra
         yaw = np.tile(pb.yaw.derivatives(t, order).T, (n, 1))
     sig = signals_from_derivatives(d, yaw, pb.vehicle, 2)
     return sig.data[0].T.reshape(n, s, sig.layout.width)
+
+
+def _envelope_values(pb: _Problem, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The envelope's rows (:func:`quadopt.physics.envelope.envelope_jets`, numpy jets) of "A times
+    ``prim``" for each of the n amplitudes at the S times: (n, S, R). The centre a0 stays, every
+    derivative is linear in A (eq. 2)."""
+    n, s = amps.size, t.size
+    top = 4 if pb.envelope.needs_attitude() else 2
+    d = prim.derivatives(t, top)  # (top + 1, S, 3), unit amplitude
+    a0 = np.asarray(prim.a0, dtype=float)
+    scaled = [amps[:, None, None] * (d[k] - (a0 if k == 0 else 0.0))[None] + (a0 if k == 0 else 0.0)
+              for k in range(top + 1)]  # (n, S, 3) each
+    pos = tuple(Jet([scaled[k][:, :, i].ravel() / math.factorial(k) for k in range(top + 1)])
+                for i in range(3))
+    yaw: Any = pb.const_yaw
+    if yaw is None or pb.envelope.yaw_rate is not None:
+        y = pb.yaw.derivatives(t, max(top - 2, 1))
+        yaw = Jet([np.tile(np.broadcast_to(y[k], t.shape), n) / math.factorial(k) for k in range(len(y))])
+    rows = envelope_jets(pos, yaw, pb.vehicle, pb.envelope, guard=numeric_guard)
+    return np.stack([np.broadcast_to(r.c[0], (n * s,)) for r in rows], axis=1).reshape(n, s, len(rows))
 
 
 def _classify(lowest: np.ndarray, curvature: np.ndarray, unsure: np.ndarray, safety: float) -> np.ndarray:

@@ -138,6 +138,28 @@ class Envelope:
                 kw[f] = min(a, b)
         return Envelope(**kw)
 
+    def row_scales(self) -> list[float]:
+        """The size of each row of :func:`envelope_jets` at rest, in the row's unit, in row order:
+        ``limit^2`` for the squared norms, the limit for the vertical speeds, ``1 - cos(limit)``
+        for the tilt, 1 m for positions. A row over its scale is a relative slack (the repair
+        marks samples active where it is small)."""
+        out = []
+        for q, _, lim in self.limits():
+            if q in ("horizontal speed", "acceleration", "yaw rate") or q.startswith("body rate"):
+                out.append(lim * lim)
+            elif q == "tilt":
+                out.append(1.0 - math.cos(lim))
+            elif q == "vertical speed":
+                out.append(abs(lim))
+            else:
+                out.append(1.0)
+        return out
+
+    def motion(self) -> "Envelope":
+        """The limits on the motion alone (speeds, acceleration, tilt, rates): without the floor,
+        ceiling and arena, which depend on where the path is placed, not on how it moves."""
+        return dataclasses.replace(self, floor=None, ceiling=None, arena=None)
+
     @property
     def empty(self) -> bool:
         return all(getattr(self, f) is None for f in _FIELDS)
@@ -228,3 +250,32 @@ def envelope_jets(position: Any, yaw: Any, vehicle: Any, envelope: Envelope,
         x0, x1, y0, y1 = e.arena
         rows += [x - x0, x1 - x, y - y0, y1 - y]
     return rows
+
+
+def casadi_envelope(vehicle: Any, envelope: Envelope, yaw: float | None = 0.0):
+    """A CasADi Function of one sample: the rows of :func:`envelope_jets` on SX symbols.
+
+    ``(pos, vel, acc, jerk, snap[, yaw]) -> rows (R,)``, each input (3,) (the path's derivatives
+    0..4, m, m/s, ...), ``yaw`` (3,) the yaw and its first two derivatives when ``yaw`` is None
+    (else a constant yaw, rad). The rows are those of :meth:`Envelope.limits` in order, each
+    ``>= 0`` inside its limit: the same expressions the checker evaluates on numpy arrays, so the
+    optimisers pose the envelope with no second copy. ``Function.map(n)`` evaluates n samples.
+    """
+    import casadi as ca
+
+    names = ["pos", "vel", "acc", "jerk", "snap"]
+    args = [ca.SX.sym(nm, 3) for nm in names]
+    position = tuple(Jet.from_derivatives([a[i] for a in args]) for i in range(3))
+    yaw_jet: Any
+    if yaw is None:
+        y = ca.SX.sym("yaw", 3)
+        yaw_jet = Jet.from_derivatives([y[k] for k in range(3)])
+        args.append(y)
+        names.append("yaw")
+    elif envelope.yaw_rate is not None:  # a constant yaw as a jet: its rate row is then a number
+        yaw_jet = Jet.constant(ca.SX(float(yaw)), 2)
+    else:
+        yaw_jet = float(yaw)
+    rows = envelope_jets(position, yaw_jet, vehicle, envelope)
+    out = ca.vertcat(*[ca.SX(r.c[0]) for r in rows]) if rows else ca.SX(0, 1)
+    return ca.Function("envelope", args, [out], names, ["rows"])

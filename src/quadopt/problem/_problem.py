@@ -124,7 +124,8 @@ class Problem:
     fleet : Fleet or None
         Several drones (``[[drones]]``, ``[fleet]``; :mod:`quadopt._problem_fleet`), else None.
     envelope : Envelope or None
-        The ``[envelope]`` table (:mod:`quadopt._problem_envelope`), else None.
+        The ``[envelope]`` table (:mod:`quadopt._problem_envelope`), else None: every task takes
+        it (check, boundary, map, repair, show).
     vehicle_table : dict
         The vehicle as it was written (a preset stays a preset when the file is rewritten).
     margin : float or None
@@ -274,14 +275,11 @@ _TASK_OPTIONS = {"check": _check_options, "boundary": _boundary_options, "map": 
 
 
 def _envelope(top: _Table, task: str, source: str, vehicle: Vehicle) -> Any:
-    """The ``[envelope]`` table (check and show only), or None."""
+    """The ``[envelope]`` table (every task: check, boundary, map, repair, show), or None."""
     if not top.has("envelope"):
         return None
     from quadopt._problem_envelope import parse_envelope
 
-    if task in ("boundary", "map", "repair"):
-        raise top.error("envelope", f"the envelope is certified by check and show; task {task!r} "
-                                    "does not take it yet")
     return parse_envelope(top.raw("envelope"), source, vehicle.name)
 
 

@@ -28,6 +28,7 @@ import numpy as np
 from quadopt._cache import cache_dir
 from quadopt._validate import finite_float
 from quadopt.errors import InvalidInput
+from quadopt.physics.envelope import Envelope
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.shows._model import Segment
 from quadopt.trajectories.builders import (  # noqa: F401  (re-exported: quadopt.library.circle, ...)
@@ -269,6 +270,11 @@ class TempoAnswer:
         Largest size, certified by the checker at that tempo.
     primitive : FourierPrimitive
         The primitive at ``max_size``.
+    binding : str
+        The limit that binds at ``max_size`` (:func:`quadopt.checking.binding_limit`): a rotor
+        force, a motor command, the collective thrust, or which envelope limit.
+    envelope : Envelope or None
+        The safety envelope the size respects (its motion limits), None for the rotor limits alone.
     """
 
     name: str
@@ -278,10 +284,13 @@ class TempoAnswer:
     omega: float
     max_size: float
     primitive: FourierPrimitive
+    binding: str = ""
+    envelope: Envelope | None = None
 
     def __str__(self) -> str:
         return (f"{self.name:<16} {self.size_parameter} <= {self.max_size:.4g} m at {self.bpm:g} bpm "
-                f"({self.beats_per_period:g} beats per period, omega = {self.omega:.4g} rad/s)")
+                f"({self.beats_per_period:g} beats per period, omega = {self.omega:.4g} rad/s; "
+                f"binding: {self.binding})")
 
 
 def _cache_path(kind: str, name: str, key: dict[str, Any]) -> Path:
@@ -307,40 +316,58 @@ def _cache_write(path: Path, key: dict[str, Any], payload: dict[str, Any]) -> No
 
 
 def max_size_at_tempo(name: str, vehicle: Vehicle, bpm: float, beats_per_period: float = 4.0,
-                      yaw: float = 0.0, *, use_cache: bool = True, **shape: Any) -> TempoAnswer:
+                      yaw: float = 0.0, *, use_cache: bool = True, envelope: Envelope | None = None,
+                      **shape: Any) -> TempoAnswer:
     """Largest size of a library primitive at a tempo, certified, cached on disk.
 
     Computed with :func:`quadopt.max_amplitude` (the checker accepts the size and
     rejects it enlarged by ``BoundarySettings.rtol_certify``); cached under :func:`cache_dir` by
-    name, shape parameters, vehicle values, omega and yaw.
+    name, shape parameters, vehicle values, omega, yaw and envelope.
+
+    ``envelope`` (a :class:`quadopt.Envelope`) limits the motion too: its speed, acceleration,
+    tilt and rate limits (:meth:`~quadopt.Envelope.motion`). Its floor, ceiling and arena are left
+    out: they depend on where a show places the primitive, and the library's primitives are
+    centred at the origin (a show certifies the placement, :func:`quadopt.run_show`).
     """
     vehicle = as_vehicle(vehicle)
     entry = _get(name)
     omega = tempo_omega(bpm, beats_per_period)
     yaw = finite_float("yaw", yaw)
+    if envelope is not None and not isinstance(envelope, Envelope):
+        raise InvalidInput("envelope", envelope, "a quadopt.Envelope or None")
+    motion = None if envelope is None or envelope.motion().empty else envelope.motion()
     shape_nc = {k: v for k, v in shape.items() if k != "centre"}
     key = {"version": CACHE_VERSION, "code": _code_fingerprint(), "name": name,
            "shape": _shape_key(entry, shape_nc),
            "vehicle": vehicle.as_dict(), "omega": omega, "yaw": yaw}
+    if motion is not None:  # absent without one: the envelope-free keys stay as they were
+        key["envelope"] = dataclasses.asdict(motion)
     path = _cache_path("tempo", name, key)
     data = _cache_read(path, key) if use_cache else None
-    if data is not None:
-        size = float(data["max_size"])
+    if data is not None and "binding" in data:
+        size, binding = float(data["max_size"]), str(data["binding"])
     else:
+        from quadopt.checking import binding_limit, check
         from quadopt.optimisation import max_amplitude
 
         unit = entry.shape(omega, **shape)
-        size = float(max_amplitude(unit, vehicle, omega=omega, limit="motors", yaw=yaw))
+        size = float(max_amplitude(unit, vehicle, omega=omega, limit="motors", yaw=yaw, envelope=motion))
+        binding = binding_limit(check(unit.with_omega(omega).scaled(size), vehicle, yaw, envelope=motion))
         if use_cache:
-            _cache_write(path, key, {"max_size": size})
+            _cache_write(path, key, {"max_size": size, "binding": binding})
     prim = entry.build(**{entry.size: size, "omega": omega}, **shape)
-    return TempoAnswer(name, entry.size, float(bpm), float(beats_per_period), omega, size, prim)
+    return TempoAnswer(name, entry.size, float(bpm), float(beats_per_period), omega, size, prim,
+                       binding, motion)
 
 
 def what_at_tempo(vehicle: Vehicle, bpm: float, beats_per_period: float = 4.0,
-                  names: Sequence[str] | None = None, *, use_cache: bool = True) -> tuple[TempoAnswer, ...]:
+                  names: Sequence[str] | None = None, *, use_cache: bool = True,
+                  envelope: Envelope | None = None) -> tuple[TempoAnswer, ...]:
     """"What may I do at 120 bpm?": the largest size of each library primitive (default shapes),
-    certified by the checker and cached (see :func:`max_size_at_tempo`)."""
+    certified by the checker and cached (see :func:`max_size_at_tempo`), within the motion limits
+    of ``envelope`` when one is given (e.g. ``Envelope.show_defaults()``: Skybrush's speeds and
+    acceleration), each with the limit that binds it."""
     vehicle = as_vehicle(vehicle)
-    return tuple(max_size_at_tempo(n, vehicle, bpm, beats_per_period, use_cache=use_cache)
+    return tuple(max_size_at_tempo(n, vehicle, bpm, beats_per_period, use_cache=use_cache,
+                                   envelope=envelope)
                  for n in (names if names is not None else LIBRARY))
