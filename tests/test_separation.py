@@ -149,3 +149,65 @@ def test_bad_radii_and_unknown_pieces_are_rejected():
         certify_separation([a, a], (0.1, -0.1, 0.3))
     with pytest.raises(InvalidInput, match="bound on its derivatives"):
         derivative_bound(object(), 2)
+
+
+# -- issue 15: the lower bound is proven, every rounding included ------------------------------------
+def _exact_poly(piece, t: float, order: int) -> list:
+    """The r-th derivative of a polynomial piece at the double ``t``, in exact rational arithmetic."""
+    from fractions import Fraction
+
+    tau = Fraction(t) - Fraction(piece.t0)
+    out = []
+    for axis in range(3):
+        total = Fraction(0)
+        for j in range(order, piece.coefficients.shape[0]):
+            total += Fraction(float(piece.coefficients[j, axis])) * math.perm(j, order) * tau ** (j - order)
+        out.append(total)
+    return out
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 1.0))
+def test_the_value_error_bounds_hold_against_exact_arithmetic(seed, frac):
+    from fractions import Fraction
+
+    from quadopt.shows._separation import value_errors
+
+    rng = np.random.default_rng(seed)
+    # a degree-9 transition far out in time (a long show): tau = t - t0 rounds, Horner rounds
+    piece = hermite_piece(rng.normal(size=(5, 3)) * 3, rng.normal(size=(5, 3)) * 3, 117.3, 1.9)
+    t = piece.t0 + frac * piece.duration
+    err = value_errors(piece)
+    got = piece.derivatives(np.array([t]), 2)[:, 0]
+    for r in range(3):
+        exact = _exact_poly(piece, t, r)
+        for axis in range(3):
+            assert abs(Fraction(float(got[r, axis])) - exact[axis]) <= Fraction(float(err[r, axis]))
+
+
+def test_a_near_touching_pair_is_proven_separated_and_its_bound_never_above_the_truth():
+    # b hovers 1e-9 m outside a's 0.3 m sphere at a's nearest point on its circle (t = 0, x = 0.8)
+    a = FourierPrimitive(2.0, [0, 0, 1.0], [[0.8, 0, 0]], [[0, 0.8, 0]], duration=6.0)
+    b = _line([0.8 + 0.3 + 1e-9, 0.0, 1.0], [0.0, 0.0, 0.0], 0.0, 6.0)
+    rep = certify_separation([Track("a", (a,)), Track("b", (b,))], 0.3)
+    clear, t_star, _ = _brute(a, b, 0.0, 6.0, (0.3, 0.3, 0.3), n=2_000_001)
+    exact = (0.3 + 1e-9) / 0.3  # at t = 0 and every period, where the circle comes closest
+    assert clear == pytest.approx(exact, abs=1e-15)
+    assert rep.feasible and rep.certified  # proven outside, by 3.3e-9 of the radius
+    assert 1.0 <= rep.lower_bound <= exact
+    assert rep.closest.clearance == pytest.approx(exact, abs=ROUNDOFF)
+    # the same pair 1e-9 m inside: caught
+    b_in = _line([0.8 + 0.3 - 1e-9, 0.0, 1.0], [0.0, 0.0, 0.0], 0.0, 6.0)
+    bad = certify_separation([Track("a", (a,)), Track("b", (b_in,))], 0.3)
+    assert not bad.feasible and bad.closest.clearance < 1.0
+
+
+def test_the_grid_keeps_every_join():
+    from quadopt.shows._separation import _grid
+
+    # a join 1e-13 s from a uniform grid point: the point goes, the join stays
+    join = 1.0 + 1e-13
+    a = Track("a", (_line([0, 0, 1], [1, 0, 0], 0.0, join), _line([1, 0, 1], [0, 1, 0], join, 1.0)))
+    b = Track("b", (_line([5, 0, 1], [0, 0, 0], 0.0, 2.0 + 1e-13),))
+    t = _grid([a, b])
+    assert set(a.joins.tolist()) <= set(t.tolist()) and set(b.joins.tolist()) <= set(t.tolist())

@@ -24,8 +24,17 @@ window) are farther apart than the limit and than the closest approach seen, so 
 hundred costs a few pairs per window, not all of them. The closest approach is then polished by
 Newton's method on the smooth squared separation.
 
-The bounds hold to floating-point round-off (the values are of order 1, the bounds are not
-inflated for round-off).
+Rounding: every floating-point step of a lower bound is rounded outward, so "the separation is at
+least d" is proven, not just computed. The states at a cell's centre carry an error bound from how
+they were evaluated (:func:`value_errors`: Horner's rule in local time for a polynomial, the
+library's sin and cos within ``TRIG_ABS`` and the argument's rounding for a Fourier series; Higham,
+*Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM 2002, eqs. 3.2 and 5.3); the
+segment distance is lowered by the error of its own evaluation and of its minimiser; every radius,
+remainder and derivative bound is rounded up (:func:`_up`: ``(1 + 4 k u)`` after k roundings of
+unit roundoff u = 2^-53, which exceeds their compound error ``(1 + u)^k - 1``), and the last
+subtraction is rounded down by one ulp (``np.nextafter``). A cell's half width is the larger
+distance from the centre where its states were taken to its ends, rounded up; the grid keeps every
+join of every track, so no cell straddles one.
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from quadopt.errors import InvalidInput
-from quadopt.trajectories.fourier import FourierPrimitive
+from quadopt.shows._separation_bounds import TINY, U, _norm_up, _up, derivative_bound, value_errors
 
 __all__ = ["Track", "PairApproach", "SeparationReport", "certify_separation", "derivative_bound",
            "DOWNWASH_RADII"]
@@ -56,44 +65,10 @@ LOCATE_TOL = 1e-8
 MAX_DEPTH = 40
 #: Newton iterations on the squared separation at the closest approach.
 NEWTON_ITERATIONS = 12
-
-
-# -- rigorous derivative bounds -----------------------------------------------------------------------
-def derivative_bound(piece: Any, order: int) -> float:
-    """A bound on ``||d^order p / dt^order||`` over a smooth piece's whole interval (m/s^order).
-
-    Parameters
-    ----------
-    piece : FourierPrimitive, PolynomialPiece (coefficients in local time), or a held point
-        (anything with ``coefficients`` of one row).
-    order : int, >= 0
-
-    Notes
-    -----
-    Fourier, eq. (2): each axis ``sum_k (k W)^r sqrt(a_k^2 + b_k^2)``. A polynomial in local time
-    ``tau in [0, D]``, in the unit variable ``s = tau / D`` with coefficients ``c_j D^j``: each axis
-    ``D^-r sum_j j!/(j-r)! |c_j D^j|``. The Euclidean norm is at most the norm of the axis bounds.
-    """
-    if isinstance(piece, FourierPrimitive):
-        k = np.arange(1, piece.n_harmonics + 1, dtype=float)
-        amp = np.hypot(piece.a, piece.b)  # (N, 3)
-        axis = ((k * piece.omega) ** order) @ amp if k.size else np.zeros(3)
-        return float(np.linalg.norm(axis))
-    coef = getattr(piece, "coefficients", None)
-    if coef is None:
-        raise InvalidInput("piece", piece, "a FourierPrimitive or a polynomial piece (a bound on its "
-                           "derivatives is needed to certify separation)")
-    coef = np.asarray(coef, dtype=float)
-    if coef.ndim == 1:
-        coef = coef[:, None]
-    d = float(piece.duration)
-    j = np.arange(coef.shape[0])
-    if order >= coef.shape[0]:
-        return 0.0
-    falling = np.array([math.perm(int(i), order) for i in j[order:]], dtype=float)
-    unit = np.abs(coef[order:]) * (d ** j[order:])[:, None]
-    axis = (falling @ unit) / d**order
-    return float(np.linalg.norm(axis))
+#: The error of evaluating the segment distance ``||e + u de||`` and its minimiser u, relative to
+#: ``|e| + h |de|``: two dot products, a division, ``e + u de`` and a norm, each a few roundings
+#: (the minimiser's error moves the value by at most ``|de| |du| <= gamma_8 |e|``).
+SEGMENT_RTOL = 32 * U
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -124,6 +99,7 @@ class Track:
         starts = np.array([float(p.t0) for p in pieces])
         object.__setattr__(self, "_starts", starts)
         object.__setattr__(self, "_jerk", np.array([derivative_bound(p, 3) for p in pieces]))
+        object.__setattr__(self, "_errors", np.array([value_errors(p) for p in pieces]))
         first = pieces[0].derivatives(np.array([starts[0]]), 0)[0, 0]
         last_p = pieces[-1]
         last = last_p.derivatives(np.array([float(last_p.t0 + last_p.duration)]), 0)[0, 0]
@@ -153,22 +129,26 @@ class Track:
         idx[t > self.t_end] = len(self.pieces)
         return idx
 
-    def state(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity, acceleration (T, 3 each; m, m/s, m/s^2) and a jerk bound (T,)
-        over the piece that holds each time (0 where the drone waits)."""
+    def state(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Position, velocity, acceleration (T, 3 each; m, m/s, m/s^2), a jerk bound (T,) over the
+        piece that holds each time (0 where the drone waits), and a bound on the floating-point
+        error of each of the three (3, T, 3; :func:`value_errors`)."""
         t = np.asarray(t, dtype=float)
         out = np.zeros((3, t.size, 3))
+        err = np.zeros((3, t.size, 3))
         jerk = np.zeros(t.size)
         idx = self._index(t)
         first, last = self._ends  # type: ignore[attr-defined]
-        out[0, idx < 0] = first
-        out[0, idx >= len(self.pieces)] = last
+        errors = self._errors  # type: ignore[attr-defined]
+        out[0, idx < 0], err[0, idx < 0] = first, errors[0, 0]  # waiting: the end points held
+        out[0, idx >= len(self.pieces)], err[0, idx >= len(self.pieces)] = last, errors[-1, 0]
         for i in np.unique(idx):
             if 0 <= i < len(self.pieces):
                 sel = idx == i
                 out[:, sel] = self.pieces[i].derivatives(t[sel], 2)
                 jerk[sel] = self._jerk[i]  # type: ignore[attr-defined]
-        return out[0], out[1], out[2], jerk
+                err[:, sel] = errors[i][:, None, :]
+        return out[0], out[1], out[2], jerk, err
 
 
 # -- the report ------------------------------------------------------------------------------------
@@ -289,15 +269,29 @@ class SeparationReport:
 
 # -- the search ------------------------------------------------------------------------------------
 def _grid(tracks: Sequence[Track]) -> np.ndarray:
+    """The base grid: uniform, and every join of every track (a cell never straddles one)."""
     t0 = min(tr.t0 for tr in tracks)
     t1 = max(tr.t_end for tr in tracks)
     step = min(tr.time_scale for tr in tracks) / CELLS_PER_FEATURE
     n = max(1, int(math.ceil((t1 - t0) / step)))
-    joins = np.concatenate([tr.joins for tr in tracks])
-    t = np.unique(np.concatenate([np.linspace(t0, t1, n + 1), joins]))
-    # joins a hair from a grid point would make slivers: harmless, but drop exact near-duplicates
-    keep = np.append(True, np.diff(t) > 1e-12 * max(1.0, abs(t1)))
-    return t[keep]
+    joins = np.unique(np.concatenate([tr.joins for tr in tracks]))
+    uniform = np.linspace(t0, t1, n + 1)
+    # a uniform point a hair from a join would make a sliver: drop the point, never the join
+    k = np.clip(np.searchsorted(joins, uniform), 1, joins.size - 1) if joins.size > 1 else None
+    if k is not None:
+        near = np.minimum(np.abs(uniform - joins[k - 1]), np.abs(uniform - joins[k]))
+        uniform = uniform[near > 1e-12 * max(1.0, abs(t1))]
+    return np.unique(np.concatenate([uniform, joins]))
+
+
+def _half_width(lo: np.ndarray, hi: np.ndarray, mid: np.ndarray) -> np.ndarray:
+    """The largest distance from ``mid`` (where a cell's states were taken) to its ends, rounded up."""
+    return np.nextafter(np.maximum(hi - mid, mid - lo), np.inf)
+
+
+def _outward(x: np.ndarray, side: int) -> np.ndarray:
+    """``x``, computed with two roundings, moved outward (down for side -1, up for +1) past them."""
+    return x + side * (4.0 * U * np.abs(x) + TINY)
 
 
 def _segment_distance(e: np.ndarray, de: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -319,20 +313,38 @@ class _States:
         p = np.empty((t.size, 3))
         v, a = np.empty_like(p), np.empty_like(p)
         j = np.empty(t.size)
+        err = np.empty((3, t.size, 3))
         for n in np.unique(drone):
             sel = drone == n
-            p[sel], v[sel], a[sel], j[sel] = self.tracks[n].state(t[sel])
-        return p, v, a, j
+            p[sel], v[sel], a[sel], j[sel], err[:, sel] = self.tracks[n].state(t[sel])
+        return p, v, a, j, err
+
+
+def _radius(ei: np.ndarray, ej: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """How far the computed ``x = (q_i - q_j) w`` (rows) may lie from the exact one, as a norm:
+    the states' own errors, and the subtraction, the product and the rounded ``w = 1 / r``."""
+    return _norm_up(_up((ei + ej) * w, 2) + 4.0 * U * np.abs(x), axis=1)
 
 
 def _cell_bounds(w, lo, hi, si, sj):
-    """Lower bound of ||e|| on each cell, and the value at its midpoint."""
-    h = 0.5 * (hi - lo)
+    """Rigorous lower bound of ||e|| on each cell, and the (computed) value at its centre.
+
+    Taylor about the centre m where the states were taken: ``||e(m + u)|| >= min_|u|<=h ||e(m) +
+    u e'(m)|| - h^2 / 2 max ||e''||``; the exact e(m), e'(m) lie within ``_radius`` of the computed
+    ones, the segment distance within ``SEGMENT_RTOL (|e| + h |e'|)`` of its computed value, and
+    ``max ||e''|| <= ||e''(m)|| + h max(w) (J_i + J_j)``. Every term is rounded up, the result down.
+    """
+    h = _half_width(lo, hi, 0.5 * (lo + hi))
     e = (si[0] - sj[0]) * w
     de = (si[1] - sj[1]) * w
-    dde = np.linalg.norm((si[2] - sj[2]) * w, axis=1) + np.max(w) * h * (si[3] + sj[3])
-    lower = _segment_distance(e, de, h) - 0.5 * h * h * dde
-    return lower, np.linalg.norm(e, axis=1)
+    dd = (si[2] - sj[2]) * w
+    norm_e, norm_de = np.linalg.norm(e, axis=1), np.linalg.norm(de, axis=1)
+    dde = _up(_norm_up(dd, axis=1) + _radius(si[4][2], sj[4][2], dd, w)
+              + _up(np.max(w) * h * (si[3] + sj[3]), 4), 4)
+    slack = _up(SEGMENT_RTOL * (norm_e + h * norm_de) + _radius(si[4][0], sj[4][0], e, w)
+                + h * _radius(si[4][1], sj[4][1], de, w) + 0.5 * h * h * dde, 8)
+    lower = np.nextafter(_segment_distance(e, de, h) - slack, -np.inf)
+    return lower, norm_e
 
 
 def _screen(tracks, t, w):
@@ -340,29 +352,34 @@ def _screen(tracks, t, w):
     on the closest approach from the window's own midpoint samples."""
     n = len(tracks)
     lo, hi = t[:-1], t[1:]
-    mid, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    mid = 0.5 * (lo + hi)
+    h = _half_width(lo, hi, mid)
     boxes_lo = np.empty((n, lo.size, 3))
     boxes_hi = np.empty_like(boxes_lo)
     states = (np.empty_like(boxes_lo), np.empty_like(boxes_lo), np.empty_like(boxes_lo),
-              np.empty((n, lo.size)))
+              np.empty((n, lo.size)), np.empty((3, n, lo.size, 3)))
     for k, tr in enumerate(tracks):
-        p, v, a, jerk = tr.state(mid)
-        spread = (h[:, None] * np.abs(v)
-                  + 0.5 * (h * h)[:, None] * (np.linalg.norm(a, axis=1) + h * jerk)[:, None])
-        boxes_lo[k], boxes_hi[k] = p - spread, p + spread
+        p, v, a, jerk, err = tr.state(mid)
+        # |p(s) - p(m)| <= h |v| + h^2 / 2 max |a| on the cell, with the computed values' errors
+        acc = _norm_up(a, axis=1) + _norm_up(err[2], axis=1) + _up(h * jerk, 2)
+        spread = _up(err[0] + h[:, None] * (np.abs(v) + err[1])
+                     + 0.5 * (h * h)[:, None] * acc[:, None], 8)
+        boxes_lo[k], boxes_hi[k] = _outward(p - spread, -1), _outward(p + spread, 1)
         states[0][k], states[1][k], states[2][k], states[3][k] = p, v, a, jerk
+        states[4][:, k] = err
     n_win = int(math.ceil(lo.size / WINDOW_CELLS))
     pad = n_win * WINDOW_CELLS - lo.size
     blo = np.pad(boxes_lo, ((0, 0), (0, pad), (0, 0)), mode="edge").reshape(n, n_win, WINDOW_CELLS, 3)
     bhi = np.pad(boxes_hi, ((0, 0), (0, pad), (0, 0)), mode="edge").reshape(n, n_win, WINDOW_CELLS, 3)
-    wlo, whi = blo.min(axis=2) * w, bhi.max(axis=2) * w  # (n, n_win, 3), scaled
+    # scaled (n, n_win, 3), rounded outward: the product and the rounded w = 1 / r
+    wlo, whi = _outward(blo.min(axis=2) * w, -1), _outward(bhi.max(axis=2) * w, 1)
     ii, jj = np.triu_indices(n, 1)
     # a box lower bound for every pair-window, in chunks of pairs so memory stays bounded
     lb = np.empty((ii.size, n_win))
     for c in range(0, ii.size, 4096):
         a, b = ii[c:c + 4096], jj[c:c + 4096]
-        gap = np.maximum(0.0, np.maximum(wlo[b] - whi[a], wlo[a] - whi[b]))
-        lb[c:c + 4096] = np.linalg.norm(gap, axis=2)
+        gap = np.maximum(0.0, np.maximum(_outward(wlo[b] - whi[a], -1), _outward(wlo[a] - whi[b], -1)))
+        lb[c:c + 4096] = np.linalg.norm(gap, axis=2) * (1.0 - 32.0 * U)  # rounded down
     # an upper bound from one sample per pair-window: the window of each pair with the
     # smallest box bound (true values, so any of them bounds the closest approach)
     best = np.argmin(lb, axis=1)
@@ -418,6 +435,67 @@ def _approach(tracks, w, i, j, t) -> PairApproach:
                         float(margin))
 
 
+def _pick(mids: tuple, drones: np.ndarray, cell: np.ndarray) -> tuple:
+    """The screen's states (and their errors) of the given drones at the given base cells."""
+    return tuple(m[drones, cell] for m in mids[:4]) + (mids[4][:, drones, cell],)
+
+
+@dataclasses.dataclass
+class _Search:
+    """What the refinement carries: each pair's best value, its time and cell; the bound on what
+    was let go; whether every cell was decided; and the pair-cells evaluated."""
+
+    best: np.ndarray
+    best_t: np.ndarray
+    best_cell: np.ndarray
+    lower_bound: float
+    certified: bool = True
+    effort: int = 0
+
+
+def _refine(tracks, w, ii, jj, pair, lo, hi, si, sj, lower_bound: float) -> _Search:
+    """Grid and refine every pair-cell the screen kept: certify ``||e|| >= 1`` or find where it is
+    not, and locate each pair's closest approach to ``LOCATE_TOL``."""
+    n_pairs = int(ii.size)
+    states = _States(tracks)
+    found = _Search(np.full(n_pairs, math.inf), np.zeros(n_pairs), np.zeros((n_pairs, 2)), lower_bound)
+    for depth in range(MAX_DEPTH + 1):
+        found.effort += pair.size
+        lower, val = _cell_bounds(w, lo, hi, si, sj)
+        if val.size:
+            first = _first_per_group(pair, val)
+            better = val[first] < found.best[pair[first]]
+            g = first[better]
+            found.best[pair[g]], found.best_t[pair[g]] = val[g], 0.5 * (lo[g] + hi[g])
+            found.best_cell[pair[g]] = np.column_stack([lo[g], hi[g]])
+        u = float(np.min(found.best))
+        violated = found.best < 1.0
+        certify = (lower < 1.0) & ~violated[pair]
+        locate = lower < u - LOCATE_TOL
+        if np.any(locate & ~certify):
+            # keep only the most promising cells for locating; remember what is let go
+            idx = np.flatnonzero(locate & ~certify)
+            if idx.size > LOCATE_CELLS:
+                order = idx[np.argsort(lower[idx])]
+                locate[order[LOCATE_CELLS:]] = False
+        need = certify | locate
+        if not np.all(need):  # a cell let go is bounded below by its own bound
+            found.lower_bound = min(found.lower_bound, float(np.min(lower[~need])))
+        if not np.any(need):
+            break
+        if depth == MAX_DEPTH or found.effort + 2 * int(np.sum(need)) > MAX_CELLS:
+            found.certified = not np.any(certify)
+            found.lower_bound = min(found.lower_bound, float(np.min(lower[need])))
+            break
+        pair, lo, hi = pair[need], lo[need], hi[need]
+        mid = 0.5 * (lo + hi)
+        pair = np.concatenate([pair, pair])
+        lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
+        tm = 0.5 * (lo + hi)  # the centre _cell_bounds measures its half width from
+        si, sj = states(ii[pair], tm), states(jj[pair], tm)
+    return found
+
+
 def certify_separation(tracks: Sequence[Track], radii: Any = DOWNWASH_RADII) -> SeparationReport:
     """The certified minimum separation of every pair of ``tracks`` over their whole span.
 
@@ -432,6 +510,7 @@ def certify_separation(tracks: Sequence[Track], radii: Any = DOWNWASH_RADII) -> 
     Returns
     -------
     SeparationReport
+        Its ``lower_bound`` is proven, every rounding included (module notes).
     """
     r = np.broadcast_to(np.asarray(radii, dtype=float), (3,)).copy()
     if not np.all(np.isfinite(r)) or np.any(r <= 0):
@@ -445,63 +524,23 @@ def certify_separation(tracks: Sequence[Track], radii: Any = DOWNWASH_RADII) -> 
     if len(tracks) < 2:
         return SeparationReport(r, None, math.inf, (), True, t0, t1, 0, 1.0, 0)
     ii, jj, keep, mids, screen_bound = _screen(tracks, t, w)
-    n_pairs, n_win = keep.shape
     pw_pair, pw_win = np.nonzero(keep)
     cells = pw_win[:, None] * WINDOW_CELLS + np.arange(WINDOW_CELLS)[None, :]
     pair = np.repeat(pw_pair, WINDOW_CELLS)
     cell = cells.ravel()
     ok = cell < t.size - 1
     pair, cell = pair[ok], cell[ok]
-    lo, hi = t[cell], t[cell + 1]
-    si = tuple(m[ii[pair], cell] for m in mids)
-    sj = tuple(m[jj[pair], cell] for m in mids)
-    states = _States(tracks)
-    best = np.full(n_pairs, math.inf)
-    best_t = np.zeros(n_pairs)
-    best_cell = np.zeros((n_pairs, 2))
-    # every pair-window the screen let go is bounded below by its box distance, >= this
-    lower_bound, certified, effort = screen_bound, True, 0
-    for depth in range(MAX_DEPTH + 1):
-        effort += pair.size
-        lower, val = _cell_bounds(w, lo, hi, si, sj)
-        if val.size:
-            first = _first_per_group(pair, val)
-            better = val[first] < best[pair[first]]
-            g = first[better]
-            best[pair[g]], best_t[pair[g]] = val[g], 0.5 * (lo[g] + hi[g])
-            best_cell[pair[g]] = np.column_stack([lo[g], hi[g]])
-        u = float(np.min(best))
-        violated = best < 1.0
-        certify = (lower < 1.0) & ~violated[pair]
-        locate = lower < u - LOCATE_TOL
-        if np.any(locate & ~certify):
-            # keep only the most promising cells for locating; remember what is let go
-            idx = np.flatnonzero(locate & ~certify)
-            if idx.size > LOCATE_CELLS:
-                order = idx[np.argsort(lower[idx])]
-                locate[order[LOCATE_CELLS:]] = False
-        need = certify | locate
-        if not np.all(need):  # a cell let go is bounded below by its own bound
-            lower_bound = min(lower_bound, float(np.min(lower[~need])))
-        if not np.any(need):
-            break
-        if depth == MAX_DEPTH or effort + 2 * int(np.sum(need)) > MAX_CELLS:
-            certified = not np.any(certify)
-            lower_bound = min(lower_bound, float(np.min(lower[need])))
-            break
-        pair, lo, hi = pair[need], lo[need], hi[need]
-        mid = 0.5 * (lo + hi)
-        pair = np.concatenate([pair, pair])
-        lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
-        tm = 0.5 * (lo + hi)
-        si, sj = states(ii[pair], tm), states(jj[pair], tm)
+    # every pair-window the screen let go is bounded below by its box distance, >= screen_bound
+    found = _refine(tracks, w, ii, jj, pair, t[cell], t[cell + 1], _pick(mids, ii[pair], cell),
+                    _pick(mids, jj[pair], cell), screen_bound)
+    best = found.best
     # polish the closest pair and every violation on the exact squared separation
     polished = {}
     for k in set(np.flatnonzero(best < 1.0).tolist()) | {int(np.argmin(best))}:
-        tk, vk = _polish(tracks, w, ii[k], jj[k], best_t[k], *best_cell[k])
-        polished[k] = _approach(tracks, w, ii[k], jj[k], tk if vk <= best[k] else best_t[k])
+        tk, vk = _polish(tracks, w, ii[k], jj[k], found.best_t[k], *found.best_cell[k])
+        polished[k] = _approach(tracks, w, ii[k], jj[k], tk if vk <= best[k] else found.best_t[k])
     closest = min(polished.values(), key=lambda a: a.clearance)
-    lower_bound = min(lower_bound, closest.clearance)
+    lower_bound = min(found.lower_bound, closest.clearance)
     violations = tuple(sorted((a for a in polished.values() if not a.ok), key=lambda a: a.clearance))
-    return SeparationReport(r, closest, float(lower_bound), violations, certified, t0, t1, n_pairs,
-                            float(1.0 - keep.mean()), int(effort))
+    return SeparationReport(r, closest, float(lower_bound), violations, found.certified, t0, t1,
+                            int(keep.shape[0]), float(1.0 - keep.mean()), int(found.effort))
