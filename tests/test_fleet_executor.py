@@ -49,3 +49,21 @@ def test_a_dask_cluster_gives_the_serial_report(serial):
         parallel = run_fleet(_fleet(), CF, executor=client.get_executor())
     assert parallel.as_dict() == serial.as_dict()
     assert serial.feasible and len(serial.drones) == 6
+
+
+def test_the_warmed_local_pool_gives_the_serial_report(serial):
+    # what `quadopt show --workers N` uses: workers that load the compiled checker before their
+    # first task, started by "spawn" too (macOS, Windows; Linux's default from Python 3.14)
+    import multiprocessing
+
+    from quadopt.errors import InvalidInput
+    from quadopt.shows.fleet import local_pool, warm_worker
+
+    with local_pool(2, CF) as pool:
+        assert run_fleet(_fleet(), CF, executor=pool).as_dict() == serial.as_dict()
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=warm_worker,
+                             initargs=("crazyflie2",)) as pool:
+        assert run_fleet(_fleet(), CF, executor=pool).as_dict() == serial.as_dict()
+    with pytest.raises(InvalidInput, match="workers"):
+        local_pool(0)

@@ -76,9 +76,7 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
         raise Fail("--csv samples one show; for a fleet use -o DIR (one Crazyflie file per drone)")
     executor = None
     if args.workers and args.workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        executor = ProcessPoolExecutor(max_workers=args.workers)
+        executor = fleet.local_pool(args.workers, problem.vehicle)  # warmed workers
     crew = problem.fleet
     if crew is None:
         from quadopt._problem_fleet import parse_fleet

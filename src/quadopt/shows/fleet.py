@@ -46,7 +46,8 @@ from quadopt.trajectories.piecewise import (
     yaw_transition,
 )
 
-__all__ = ["Drone", "Fleet", "FleetReport", "DroneStart", "run_fleet", "export_fleet"]
+__all__ = ["Drone", "Fleet", "FleetReport", "DroneStart", "run_fleet", "export_fleet", "local_pool",
+           "warm_worker"]
 
 
 def _whole(field: str, value: Any) -> int:
@@ -356,15 +357,38 @@ def merge_reports(reports: Sequence[FeasibilityReport], t0: float, t_end: float,
                              t_end=float(t_end), vehicle=vehicle, envelope=tuple(env.values()))
 
 
-#: Items are sent to an executor in at most this many batches: one item is ~10 ms of checking, so
-#: one task per item would spend a fair share on pickling and scheduling (measured in
-#: benchmarks/bench_fleet.py), while a few hundred batches still keep any cluster busy.
+#: Items are sent to an executor in at most this many batches: a batch costs one pickle of its
+#: paths (~0.6 kB an item) and one scheduling round trip, small beside the ~0.1 s of CPU an item's
+#: proof takes (benchmarks/bench_fleet.py), while a few hundred batches still keep any cluster busy.
 MAX_BATCHES = 256
 
 
 def _check_items(vehicle: Vehicle, batch: list[tuple[Any, Any, Any]]) -> list[FeasibilityReport]:
     """Items on a worker (a module-level function, so that process pools can pickle it)."""
     return [check(trajectory, vehicle, yaw, envelope=env) for trajectory, yaw, env in batch]
+
+
+def warm_worker(vehicle: Vehicle | str = "crazyflie2") -> None:
+    """A process pool's ``initializer``: load the compiled checker (and build it if no process has)
+    once per worker, before its first task, by checking a hover.
+
+    A worker started by ``spawn`` or ``forkserver`` (macOS, Windows; Linux from Python 3.14)
+    imports quadopt afresh and would otherwise pay for loading and verifying the kernel in the
+    first task it is given; a forked worker inherits it and this costs one small check.
+    """
+    from quadopt.trajectories.fourier import FourierPrimitive
+
+    check(FourierPrimitive(1.0, (0.0, 0.0, 1.0), [[0.1, 0.0, 0.0]], [[0.0, 0.0, 0.0]]), as_vehicle(vehicle))
+
+
+def local_pool(workers: int, vehicle: Vehicle | str = "crazyflie2") -> Executor:
+    """A local process pool for :func:`run_fleet` whose workers are warmed (:func:`warm_worker`)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InvalidInput("workers", workers, "a number of processes >= 1")
+    name = vehicle if isinstance(vehicle, str) else as_vehicle(vehicle)
+    return ProcessPoolExecutor(max_workers=workers, initializer=warm_worker, initargs=(name,))
 
 
 #: A drone standing on the floor touches it: the floor of a take-off or a landing is the ground
@@ -419,12 +443,16 @@ def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None
         raise InvalidInput("run_fleet.envelope", envelope, "a quadopt.checking.Envelope or None")
     tasks = [(it.trajectory, it.yaw, item_envelope(envelope, d, it.kind))
              for d, its in zip(fleet.drones, items) for it in its]
+    tracks = [Track(d.name, tuple(it.trajectory for it in its)) for d, its in zip(fleet.drones, items)]
     if executor is None:
         verdicts = _check_items(vehicle, tasks)
+        sep = certify_separation(tracks, fleet.radii)
     else:
         size = max(1, -(-len(tasks) // MAX_BATCHES))
         futures = [executor.submit(_check_items, vehicle, tasks[k:k + size])
                    for k in range(0, len(tasks), size)]
+        # the separation here, while the workers check (this process would only wait otherwise)
+        sep = certify_separation(tracks, fleet.radii)
         verdicts = [v for f in futures for v in f.result()]
     reports, k = [], 0
     for d, its in zip(fleet.drones, items):
@@ -432,6 +460,4 @@ def run_fleet(fleet: Fleet, vehicle: Vehicle | str, *, executor: Executor | None
         k += len(its)
         whole = merge_reports([r.report for r in rep], its[0].t0, its[-1].t_end, vehicle.name)
         reports.append(ShowReport(d.show(), vehicle, rep, whole))
-    tracks = [Track(d.name, tuple(it.trajectory for it in its)) for d, its in zip(fleet.drones, items)]
-    sep = certify_separation(tracks, fleet.radii)
     return FleetReport(fleet, vehicle, tuple(reports), sep, tuple(d.start() for d in fleet.drones))
