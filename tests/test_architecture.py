@@ -202,7 +202,6 @@ LONG_MARK = "# long:"
 #: Long functions ("module:function") and modules left today, each with whose it is. The test fails
 #: when one is fixed (then remove it here) as much as when a new one appears.
 LONG_ALLOWED: dict[str, str] = {
-    "quadopt.shows._separation:certify_separation": "(being split by another helper this session)",
     # grew past the limits in other helpers' merges this session (fe1c716), while they still work
     # in these files: theirs to split or to give a reason
     "quadopt.shows._show_repair:repair_show": "(show repair, fe1c716: 104 lines)",

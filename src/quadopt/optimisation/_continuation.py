@@ -285,6 +285,18 @@ def _track(pb: _Problem, prim: FourierPrimitive, tr: _Tracked, w: float) -> _Bra
     return None
 
 
+def _point(motors: _Problem, shape: FourierPrimitive, prim: FourierPrimitive, tracked: _Tracked | None,
+           w: float, thrust: float, guess: float | None, seeds: list[float]) -> _Bracket:
+    """The certified first boundary at ``w``: by the continuation's corrector when it converges,
+    else (the first omega, or the corrector gave up) by the NLP and the checker."""
+    if tracked is not None:
+        br = _track(motors, prim, tracked, w)
+        if br is not None:
+            return _first_below(motors, prim, br)
+    capped = math.isfinite(thrust) and _scales_with_omega(shape)
+    return _first_boundary(motors, prim, guess, seeds, thrust * (1 + 1e-3) if capped else None)
+
+
 def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any, yaw: Any = 0.0,
                    progress: Callable[[int, int], None] | None = None, *,
                    margin: float | None = None, settings: BoundarySettings | None = None,
@@ -346,16 +358,8 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
         w = float(omegas[i])
         prim = shape.with_omega(w)
         try:
-            br = None
-            if tracked is not None:
-                br = _track(motors, prim, tracked, w)
-                if br is not None:
-                    br = _first_below(motors, prim, br)
-            if br is None:  # the first omega, or the corrector gave up: the NLP and the checker
-                capped = math.isfinite(thrust[i]) and _scales_with_omega(shape)
-                cap = thrust[i] * (1 + 1e-3) if capped else None
-                g0 = None if guess is None else guess * (w_prev / w) ** 2
-                br = _first_boundary(motors, prim, g0, seeds, cap)
+            g0 = None if guess is None else guess * (w_prev / w) ** 2
+            br = _point(motors, shape, prim, tracked, w, float(thrust[i]), g0, seeds)
             motor[i] = min(br.lo, thrust[i])
             seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done,
                                                    cfg.nlp_extra_samples)
