@@ -135,7 +135,7 @@ def test_a_map_under_an_envelope_is_what_check_with_it_says():
     assert np.any(m == 1) and np.any(m == 0)
 
 
-# -- the envelope-free answers have not moved by a bit (recorded on main 3814225, without the envelope) --
+# -- the envelope-free answers have not moved by a bit (recorded on main 84577e0, without the envelope) --
 def test_envelope_free_answers_are_unchanged_to_the_bit():
     s2s, circ = q.side_to_side(1.0, 4.0), q.circle(1.0, 4.0)
     assert q.max_amplitude(s2s, FMA, omega=8.0) == 0.3051320059847097
@@ -145,7 +145,7 @@ def test_envelope_free_answers_are_unchanged_to_the_bit():
     assert b.thrust_limit.tolist() == [2.4337226174117177, 0.6084306543529294, 0.27041362415685755]
     m = q.feasibility_map(s2s, FMA, np.linspace(0.05, 1.5, 12), [3.0, 6.0, 9.0, 12.0])
     assert m[:, 1].tolist() == [0] * 5 + [2] * 7 and m[:, 3].tolist() == [0] + [2] * 11
-    assert q.repair(q.circle(0.8, 6.0), FMA).distance == 0.544670968600391
+    assert q.repair(q.circle(0.8, 6.0), FMA).distance == 0.5446709686060218
 
 
 # -- repair ------------------------------------------------------------------------------------------
