@@ -11,10 +11,11 @@ rotor, or of the thrust maximum, within 1e-7 m/s^2 of the limit, at random grid 
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq, minimize_scalar
 
@@ -191,11 +192,21 @@ def test_compiled_and_numpy_enclosures_agree():
 _centre = st.floats(-10, 10, allow_subnormal=False)
 
 
+def _point_in(c: float, r: float, u: float) -> float:
+    """A double in [c - r, c + r] exactly: ``c + (2u - 1) r`` rounded may leave the operand by half
+    an ulp (3 + 1e-4 rounds up), and a point outside the operand proves nothing about inclusion."""
+    p = c + (2 * u - 1) * r
+    while abs(Fraction(p) - Fraction(c)) > Fraction(r):
+        p = math.nextafter(p, c)
+    return p
+
+
 @given(_centre, st.floats(0, 1), _centre, st.floats(0, 1), st.floats(0, 1), st.floats(0, 1))
+@example(3.0, 0.0, 3.0, 1e-4, 0.5, 1.0)  # the rounded point 3 + 1e-4 lay outside its operand
 def test_interval_operations_hold_every_point(c1, r1, c2, r2, u, v):
     """Inclusion of + - * / sqrt sin cos at points drawn inside the operands."""
     x, y = Interval(np.array([c1]), np.array([r1])), Interval(np.array([c2]), np.array([r2]))
-    px, py = c1 + (2 * u - 1) * r1, c2 + (2 * v - 1) * r2
+    px, py = _point_in(c1, r1, u), _point_in(c2, r2, v)
     cases = [(x + y, px + py), (x - y, px - py), (x * y, px * py), (x.sin(), math.sin(px)),
              (x.cos(), math.cos(px)), (x * 3.0, px * 3.0), (x / 7.0, px / 7.0)]
     if abs(c2) > r2 + 1e-3:
