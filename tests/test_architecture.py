@@ -201,12 +201,7 @@ MAX_MODULE_LINES = 550
 LONG_MARK = "# long:"
 #: Long functions ("module:function") and modules left today, each with whose it is. The test fails
 #: when one is fixed (then remove it here) as much as when a new one appears.
-LONG_ALLOWED: dict[str, str] = {
-    # grew past the limits in other helpers' merges this session (fe1c716), while they still work
-    # in these files: theirs to split or to give a reason
-    "quadopt.shows._show_repair:repair_show": "(show repair, fe1c716: 104 lines)",
-    "quadopt.shows.export": "(the exporters, fe1c716: 558 lines; another helper works in it)",
-}
+LONG_ALLOWED: dict[str, str] = {}
 
 
 def _has_reason(lines: list[str], node: ast.AST) -> bool:

@@ -282,7 +282,6 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     checker = vehicle.shrunk(margin) if margin else vehicle
     reports = item_reports if item_reports is not None else check_items(choreography, checker)
     band = vehicle.f_max - vehicle.f_min
-    bpm, yaw0 = choreography.bpm, choreography.yaw
     intents = choreography.segments
     tempos = {it.index: it.tempo for it in choreography.items() if it.kind == ShowItemKind.SEGMENT}
     repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
@@ -290,15 +289,8 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     chor, changes, failures = choreography, (), ()
     flown_bad: list[ItemReport] = []
     for reserve in (EXPORT_RESERVE,) + tuple(RESERVE_STEPS):
-        segments = list(intents)
-        for i, (res, _) in repaired.items():
-            if res.feasible:
-                segments[i] = _placed(intents[i], res.primitive)
-        for i in sorted(need):
-            res = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve * band, mode,
-                                  tempos.get(i))
-            repaired[i] = (res, reserve * band)
-            segments[i] = _placed(intents[i], res.primitive) if res.feasible else intents[i]
+        segments = _repair_round(choreography, vehicle, repaired, need, margin, reserve * band,
+                                 mode, tempos)
         base = dataclasses.replace(choreography, segments=tuple(segments))
         chor, changes, failures = lengthen_items(
             base, checker, max_beats=max_beats, keep_timing=keep_timing,
@@ -306,18 +298,50 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
         bad = [r for r in check_items(chor, checker) if not r.feasible]
         flown_bad = []
         if not bad and check(chor.trajectory(), checker, chor.yaw_trajectory()).feasible:
-            if fit_tolerance is None:
-                break
-            flown_bad = _flown_failures(chor, checker, fit_tolerance, fit_yaw_tolerance)
+            flown_bad = ([] if fit_tolerance is None
+                         else _flown_failures(chor, checker, fit_tolerance, fit_yaw_tolerance))
             if not flown_bad:
                 break
         # give the neighbours of what still fails (as planned or as flown) more room, from their intents
         need = {i for r in bad + flown_bad for i in _neighbours(r.item, len(intents))}
     reasons = _reasons(chor, checker, bad, repaired, failures, max_beats)
-    reasons += tuple(f"{r.item.name}: as the Crazyflie export flies it (degree-7 fit within "
-                     f"{fit_tolerance * 1e3:g} mm), after every reserve "
-                     f"({', '.join(f'{s:g}' for s in RESERVE_STEPS)} of the rotor band): "
-                     f"{r.report.singular or r.report.binding.describe()}" for r in flown_bad)
+    reasons += _flown_reasons(flown_bad, fit_tolerance)
+    out = _segment_repairs(choreography, vehicle, repaired, margin, mode, compare, tempos)
+    return chor, out, changes, reasons
+
+
+def _flown_reasons(flown_bad: list[ItemReport], fit_tolerance: float | None) -> tuple[str, ...]:
+    """Why each item that the Crazyflie export would fly infeasibly still is, after every reserve."""
+    return tuple(f"{r.item.name}: as the Crazyflie export flies it (degree-7 fit within "
+                 f"{fit_tolerance * 1e3:g} mm), after every reserve "
+                 f"({', '.join(f'{s:g}' for s in RESERVE_STEPS)} of the rotor band): "
+                 f"{r.report.singular or r.report.binding.describe()}" for r in flown_bad)
+
+
+def _repair_round(choreography: Choreography, vehicle: Vehicle, repaired: dict[int, tuple[Any, float]],
+                  need: set[int], margin: float, reserve: float, mode: RepairMode,
+                  tempos: dict[int, Any]) -> list[Any]:
+    """One round of :func:`repair_show`: the segments in ``need`` repaired from their intents
+    with ``reserve`` (m/s^2) kept beyond ``margin``, recorded in ``repaired``; the others as
+    repaired before, or as written. Returns the show's segments."""
+    intents, bpm, yaw0 = choreography.segments, choreography.bpm, choreography.yaw
+    segments = list(intents)
+    for i, (res, _) in repaired.items():
+        if res.feasible:
+            segments[i] = _placed(intents[i], res.primitive)
+    for i in sorted(need):
+        res = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve, mode, tempos.get(i))
+        repaired[i] = (res, reserve)
+        segments[i] = _placed(intents[i], res.primitive) if res.feasible else intents[i]
+    return segments
+
+
+def _segment_repairs(choreography: Choreography, vehicle: Vehicle,
+                     repaired: dict[int, tuple[Any, float]], margin: float, mode: RepairMode,
+                     compare: bool, tempos: dict[int, Any]) -> tuple[SegmentRepair, ...]:
+    """The last repair of each repaired segment, with what it did to the figure and, for a
+    shape-keeping repair with ``compare``, the free repair beside it."""
+    intents, bpm, yaw0 = choreography.segments, choreography.bpm, choreography.yaw
     out = []
     for i, (res, reserve) in sorted(repaired.items()):
         intent = _intent(intents[i], bpm, yaw0, tempos.get(i))[0]
@@ -331,7 +355,7 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
             free=free,
             free_character_change=None if free is None or not free.feasible
             else character_change(intent, free.primitive)))
-    return chor, tuple(out), changes, reasons
+    return tuple(out)
 
 
 def _reasons(chor: Choreography, vehicle: Vehicle, bad: list[ItemReport], repaired: dict[int, Any],
