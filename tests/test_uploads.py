@@ -114,3 +114,23 @@ def test_cli_a_looser_tolerance_can_make_a_show_fit_one_upload(tmp_path, capsys)
     assert fit_crazyflie(show, tolerance=0.05).n_pieces <= CRAZYFLIE_MAX_PIECES
     assert code == 0, out
     assert "fits one upload" in out
+
+
+def test_uncertified_parts_say_so_in_a_comment_the_readers_skip(tmp_path):
+    # issue 14 item 9 for long shows: a part of an uncertified show is marked like a single file
+    show = _long_show()
+    plan = export_uploads(show, tmp_path / "given.csv", FMA, uncertified="the show's report is INFEASIBLE")
+    assert plan.uncertified == "the show's report is INFEASIBLE"
+    narrow = FMA.with_margin(fraction=0.3)  # a band this narrow: the show's moves saturate it
+    tight = export_uploads(show, tmp_path / "flown.csv", narrow)
+    assert tight.feasible is False and tight.uncertified.startswith("as flown (the parts read back)")
+    ok = export_uploads(show, tmp_path / "ok.csv", FMA)
+    assert ok.feasible and ok.uncertified is None
+    for p in ok.parts:
+        assert "UNCERTIFIED" not in p.path.read_text()
+    for marked in (plan, tight):
+        for part, clean in zip(marked.parts, ok.parts):
+            assert "# UNCERTIFIED" in part.path.read_text()
+            back, ref = read_crazyflie_csv(part.path, t0=part.t0), read_crazyflie_csv(clean.path, t0=clean.t0)
+            for p, q in zip(back.pieces(), ref.pieces()):  # the same polynomials, only marked
+                assert np.max(np.abs(p.coefficients - q.coefficients)) == EXACT

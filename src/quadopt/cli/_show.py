@@ -144,7 +144,11 @@ def _export(args: argparse.Namespace, problem: Any, report: Any) -> tuple[Any, s
         return None, why  # the parts of a long show are not written uncertified either
     if too_long:  # the parts and the plan, staged in a folder beside them
         plan = args.out.write_folder(out.parent, lambda d: uploads.export_uploads(
-            report.choreography, d / out.name, report.vehicle, tolerance=args.tolerance), None)
+            report.choreography, d / out.name, report.vehicle, tolerance=args.tolerance,
+            uncertified=why), None)
+        if plan.uncertified is not None and not args.force:
+            args.out.drop(out.parent)  # uncertified as flown: written only with --force
+            return _moved_plan(plan, out.parent), plan.uncertified
         return _moved_plan(plan, out.parent), None
     flown = args.out.write(out, lambda p: export.export_crazyflie(
         report.choreography, p, report.vehicle, tolerance=args.tolerance, force=args.force,

@@ -109,7 +109,7 @@ def _export_drone(d: Any, start: Any, long: bool, folder: Path, vehicle: Any,
              "start_time": start.time, "on_floor": start.on_floor}
     if long:
         plan = export_uploads(d.trajectory(), folder / f"{d.name}.csv", vehicle,
-                              yaw=d.yaw_trajectory(), **fit)
+                              yaw=d.yaw_trajectory(), uncertified=why, **fit)
         entry.update(file=plan.plan_path.name, parts=[p.path.name for p in plan.parts],
                      n_pieces=plan.n_pieces, uploads=len(plan.parts),
                      max_error=plan.max_error, max_yaw_error=plan.max_yaw_error,

@@ -91,6 +91,8 @@ class UploadPlan:
         Every part read back at its start time, in sequence.
     report : FeasibilityReport or None
         ``check`` of ``flown`` with its yaw, if a vehicle was given.
+    uncertified : str or None
+        Why the parts are marked ``UNCERTIFIED``; None when they are certified.
     """
 
     parts: tuple[Upload, ...]
@@ -100,6 +102,7 @@ class UploadPlan:
     max_yaw_error: float
     flown: PiecewiseTrajectory
     report: FeasibilityReport | None
+    uncertified: str | None = None
 
     @property
     def feasible(self) -> bool | None:
@@ -160,7 +163,8 @@ def split_fit(fit: CrazyflieFit, pieces_per_part: int = PIECES_PER_PART) -> list
 
 def export_uploads(trajectory: Any, stem: str | Path, vehicle: Vehicle | None = None, yaw: Any = None,
                    tolerance: float = DEFAULT_TOLERANCE,
-                   yaw_tolerance: float = DEFAULT_YAW_TOLERANCE) -> UploadPlan:
+                   yaw_tolerance: float = DEFAULT_YAW_TOLERANCE,
+                   uncertified: str | None = None) -> UploadPlan:
     """Fit a show, write it as uploads ``<stem>.part<k>.csv`` and a plan ``<stem>.uploads.json``,
     read every part back and check what would be flown.
 
@@ -173,6 +177,11 @@ def export_uploads(trajectory: Any, stem: str | Path, vehicle: Vehicle | None = 
         Certify the flown parts for it.
     yaw, tolerance, yaw_tolerance
         As for :func:`~quadopt.shows.export.export_crazyflie`.
+    uncertified : str, optional
+        Why the show is not certified (its report): every part then says ``UNCERTIFIED`` in a
+        comment line after the header, as does every part of a show whose parts, read back, are
+        not certified for ``vehicle``. The caller decides whether such files are kept (the CLI
+        only with ``--force``): ``plan.uncertified`` says why, None when certified.
     """
     fit = fit_crazyflie(trajectory, yaw, tolerance, yaw_tolerance)
     stem = Path(stem)
@@ -187,7 +196,15 @@ def export_uploads(trajectory: Any, stem: str | Path, vehicle: Vehicle | None = 
                             1 + k % 2, (k % 2) * PIECES_PER_PART))
     flown = PiecewiseTrajectory(tuple(flown_pieces))
     report = None if vehicle is None else check(flown, vehicle, flown_yaw(flown))
+    if uncertified is None and report is not None and not report.feasible:
+        uncertified = "as flown (the parts read back): " + (report.singular or report.binding.describe())
+    if uncertified is not None:  # the same polynomials again, each part marked
+        note = (f"UNCERTIFIED: quadopt did not certify this trajectory"
+                f"{'' if vehicle is None else ' on ' + vehicle.name}: {uncertified}. "
+                "Written with --force; flying it may saturate the rotors.")
+        for part, up in zip(split_fit(fit), parts):
+            write_crazyflie_csv(part, up.path, note)
     plan = UploadPlan(tuple(parts), base.parent / f"{base.name}.uploads.json", len(flown),
-                      fit.max_error, fit.max_yaw_error, flown, report)
+                      fit.max_error, fit.max_yaw_error, flown, report, uncertified)
     plan.plan_path.write_text(json.dumps(plan.as_dict(), indent=2) + "\n")
     return plan
