@@ -215,8 +215,6 @@ def _solve_refined(intent: FourierPrimitive, checker: Checker, nlp_for, x0: np.n
                           cfg.max_backoff * min(G / 4 - veh.f_min, veh.f_max - G / 4))
             worst = min((e.relative for e in rep.envelope), default=0.0) if rep is not None else 0.0
             env_backoff = min(env_backoff + cfg.backoff_growth * -min(worst, 0.0), cfg.max_backoff)
-            worst = min((e.relative for e in rep.envelope), default=0.0)
-            env_backoff = min(env_backoff + cfg.backoff_growth * -min(worst, 0.0), cfg.max_backoff)
     return out
 
 
