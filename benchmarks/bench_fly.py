@@ -7,6 +7,11 @@
    ``quadopt fig7 FILE --json`` on every core (the default) and on one (``--workers 1``, the
    baseline), with the onsets it finds beside the certified boundaries.
 
+3. What the rotor drag of the physics changes (``Vehicle.rotor_drag``, on in the preset): the
+   certified boundary with it over the boundary without it, per tempo, and the same sweep flown
+   with the drag left out of the physics and of the controller's feedforward (the previous
+   release), beside the sweep of 2.
+
 Writes ``benchmarks/results/fly.md``. Run: ``.venv/bin/python benchmarks/bench_fly.py``.
 """
 
@@ -27,7 +32,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from _common import machine  # noqa: E402
 
 import quadopt as q  # noqa: E402
-from quadopt.flight import fly  # noqa: E402
+from quadopt.flight import fly, saturation_map  # noqa: E402
 from quadopt.flight._plant import make_plant  # noqa: E402
 
 FILE = ROOT / "problems" / "fig7_crazyflie.toml"
@@ -64,6 +69,18 @@ def sweep(workers: int | None) -> tuple[float, dict]:
     return time.perf_counter() - t, json.loads(out)["map"]
 
 
+def drag_effect(v: q.Vehicle, omegas: list[float]) -> list[str]:
+    """Certified single-rotor boundary with the rotor drag over the boundary without it."""
+    rows = ["", "Rotor drag in the physics: certified boundary with it / without it (crazyflie2, tau 72 ms):",
+            "", "| omega (rad/s) | side-to-side | circle |", "|---:|---:|---:|"]
+    plain = v.replace(rotor_drag=False)
+    for w in omegas:
+        r = [q.max_amplitude(b(1.0, w), v, omega=w) / q.max_amplitude(b(1.0, w), plain, omega=w)
+             for b in (q.side_to_side, q.circle)]
+        rows.append(f"| {w:.0f} | {r[0]:.4f} | {r[1]:.4f} |")
+    return rows
+
+
 def main() -> None:
     v = q.Vehicle.preset("crazyflie2")
     rows = [f"# Flights in rotorpy\n\nMachine: {machine()}; rotorpy {_rotorpy_version()}.\n",
@@ -76,12 +93,22 @@ def main() -> None:
     flights = sum(len(x["flights"]) for x in doc["tempos"])
     rows.append(f"| `quadopt fig7` 8 tempos, {flights} flights, every core (whole process) | {t_all:.1f} s |")
     rows.append(f"| the same on one core, `--workers 1` (baseline) | {t_one:.1f} s |")
-    rows += ["", "Onsets (1 % of the time saturated) beside the certified single-rotor boundaries:", "",
+    # the previous release: no rotor drag in the physics, so none in the boundary or the feedforward
+    t_old = time.perf_counter()
+    old = saturation_map(q.side_to_side(1.0, 1.0), v.replace(rotor_drag=False), doc["omegas"],
+                         np.linspace(0.0, 2.0, 21)[1:])
+    t_old = time.perf_counter() - t_old
+    rows.append(f"| the same sweep without rotor drag in the physics (previous release, in-process) | "
+                f"{t_old:.1f} s |")
+    rows += ["", "Onsets (1 % of the time saturated) beside the certified single-rotor boundaries; the last "
+             "column is the previous release (rotor drag neither in the boundary nor fed forward):", "",
              "| omega (rad/s) | onset (m) | lag-aware bound (m) | onset / bound | paper's bound (m) | "
-             "onset / paper |", "|---:|---:|---:|---:|---:|---:|"]
-    for x, lag, paper in zip(doc["tempos"], doc["lag_boundary_m"], doc["paper_boundary_m"]):
+             "onset / paper | without drag: onset / bound |", "|---:|---:|---:|---:|---:|---:|---:|"]
+    for x, lag, paper, o, ob in zip(doc["tempos"], doc["lag_boundary_m"], doc["paper_boundary_m"],
+                                    old.onset, old.lag_boundary):
         rows.append(f"| {x['omega']:.0f} | {x['onset_m']:.4f} | {lag:.4f} | {x['onset_m'] / lag:.4f} | "
-                    f"{paper:.4f} | {x['onset_m'] / paper:.3f} |")
+                    f"{paper:.4f} | {x['onset_m'] / paper:.3f} | {o / ob:.4f} |")
+    rows += drag_effect(v, doc["omegas"])
     text = "\n".join(rows) + "\n"
     out = ROOT / "benchmarks" / "results" / "fly.md"
     out.write_text(text)

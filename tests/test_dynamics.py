@@ -43,7 +43,7 @@ ATOL_CASADI = 1e-10
 
 FMA = Vehicle.preset("fma2011")
 FMA_INF = Vehicle.preset("fma2011_k_inf")
-CF2 = Vehicle.preset("crazyflie2")
+CF2 = Vehicle.preset("crazyflie2").replace(rotor_drag=False)  # eqs. 7-11; drag: test_rotor_drag.py
 FMA_X = FMA.replace(configuration="x", name="fma2011_x")
 
 

@@ -14,6 +14,7 @@ from quadopt import InvalidInput
 from quadopt.flight import ControllerKind, fly, rotorpy_params, saturation_onset
 from quadopt.flight._fly import reference
 from quadopt.flight._plant import make_plant
+from quadopt.flight._saturation import MAX_DT, SATURATION_THRESHOLD, STEPS_PER_PERIOD
 from quadopt.trajectories.fourier import as_yaw
 
 #: Model-matched flights (aero off, tau = 1 ms) must not clip at this fraction of the certified
@@ -89,10 +90,10 @@ def test_model_matched_flight_clips_exactly_at_the_certified_boundary(builder, o
     assert outside.clipped.any()
 
 
-@pytest.mark.parametrize("omega", [6.0, 10.0])
-def test_stock_crazyflie_saturates_at_the_flight_realistic_boundary(omega):
+def test_stock_crazyflie_saturates_at_the_flight_realistic_boundary():
     # rotorpy's stock Crazyflie (tau = 72 ms, rotor drag on): the 1 % onset, found by stepping and
-    # bisecting as in the paper's Sec. VI, against the lag-aware certified boundary
+    # bisecting as in the paper's Sec. VI, against the lag- and drag-aware certified boundary
+    omega = 10.0
     v = crazyflie()
     shape = q.side_to_side(1.0, omega)
     bound = q.max_amplitude(shape, v, omega=omega)
@@ -100,6 +101,22 @@ def test_stock_crazyflie_saturates_at_the_flight_realistic_boundary(omega):
     onset = saturation_onset(shape, v, omega, bound * np.array([0.9, 0.96, 1.02, 1.08]), periods=2)
     assert abs(onset.onset / bound - 1.0) < RTOL_ONSET, (onset.onset, bound)
     assert onset.onset < paper * (1.0 - RTOL_ONSET)  # the lag matters here: the paper's model is off
+
+
+@pytest.mark.parametrize("omega", [6.0, 7.0, 8.0, 9.0, 10.0, 11.0])
+def test_stock_crazyflie_onset_within_2_percent_at_every_fast_tempo(omega):
+    # issue 11: the 1 % onset within RTOL_ONSET of the flight-realistic boundary for every tempo
+    # >= 6 rad/s, checked with two flights a tempo (saturation grows with the amplitude): under 1 %
+    # at (1 - RTOL_ONSET) times the boundary, at least 1 % at (1 + RTOL_ONSET) times it
+    v = crazyflie()
+    shape = q.side_to_side(1.0, omega)
+    bound = q.max_amplitude(shape, v, omega=omega)
+    dt = min(2.0 * math.pi / omega / STEPS_PER_PERIOD, MAX_DT)
+    below = fly(shape.scaled((1.0 - RTOL_ONSET) * bound), v, periods=2, dt=dt)
+    above = fly(shape.scaled((1.0 + RTOL_ONSET) * bound), v, periods=2, dt=dt)
+    assert below.saturation < SATURATION_THRESHOLD <= above.saturation, (below.saturation, above.saturation)
+    paper = q.max_amplitude(shape, v.replace(tau=0.0), omega=omega)
+    assert (1.0 + RTOL_ONSET) * bound < (1.0 - RTOL_ONSET) * paper  # the lag matters at these tempos
 
 
 @pytest.mark.parametrize("intent", [q.side_to_side(0.4, 8.0), q.circle(0.3, 8.0)], ids=["sway", "circle"])

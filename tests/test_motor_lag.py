@@ -38,7 +38,8 @@ RTOL_RECORDED = 1e-13
 #: Closed forms and rotation matrices in double precision.
 ATOL_ROTATION = 1e-12
 
-CF2 = Vehicle.preset("crazyflie2")  # tau = 0.072 s, heading
+# tau = 0.072 s, heading; the rigid body without rotor drag (with it: test_rotor_drag.py)
+CF2 = Vehicle.preset("crazyflie2").replace(rotor_drag=False)
 CF2_EULER = CF2.replace(yaw_convention="euler_zyx")
 FMA = Vehicle.preset("fma2011")
 # the paper's vehicle with a lagging motor and a made-up thrust coefficient (the lag limits in

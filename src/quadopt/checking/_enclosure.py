@@ -38,7 +38,7 @@ from typing import Any, Callable
 import numpy as np
 
 from quadopt.physics import _kernel
-from quadopt.physics.dynamics import ENCLOSURE_ORDER, SINGULAR_EPS, enclose_slacks
+from quadopt.physics.dynamics import ENCLOSURE_ORDER, SINGULAR_EPS, enclose_slacks, first_path_order
 
 #: A slack's minimum is certified to this, m/s^2: no violation larger than it is missed.
 CERT_TOL = 1e-9
@@ -82,20 +82,22 @@ def _bound(obj: Any, order: int, a: float, b: float) -> Any:
     return np.asarray(bound, dtype=float)
 
 
-def derivative_bounds(piece: Any, yaw: Any, a: float, b: float) -> tuple[np.ndarray, np.ndarray | None]:
-    """The bounds ``B_r`` the enclosures take from the path (orders 4..K+4, flat in the kernel's
-    column layout) and the yaw (orders 2..K+2; None for a yaw of 0) on [a, b]."""
+def derivative_bounds(piece: Any, yaw: Any, a: float, b: float,
+                      first: int = 2) -> tuple[np.ndarray, np.ndarray | None]:
+    """The bounds ``B_r`` the enclosures take from the path (orders first+2..K+4, flat in the
+    kernel's column layout; ``first`` = 1 for a vehicle with rotor drag, which reads the velocity)
+    and the yaw (orders 2..K+2; None for a yaw of 0) on [a, b]."""
     k = ENCLOSURE_ORDER
-    acc = np.concatenate([_bound(piece, r, a, b) for r in range(4, k + 5)])
+    acc = np.concatenate([_bound(piece, r, a, b) for r in range(first + 2, k + 5)])
     if yaw.constant == 0.0:  # the paper's yaw: the physics drops its terms
         return acc, None
     return acc, np.array([float(_bound(yaw, r, a, b)) for r in range(2, k + 3)])
 
 
 def derivative_enclosures(piece: Any, yaw: Any, a: float, b: float, lo: np.ndarray, hi: np.ndarray,
-                          bounds: tuple | None = None):
-    """Intervals (centre, radius) holding the path's derivatives 2..K+2 and the yaw's 0..K over
-    each cell [lo, hi].
+                          bounds: tuple | None = None, first: int = 2):
+    """Intervals (centre, radius) holding the path's derivatives first..K+2 (``first`` = 2, or 1
+    for a vehicle with rotor drag) and the yaw's 0..K over each cell [lo, hi].
 
     ``x^(r)(t) in x^(r)(m) +- (|x^(r+1)(m)| h + B_(r+2) h^2 / 2)`` for t within h of the centre m
     (Taylor with remainder; ``B_(r+2)`` the path's ``derivative_bound``). Returns
@@ -103,26 +105,29 @@ def derivative_enclosures(piece: Any, yaw: Any, a: float, b: float, lo: np.ndarr
     :func:`quadopt.physics.dynamics.enclose_slacks` (the yaw pair is None for a yaw of 0).
     """
     k = ENCLOSURE_ORDER
-    acc_bounds, y_bounds = derivative_bounds(piece, yaw, a, b) if bounds is None else bounds
+    acc_bounds, y_bounds = derivative_bounds(piece, yaw, a, b, first) if bounds is None else bounds
     m = 0.5 * (lo + hi)
     h = np.nextafter(np.maximum(hi - m, m - lo), np.inf)[:, None]
-    d = piece.derivatives_flat(m, 2, k + 3)  # orders 2..K+3 (the Trajectory protocol)
+    d = piece.derivatives_flat(m, first, k + 3)  # orders first..K+3 (the Trajectory protocol)
+    cols = 3 * (k + 3 - first)
     acc_rad = (np.abs(d[:, 3:]) * h + acc_bounds * (0.5 * h * h)) * (1.0 + RADIUS_RTOL)
     if y_bounds is None:
-        return d[:, :3 * (k + 1)], acc_rad, None, None
+        return d[:, :cols], acc_rad, None, None
     y = yaw.derivatives(m, k + 1).T  # (n, K + 2)
     yaw_rad = (np.abs(y[:, 1:]) * h + y_bounds * (0.5 * h * h)) * (1.0 + RADIUS_RTOL)
-    return d[:, :3 * (k + 1)], acc_rad, y[:, :k + 1], yaw_rad
+    return d[:, :cols], acc_rad, y[:, :k + 1], yaw_rad
 
 
 def remainder_bounds(piece: Any, yaw: Any, vehicle: Any, a: float, b: float, lo: np.ndarray,
                      hi: np.ndarray, bounds: tuple | None = None) -> np.ndarray:
     """``M``: (rows, n) bounds of the third derivative of every slack over each cell, m/s^5;
     inf where the enclosure proves nothing."""
-    enc = derivative_enclosures(piece, yaw, a, b, lo, hi, bounds)
-    # the compiled kernel is traced for the Euler yaw of eq. (3); another convention runs in numpy
+    first = first_path_order(vehicle)
+    enc = derivative_enclosures(piece, yaw, a, b, lo, hi, bounds, first)
+    # the compiled kernel is traced for the Euler yaw of eq. (3) without rotor drag; another
+    # convention, or the drag, runs the same expressions in numpy
     euler = getattr(vehicle, "yaw_convention", "euler_zyx") == "euler_zyx"
-    kern = _kernel.interval_kernel() if euler else None
+    kern = _kernel.interval_kernel() if euler and first == 2 else None
     e_lo, e_hi = kern(*enc, vehicle) if kern is not None else enclose_slacks(*enc, vehicle)
     with np.errstate(invalid="ignore"):
         valid = (e_lo[0] > VALID_FLOOR) & (e_lo[1] > VALID_FLOOR)

@@ -19,6 +19,7 @@ from quadopt.checking._grid import _adaptive_grid
 from quadopt.checking._newton import polish_rows
 from quadopt.checking._rows import _QUANTITIES, margin_signals
 from quadopt.limits import get_limits
+from quadopt.physics.dynamics import first_path_order
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw
 from quadopt.trajectories.protocols import Trajectory
@@ -30,7 +31,7 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     bounds of the ten slacks, whether the piece is resolved, and the effort. Raises
     NoDerivativeBound for a path or yaw that cannot be enclosed."""
     signals = signals or margin_signals
-    bounds = derivative_bounds(trajectory, yaw, t0, t1)
+    bounds = derivative_bounds(trajectory, yaw, t0, t1, first_path_order(vehicle))
     t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
     rows = len(_QUANTITIES) * 2
     if not resolved:

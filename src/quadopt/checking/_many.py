@@ -69,7 +69,7 @@ def _evaluate_batch(requests: list[tuple[Any, Any, np.ndarray]], vehicle: Vehicl
     """One kernel call for all requests (piece, yaw, times); the margin rows of each, keyed for
     ``margin_signals``."""
     jet_order = path_order(vehicle, order)  # one more with motor lag
-    d = np.concatenate([acceleration_derivatives(p, t, jet_order) for p, _, t in requests])
+    d = np.concatenate([acceleration_derivatives(p, t, jet_order, vehicle) for p, _, t in requests])
     y = np.concatenate([yw.derivatives(t, jet_order).T for _, yw, t in requests])
     compiled = limit_rows_from_derivatives(d, y, vehicle, order)
     rows = (list(compiled) if compiled is not None

@@ -133,8 +133,9 @@ class Gains:
     """Feedback gains of :class:`GeometricController`, per unit mass or inertia.
 
     The defaults are critically damped loops at 15 rad/s (position) and 60 rad/s (attitude): the
-    feedback must reject what the nominal inputs leave out (rotor drag, integration) at the tempos of
-    primitives, up to about 10 rad/s. Loops that fast through a 72 ms motor are possible because the
+    feedback must reject what the nominal inputs leave out (rotor drag when the vehicle does not
+    model it, what its linearisation misses, integration) at the tempos of primitives, up to about
+    10 rad/s. Loops that fast through a 72 ms motor are possible because the
     controller inverts the lag. rotorpy's own gains (kp_pos 6.5, kd_pos 4, kp_att 310, kd_att 57)
     let the Crazyflie with rotor drag trail a 6 rad/s sway at its boundary by 21 mm, 5 % of the
     amplitude, which moves the saturation onset by as much (measured); these keep it near 2 mm.
@@ -156,7 +157,9 @@ class GeometricController:
     inputs forward.
 
     Feedforward: acceleration (thrust), attitude, body rates, angular acceleration and the rotor
-    speeds of the nominal solution, in the vehicle's yaw convention. The motor lag is inverted
+    speeds of the nominal solution, in the vehicle's yaw convention; for a vehicle with rotor drag
+    in the physics (``Vehicle.rotor_drag``) also the drag: the nominal thrust vector and the
+    drag's damping moment. The motor lag is inverted
     exactly for the zero-order hold, from the rotor speeds the plant reports: the command takes
     the lagged rotor from its measured speed to the speed wanted at t + dt (the controller's
     speed now, advanced by the nominal change over the step), so with the plant on the path the
@@ -175,11 +178,15 @@ class GeometricController:
         self.force_to_speed = vehicle.mass / k_eta
         self.mixer = mixer
         self.decay = math.exp(-reference.dt / reference.tau)
+        # with rotor drag in the physics, the nominal thrust vector f z_b (not s_ddot + g e3)
+        # and the drag's damping moment b * w are fed forward as well (rigid_body, Notes)
+        self.drag = vehicle.has_drag
+        self.drag_moment = np.asarray(vehicle.drag_moment, dtype=float)
 
     def command(self, k: int, state: dict[str, np.ndarray]) -> np.ndarray:
         r, g = self.ref, self.gains
-        force = (r.acceleration[k] - self.kp * (state["x"] - r.position[k])
-                 - self.kv * (state["v"] - r.velocity[k]) + G * _E3)
+        nominal = r.thrust[k] * r.attitude[k][:, 2] if self.drag else r.acceleration[k] + G * _E3
+        force = nominal - self.kp * (state["x"] - r.position[k]) - self.kv * (state["v"] - r.velocity[k])
         R = quat_to_matrix(state["q"])
         thrust = float(force @ R[:, 2])
         Rc = desired_attitude(force / np.linalg.norm(force), float(r.yaw[k]), r.yaw_convention)
@@ -192,6 +199,8 @@ class GeometricController:
         J = self.J
         torque = (J * (-g.attitude * e_r - g.rate * e_w) + np.cross(w, J * w)
                   - J * (_hat(w) @ w_d - rel @ r.angular_acceleration[k]))
+        if self.drag:
+            torque = torque + self.drag_moment * w
         forces = self.mixer @ np.array([thrust, *torque])
         wanted = np.sqrt(np.maximum(forces, 0.0) * self.force_to_speed)
         target = wanted + (r.rotor_speeds[k + 1] - r.rotor_speeds[k])

@@ -63,8 +63,9 @@ class FlightResult:
     saturation : float
         The paper's measure (Fig. 7 marks where it reaches 1 %): the same fraction over the steady
         flight, the periods after the first, as the paper measured in continuous flight. The plant
-        starts on the path, but with rotor drag on, the drag appears at once and the feedback's
-        answer to it can clip a 95 % circle for a few steps in the first period (measured). Over the
+        starts on the path, but with rotor drag on and not modelled by the vehicle
+        (``Vehicle.rotor_drag``), the drag appears at once and the feedback's answer to it can clip
+        a 95 % circle for a few steps in the first period (measured). Over the
         whole flight when one period, a path or a show is flown (shows start from hover).
     tracking_rms, tracking_max : float, m
         Position error after the first period (over the whole flight when only one was flown).
@@ -214,6 +215,7 @@ def fly(motion: Any, vehicle: Any, yaw: Any = None, periods: int | None = None, 
         quadopt's geometric controller with full feedforward (default), or rotorpy's SE3Control.
     aero : bool
         rotorpy's rotor drag (the vehicle's coefficients; the Crazyflie's from rotorpy's file).
+        Fed forward when the vehicle models it (``Vehicle.rotor_drag``) and ``aero`` is on.
     wind : None, (3,) array (m/s) or a rotorpy wind profile (``update(t, x)``)
     progress : callable, optional
         ``progress(done, total)`` every hundred steps.
@@ -243,14 +245,16 @@ def fly(motion: Any, vehicle: Any, yaw: Any = None, periods: int | None = None, 
         raise InvalidInput("dt", dt, f"a step well below the flight's duration {path.duration:g} s")
     params = _plant.rotorpy_params(vehicle)
     tau = params["tau_m"]
-    ref = reference(path, vehicle, yaw_obj, dt, tau)
+    # the controller feeds forward the rotor drag of the physics only where the plant has it
+    modelled = vehicle if aero or not vehicle.has_drag else vehicle.replace(rotor_drag=False)
+    ref = reference(path, modelled, yaw_obj, dt, tau)
     state = {"x": ref.position[0].copy(), "v": ref.velocity[0].copy(),
              "q": _matrix_to_quat(ref.attitude[0]), "w": ref.body_rates[0].copy(),
              "wind": np.zeros(3), "rotor_speeds": np.clip(ref.rotor_speeds[0], params["rotor_speed_min"],
                                                           params["rotor_speed_max"])}
     plant = _plant.make_plant(vehicle, state, aero)
     if kind is ControllerKind.QUADOPT:
-        ctrl: Any = GeometricController(ref, vehicle, params["k_eta"], np.asarray(vehicle.mixer))
+        ctrl: Any = GeometricController(ref, modelled, params["k_eta"], np.asarray(vehicle.mixer))
     else:
         ctrl = RotorpySE3(ref, params)
     wind_at = _wind_function(wind)

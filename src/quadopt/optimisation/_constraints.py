@@ -97,17 +97,18 @@ def sampled_limits(vehicle: Vehicle, coefficients: Any, omega: Any, phases: np.n
     acc, jerk, snap, *more = (fourier_derivatives(coefficients, omega, phases, n_harmonics, r)
                               for r in range(2, 6 if lag else 5))
     crackle = more[0] if lag else None
+    vel = fourier_derivatives(coefficients, omega, phases, n_harmonics, 1) if vehicle.has_drag else None
     yaw = as_yaw(yaw)
     if yaw.constant is not None:
-        return limits_at(vehicle, acc, jerk, snap, float(yaw.constant), crackle=crackle)
+        return limits_at(vehicle, acc, jerk, snap, float(yaw.constant), crackle=crackle, vel=vel)
     if not isinstance(omega, (int, float)):
         raise ValueError("a varying yaw needs a fixed omega in the sampled constraints")
     d = yaw.derivatives(np.asarray(phases) / float(omega), 3 if lag else 2)  # (3 or 4, S)
-    return limits_at(vehicle, acc, jerk, snap, ca.DM(d), crackle=crackle)
+    return limits_at(vehicle, acc, jerk, snap, ca.DM(d), crackle=crackle, vel=vel)
 
 
 def limits_at(vehicle: Vehicle, acc: Any, jerk: Any, snap: Any, yaw: Any = 0.0, *,
-              crackle: Any = None) -> SampledLimits:
+              crackle: Any = None, vel: Any = None) -> SampledLimits:
     """Thrust and rotor forces (and with motor lag the command terms) at S samples whose path
     derivatives are given directly.
 
@@ -121,12 +122,16 @@ def limits_at(vehicle: Vehicle, acc: Any, jerk: Any, snap: Any, yaw: Any = 0.0, 
         third too, a fourth row, with motor lag).
     crackle : (3, S) expression
         The 5th derivative, m/s^5: needed (and only used) when the vehicle has motor lag.
+    vel : (3, S) expression
+        The velocity, m/s: needed (and only used) when the vehicle models rotor drag.
     """
     s = int(acc.shape[1])
     lag = vehicle.has_lag
     if lag and crackle is None:
         raise ValueError("a vehicle with motor lag needs the path's 5th derivative (crackle)")
-    args = [acc, jerk, snap] + ([crackle] if lag else [])
+    if vehicle.has_drag and vel is None:
+        raise ValueError("a vehicle with rotor drag needs the path's velocity (vel)")
+    args = ([vel] if vehicle.has_drag else []) + [acc, jerk, snap] + ([crackle] if lag else [])
     if isinstance(yaw, (int, float)):
         out = casadi_rigid_body(vehicle, yaw=float(yaw), commands=True).map(s)(*args)
     else:

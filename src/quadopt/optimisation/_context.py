@@ -128,12 +128,14 @@ class _Problem:
 
         from quadopt.optimisation._constraints import limits_at
 
-        m = len(self._orders())  # path derivatives 2..4 (..5 with motor lag)
+        orders = self._orders()  # path derivatives 2..4 (..5 with motor lag; from 1 with drag)
+        m = len(orders)
+        my = self._yaw_orders()
         amp = ca.SX.sym("A")
-        p = ca.SX.sym("p", (3 * m + (0 if self.const_yaw is not None else m)) * n)
-        d = [ca.reshape(p[3 * n * i: 3 * n * (i + 1)], 3, n) * amp for i in range(m)]
-        yaw = self.const_yaw if self.const_yaw is not None else ca.reshape(p[3 * m * n:], m, n)
-        lim = limits_at(self.vehicle, d[0], d[1], d[2], yaw, crackle=d[3] if m > 3 else None)
+        p = ca.SX.sym("p", (3 * m + (0 if self.const_yaw is not None else my)) * n)
+        d = {r: ca.reshape(p[3 * n * i: 3 * n * (i + 1)], 3, n) * amp for i, r in enumerate(orders)}
+        yaw = self.const_yaw if self.const_yaw is not None else ca.reshape(p[3 * m * n:], my, n)
+        lim = limits_at(self.vehicle, d[2], d[3], d[4], yaw, crackle=d.get(5), vel=d.get(1))
         g, lbg, ubg = lim.rows(self.vehicle, self.limit)
         if self.envelope is not None:
             # the position and velocity of "A times the shape" (the centre a0 kept, eq. 2), then
@@ -142,20 +144,25 @@ class _Problem:
             a0 = q[6 * n:]
             pos = ca.repmat(a0, 1, n) + amp * ca.reshape(q[:3 * n], 3, n)
             vel = amp * ca.reshape(q[3 * n: 6 * n], 3, n)
-            g_e, lb_e, ub_e = envelope_limits_at(self.vehicle, self.envelope, [pos, vel, *d[:3]], yaw)
+            g_e, lb_e, ub_e = envelope_limits_at(self.vehicle, self.envelope, [pos, vel, d[2], d[3], d[4]], yaw)
             g, lbg, ubg = ca.vertcat(g, g_e), np.concatenate([lbg, lb_e]), np.concatenate([ubg, ub_e])
             p = ca.vertcat(p, q)
         return make_ipopt(amp, -amp, g, params=p, options=dict(self.settings.ipopt_options)), lbg, ubg
 
     def _orders(self) -> tuple[int, ...]:
-        return (2, 3, 4, 5) if self.vehicle.has_lag else (2, 3, 4)
+        first = 1 if self.vehicle.has_drag else 2
+        return tuple(range(first, 6 if self.vehicle.has_lag else 5))
+
+    def _yaw_orders(self) -> int:
+        """How many yaw derivatives (0..2, or 0..3 with motor lag) the physics reads."""
+        return 4 if self.vehicle.has_lag else 3
 
     def params(self, prim: FourierPrimitive, t: np.ndarray) -> np.ndarray:
         orders = self._orders()
         d = prim.derivatives(t, orders[-1])  # (K + 1, S, 3), unit amplitude, exact (eq. 2)
         parts = [d[r].T.ravel(order="F") for r in orders]
         if self.const_yaw is None:
-            parts.append(self.yaw.derivatives(t, len(orders) - 1).ravel(order="F"))
+            parts.append(self.yaw.derivatives(t, self._yaw_orders() - 1).ravel(order="F"))
         if self.envelope is not None:  # the shape's position about its centre, and velocity
             a0 = np.asarray(prim.a0, dtype=float)
             parts += [(d[0] - a0).T.ravel(order="F"), d[1].T.ravel(order="F"), a0]

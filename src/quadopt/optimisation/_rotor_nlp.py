@@ -130,9 +130,10 @@ def _build(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, ya
     else:
         omega = omega0
     lag = vehicle.has_lag
-    derivs = [_symbolic_derivatives(coef, omega, phases, n, r) for r in range(2, 6 if lag else 5)]
+    first = 1 if vehicle.has_drag else 2  # rotor drag reads the velocity too
+    derivs = [_symbolic_derivatives(coef, omega, phases, n, r) for r in range(first, 6 if lag else 5)]
     if yaw_value is None:
-        yaw_d = ca.MX.sym("yaw", len(derivs), slots)
+        yaw_d = ca.MX.sym("yaw", 4 if lag else 3, slots)
         params.append(ca.vec(yaw_d))
         out = _one_sample(vehicle, None).map(slots)(*derivs, yaw_d)
     else:

@@ -73,7 +73,7 @@ def _values(pb: _Problem, prim: FourierPrimitive, amps: np.ndarray, t: np.ndarra
     it is available, ~5x the numpy jets on a map column)."""
     n, s = amps.size, t.size
     order = path_order(pb.vehicle, 2)
-    unit = acceleration_derivatives(prim, t, order)  # (S, 3 (J + 1)), at A = 1: linear in A
+    unit = acceleration_derivatives(prim, t, order, pb.vehicle)  # at A = 1: linear in A
     d = (amps[:, None, None] * unit[None]).reshape(n * s, unit.shape[1])
     yaw: Any = pb.const_yaw
     if yaw is None:

@@ -29,7 +29,7 @@ import numpy as np
 from quadopt._cache import cache_dir
 from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library
 from quadopt.physics._kernel_rows import row_count, rows_wrapper
-from quadopt.physics.dynamics import SINGULAR_EPS, command_jets, rigid_body
+from quadopt.physics.dynamics import SINGULAR_EPS, command_jets, path_jets, rigid_body
 from quadopt.physics.jet import Jet
 
 log = logging.getLogger(__name__)
@@ -70,10 +70,12 @@ class Layout:
 
 @dataclasses.dataclass(frozen=True)
 class Variant:
-    """What a compiled library is specialised to: the yaw convention and the command terms."""
+    """What a compiled library is specialised to: the yaw convention, the command terms and the
+    rotor drag."""
 
     yaw_convention: str = "euler_zyx"
     lag: bool = False
+    drag: bool = False
 
     @property
     def extra(self) -> int:
@@ -81,8 +83,14 @@ class Variant:
         return 1 if self.lag else 0
 
     @property
+    def first(self) -> int:
+        """The lowest path derivative read: the velocity with rotor drag, else the acceleration."""
+        return 1 if self.drag else 2
+
+    @property
     def n_params(self) -> int:
-        return 3 + 16 + self.extra  # inertia / mass, the mixer row by row[, tau]
+        # inertia / mass, the mixer row by row[, tau][, d_xy, d_z, drag moment (3)]
+        return 3 + 16 + self.extra + (5 if self.drag else 0)
 
 
 class _Kernel:
@@ -94,7 +102,7 @@ class _Kernel:
         self.order = order
         self.variant = variant
         self.layout = Layout(variant.lag)
-        self.n_in = 3 * (order + 1 + variant.extra)
+        self.n_in = 3 * (order + 1 + variant.extra + 2 - variant.first)
         self.n_yaw = order + 1 + variant.extra
         self.n_out = self.layout.width * (order - 1)
         self._fn = lib[f"quadopt_eval_{order}"]
@@ -160,7 +168,8 @@ def address(a: np.ndarray) -> int:
 
 
 class _SymbolicVehicle:
-    """The vehicle as kernel parameters: inertia / mass, mixer, tau (mass 1: J = I / m is given)."""
+    """The vehicle as kernel parameters: inertia / mass, mixer, tau, rotor drag (mass 1: J = I / m
+    is given)."""
 
     mass = 1.0
 
@@ -169,6 +178,11 @@ class _SymbolicVehicle:
         self.mixer = [[p[3 + 4 * i + j] for j in range(4)] for i in range(4)]
         self.yaw_convention = variant.yaw_convention
         self.tau = p[19] if variant.lag else 0.0
+        self.has_drag = variant.drag
+        if variant.drag:
+            i = 19 + variant.extra
+            self.drag_force = (p[i], p[i + 1])
+            self.drag_moment = [p[i + 2], p[i + 3], p[i + 4]]
 
 
 def _source(variant: Variant, orders: tuple[int, ...] = ORDERS) -> str:
@@ -180,13 +194,14 @@ def _source(variant: Variant, orders: tuple[int, ...] = ORDERS) -> str:
     wrappers = []
     for order in orders:
         jet_order = order + variant.extra
-        d = ca.SX.sym("d", 3 * (jet_order + 1))
+        n_d = 3 * (jet_order + 3 - variant.first)
+        d = ca.SX.sym("d", n_d)
         y = ca.SX.sym("y", jet_order + 1)
         p = ca.SX.sym("p", variant.n_params)
         veh = _SymbolicVehicle(p, variant)
-        acc = tuple(Jet.from_derivatives([d[3 * k + i] for k in range(jet_order + 1)]) for i in range(3))
+        vel, acc = path_jets(lambda c: d[c], jet_order, variant.first)
         yaw = Jet.from_derivatives([y[k] for k in range(jet_order + 1)])
-        rb = rigid_body(acc, yaw, veh, guard=guard)  # type: ignore[arg-type]
+        rb = rigid_body(acc, yaw, veh, guard=guard, vel=vel)  # type: ignore[arg-type]
         commands = roots = None
         if variant.lag:
             commands, roots = command_jets(rb.motors, veh.tau, guard=guard)
@@ -206,7 +221,7 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
   casadi_int iw[{max(f.sz_iw(), 1)}];
   casadi_real w[{max(f.sz_w(), 1)}];
   for (long i = 0; i < n; ++i) {{
-    arg[0] = d + i * {3 * (jet_order + 1)}; arg[1] = y + i * {jet_order + 1}; arg[2] = p;
+    arg[0] = d + i * {n_d}; arg[1] = y + i * {jet_order + 1}; arg[2] = p;
     res[0] = out + i * {layout.width * (order - 1)};
     if ({name}(arg, res, iw, w, 0)) return 1;
   }}
@@ -244,9 +259,12 @@ def _build(variant: Variant) -> ctypes.CDLL | None:
 
 #: A constant acceleration a e1 with no jerk, snap or yaw needs no torque: the thrust is
 #: sqrt(a^2 + g^2) and each rotor carries a quarter of it (eqs. 8, 11); with motor lag the rotor
-#: forces do not change, so each command term is the force and each root its square root. The
-#: cached evaluator must give this to rounding before it is trusted.
+#: forces do not change, so each command term is the force and each root its square root. With
+#: rotor drag the known case is a constant velocity V e1 instead (a steady flight against the
+#: drag): ``alpha = (d_xy V, 0, g)``, thrust ``|alpha| + (d_z - d_xy) d_xy V^2 / |alpha|``
+#: (rigid_body, Notes). The cached evaluator must give this to rounding before it is trusted.
 _KNOWN_ACCELERATION = 3.0
+_KNOWN_DRAG = (0.2, 0.15)  # d_xy, d_z, 1/s
 RTOL_KNOWN_ANSWER = 1e-12
 
 
@@ -255,15 +273,20 @@ def _known_answer(lib: ctypes.CDLL, variant: Variant) -> bool:
 
     kern = _Kernel(2, variant, lib)
     d = np.zeros((1, kern.n_in))
-    d[0, 0] = _KNOWN_ACCELERATION  # rigid_body adds g e3 itself
+    d[0, 0] = _KNOWN_ACCELERATION  # the velocity with drag, else the acceleration (+ g e3 inside)
     params = np.zeros(variant.n_params)
     params[:3] = 1.0  # inertia / mass
     params[3:19] = np.array([[0.25, 0.0, -2.94, 15.6], [0.25, 2.94, 0.0, -15.6],
                              [0.25, 0.0, 2.94, 15.6], [0.25, -2.94, 0.0, -15.6]]).ravel()
     if variant.lag:
         params[19] = 0.05  # tau, s
-    out = kern(d, np.zeros((1, kern.n_yaw)), params, parallel=False)[0]
     thrust = np.hypot(_KNOWN_ACCELERATION, G)
+    if variant.drag:
+        d_xy, d_z = _KNOWN_DRAG
+        params[19 + variant.extra:] = [d_xy, d_z, 1e-4, 1e-4, 2e-4]  # no rates: no moment
+        norm = np.hypot(d_xy * _KNOWN_ACCELERATION, G)
+        thrust = norm + (d_z - d_xy) * d_xy * _KNOWN_ACCELERATION**2 / norm
+    out = kern(d, np.zeros((1, kern.n_yaw)), params, parallel=False)[0]
     want = [thrust] + [thrust / 4] * 4
     got = list(out[:5])
     if variant.lag:
@@ -295,12 +318,13 @@ def kernel(order: int, variant: Variant = Variant()) -> _Kernel | None:
 
 
 def variant_of(vehicle) -> Variant:
-    return Variant(vehicle.yaw_convention, vehicle.has_lag)
+    return Variant(vehicle.yaw_convention, vehicle.has_lag, vehicle.has_drag)
 
 
 def vehicle_params(vehicle) -> np.ndarray:
     """The kernel's parameter vector of a vehicle: inertia / mass, the mixer row by row[, tau]
-    (kept for the last few vehicles: a vehicle is frozen, and every kernel call asks)."""
+    (kept for the last few vehicles: a vehicle is frozen, and every kernel call asks)
+    [, the rotor drag's d_xy, d_z (1/s) and moment coefficients (m^2/s)]."""
     hit = _PARAMS.get(id(vehicle))
     if hit is not None and hit[0] is vehicle:
         return hit[1]
@@ -308,6 +332,8 @@ def vehicle_params(vehicle) -> np.ndarray:
              np.asarray(vehicle.mixer, dtype=float).ravel()]
     if vehicle.has_lag:
         parts.append([vehicle.tau])
+    if vehicle.has_drag:
+        parts += [list(vehicle.drag_force), np.asarray(vehicle.drag_moment, dtype=float)]
     params = np.concatenate(parts)
     if len(_PARAMS) >= 16:
         _PARAMS.clear()

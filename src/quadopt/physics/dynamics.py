@@ -54,7 +54,7 @@ class RigidBodyJets:
 
 
 def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
-               guard: Callable[[Any], Any] | None = None) -> RigidBodyJets:
+               guard: Callable[[Any], Any] | None = None, vel: Vec | None = None) -> RigidBodyJets:
     """Nominal inputs of the rigid body for a given acceleration jet (order K >= 2).
 
     Parameters
@@ -70,10 +70,18 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
         Applied to the squared thrust and the squared cos(roll) before their square roots; the
         numeric paths pass ``max(x, SINGULAR_EPS**2)`` so that singular points give finite
         numbers (the checker reports them), the optimisers pass nothing.
+    vel : 3 Jets of order K, optional
+        The velocity s_dot (m/s) and its derivatives: needed, and only used, when the vehicle
+        models rotor drag (``vehicle.has_drag``).
 
     Notes
     -----
-    Thrust, eq. (17): ``f = || s_ddot + g e3 ||``, ``z_b = (s_ddot + g e3) / f``.
+    Thrust, eq. (17): ``f = || s_ddot + g e3 ||``, ``z_b = (s_ddot + g e3) / f``. With rotor drag
+    linearised as Faessler et al. (RA-L 2018), ``s_ddot = f z_b - g e3 - R D R^T s_dot`` with
+    ``D = diag(d_xy, d_xy, d_z)`` (``vehicle.drag_force``): since ``R D R^T = d_xy I +
+    (d_z - d_xy) z_b z_b^T``, the thrust direction is ``z_b = alpha / |alpha|`` with
+    ``alpha = s_ddot + g e3 + d_xy s_dot``, and ``f = |alpha| + (d_z - d_xy) z_b . s_dot``
+    (docs/flyable.md); the torque gains the drag's damping, ``+ b * w`` (``vehicle.drag_moment``).
     Attitude R = Rz(alpha) Ry(beta) Rx(gamma), eq. (3): its body x axis lies in the vertical plane
     of the heading ``x_c = (cos alpha, sin alpha, 0)``, so ``x_b = (y_c x z_b) / |y_c x z_b|`` with
     ``y_c = (-sin alpha, cos alpha, 0)`` and ``y_b = z_b x x_b``; ``|y_c x z_b| = cos(gamma)``.
@@ -85,9 +93,20 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     Torque per unit mass (eq. 11): ``tau/m = J w_dot + w x J w`` with ``J = I / m``; rotor forces
     from the vehicle's mixer (eqs. 8, 11).
     """
-    a = (acc[0], acc[1], acc[2] + G)
-    thrust = _guarded_norm(dot(a, a), guard)
-    z_b = scale(a, 1.0 / thrust)
+    drag_moment = None
+    if vel is None:
+        if getattr(vehicle, "has_drag", False):
+            raise ValueError("a vehicle with rotor drag needs the velocity jets (vel=)")
+        a = (acc[0], acc[1], acc[2] + G)
+        thrust = _guarded_norm(dot(a, a), guard)
+        z_b = scale(a, 1.0 / thrust)
+    else:  # Faessler et al. 2018: z_b along alpha = s_ddot + g e3 + d_xy s_dot (Notes)
+        d_xy, d_z = vehicle.drag_force
+        drag_moment = vehicle.drag_moment
+        a = (acc[0] + vel[0] * d_xy, acc[1] + vel[1] * d_xy, acc[2] + vel[2] * d_xy + G)
+        norm = _guarded_norm(dot(a, a), guard)
+        z_b = scale(a, 1.0 / norm)
+        thrust = norm + dot(z_b, vel) * (d_z - d_xy)
     heading = getattr(vehicle, "yaw_convention", "euler_zyx") == "heading"
 
     if isinstance(yaw, Jet):
@@ -116,6 +135,8 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     jw = (w_lo[0] * jx, w_lo[1] * jy, w_lo[2] * jz)
     gyro = cross(w_lo, jw)
     torque = (w_dot[0] * jx + gyro[0], w_dot[1] * jy + gyro[1], w_dot[2] * jz + gyro[2])
+    if drag_moment is not None:  # the rotors also hold off the drag's moment -b * w
+        torque = tuple(tq + wi * b for tq, wi, b in zip(torque, w_lo, drag_moment))
 
     f_lo = thrust.truncate(lo)
     inputs = (f_lo, torque[0], torque[1], torque[2])
@@ -193,6 +214,25 @@ def command_jets(motors: Sequence[Jet], tau: Any, guard: Callable[[Any], Any] | 
             sq = Jet([guard(sq.c[0])] + sq.c[1:])
         roots.append(sq.sqrt())
     return tuple(commands), tuple(roots)
+def first_path_order(vehicle: Any) -> int:
+    """The lowest path derivative the physics reads: 2 (the acceleration), or 1 (the velocity)
+    for a vehicle with rotor drag. Column ``3 k + i`` of every flat derivative array is then
+    derivative ``first + k`` of coordinate i."""
+    return 1 if getattr(vehicle, "has_drag", False) else 2
+
+
+def path_jets(column: Callable[[int], Any], order: int, first: int) -> tuple[Vec | None, Vec]:
+    """(velocity or None, acceleration) jets of order ``order`` from a flat derivative layout
+    (:func:`first_path_order`); ``column(c)`` returns column c (arrays, symbols or intervals)."""
+    skip = 2 - first
+    acc = tuple(Jet.from_derivatives([column(3 * (k + skip) + i) for k in range(order + 1)])
+                for i in range(3))
+    if first == 2:
+        return None, acc  # type: ignore[return-value]
+    vel = tuple(Jet.from_derivatives([column(3 * k + i) for k in range(order + 1)]) for i in range(3))
+    return vel, acc  # type: ignore[return-value]
+
+
 def limit_slacks(rb: RigidBodyJets, vehicle: Vehicle) -> tuple[Jet, ...]:
     """The slack of every bound the checker certifies, as jets, in its row order.
 
@@ -215,7 +255,7 @@ REMAINDER_ORDER = 3
 ENCLOSURE_ORDER = REMAINDER_ORDER + 2
 
 
-def slack_enclosure_outputs(acc: Vec, yaw: "Jet | float", vehicle: Any) -> list[Any]:
+def slack_enclosure_outputs(acc: Vec, yaw: "Jet | float", vehicle: Any, vel: Vec | None = None) -> list[Any]:
     """What an enclosure of the physics over a cell returns, for any interval backend.
 
     ``acc`` are Jets of order ``ENCLOSURE_ORDER`` with :class:`~quadopt.physics.interval.Interval`
@@ -223,9 +263,10 @@ def slack_enclosure_outputs(acc: Vec, yaw: "Jet | float", vehicle: Any) -> list[
     Returns, as Intervals: thrust, cos(roll), then the ``REMAINDER_ORDER``-th derivative of every
     row of :func:`limit_slacks`. The guard keeps the squared norms >= SINGULAR_EPS^2 so that no
     division by an interval holding 0 occurs; the results are enclosures only where the thrust and
-    cos(roll) bounds stay above it (the caller checks).
+    cos(roll) bounds stay above it (the caller checks). ``vel``: the velocity's, for a vehicle with
+    rotor drag.
     """
-    rb = rigid_body(acc, yaw, vehicle, guard=lambda x: x.at_least(SINGULAR_EPS**2))
+    rb = rigid_body(acc, yaw, vehicle, guard=lambda x: x.at_least(SINGULAR_EPS**2), vel=vel)
     r = REMAINDER_ORDER
     return [rb.thrust.c[0], rb.cos_roll.c[0]] + [row.c[r] * math.factorial(r)
                                                  for row in limit_slacks(rb, vehicle)]
@@ -237,10 +278,10 @@ def enclose_slacks(acc_mid: np.ndarray, acc_rad: np.ndarray, yaw_mid: np.ndarray
 
     Parameters
     ----------
-    acc_mid, acc_rad : (T, 3 (K + 1)) arrays
+    acc_mid, acc_rad : (T, 3 (K + 1)) or (T, 3 (K + 2)) arrays
         Centres and radii of intervals holding the position derivatives 2..K+2 over each of T
         cells (K = ``ENCLOSURE_ORDER``), column ``3 k + i`` for derivative k + 2 of coordinate i;
-        m/s^(k+2).
+        m/s^(k+2). For a vehicle with rotor drag, derivatives 1..K+2 (:func:`first_path_order`).
     yaw_mid, yaw_rad : (T, K + 1) arrays or None
         The same for the yaw's derivatives 0..K, rad/s^k; None for a yaw of 0.
     vehicle : Vehicle
@@ -253,14 +294,13 @@ def enclose_slacks(acc_mid: np.ndarray, acc_rad: np.ndarray, yaw_mid: np.ndarray
     from quadopt.physics.interval import Interval
 
     k_max = ENCLOSURE_ORDER
-    acc = tuple(Jet.from_derivatives([Interval(acc_mid[:, 3 * k + i], acc_rad[:, 3 * k + i])
-                                      for k in range(k_max + 1)]) for i in range(3))
+    vel, acc = path_jets(lambda c: Interval(acc_mid[:, c], acc_rad[:, c]), k_max, first_path_order(vehicle))
     yaw: Jet | float = 0.0
     if yaw_mid is not None and yaw_rad is not None:
         yaw = Jet.from_derivatives([Interval(yaw_mid[:, k], yaw_rad[:, k]) for k in range(k_max + 1)])
     n = acc_mid.shape[0]
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        out = slack_enclosure_outputs(acc, yaw, vehicle)  # type: ignore[arg-type]
+        out = slack_enclosure_outputs(acc, yaw, vehicle, vel)  # type: ignore[arg-type]
         lo = np.vstack([np.broadcast_to(o.lo, (n,)) for o in out])
         hi = np.vstack([np.broadcast_to(o.hi, (n,)) for o in out])
     return lo, hi
@@ -280,7 +320,8 @@ def numeric_jets(acc_derivatives: np.ndarray, yaw: Any, vehicle: Vehicle, order:
     ----------
     acc_derivatives : (T, 3 (order + 1)) array
         Position derivatives 2..order+2 in the compiled kernel's input layout (x, y, z of each
-        order in turn), m/s^2, m/s^3, ...
+        order in turn), m/s^2, m/s^3, ...; 1..order+2 for a vehicle with rotor drag
+        (:func:`first_path_order`).
     yaw : float or (T, order + 1) array
         A constant yaw (rad) or its derivatives 0..order at each sample.
     vehicle : Vehicle
@@ -292,13 +333,13 @@ def numeric_jets(acc_derivatives: np.ndarray, yaw: Any, vehicle: Vehicle, order:
     (RigidBodyJets, commands, roots); the last two are None without motor lag.
     """
     d = np.asarray(acc_derivatives, dtype=float)
-    acc = tuple(Jet.from_derivatives([d[:, 3 * k + i] for k in range(order + 1)]) for i in range(3))
+    vel, acc = path_jets(lambda c: d[:, c], order, first_path_order(vehicle))
     if isinstance(yaw, (int, float)):
         yaw_jet: Jet | float = float(yaw)
     else:
         y = np.asarray(yaw, dtype=float)
         yaw_jet = Jet.from_derivatives([y[:, k] for k in range(order + 1)])
-    rb = rigid_body(acc, yaw_jet, vehicle, guard=numeric_guard)  # type: ignore[arg-type]
+    rb = rigid_body(acc, yaw_jet, vehicle, guard=numeric_guard, vel=vel)  # type: ignore[arg-type]
     if not vehicle.has_lag:
         return rb, None, None
     commands, roots = command_jets(rb.motors, vehicle.tau, guard=numeric_guard)
@@ -311,12 +352,15 @@ def evaluate(trajectory: Trajectory, vehicle: Vehicle, t: Any, yaw: Any = 0.0,
     t = np.atleast_1d(np.asarray(t, dtype=float))
     d = trajectory.derivatives(t, order + 2)
     acc = tuple(Jet.from_derivatives([d[2 + k][:, i] for k in range(order + 1)]) for i in range(3))
+    vel = None
+    if vehicle.has_drag:
+        vel = tuple(Jet.from_derivatives([d[1 + k][:, i] for k in range(order + 1)]) for i in range(3))
     yaw = as_yaw(yaw)
     if yaw.constant is not None:
         yaw_jet: Jet | float = float(yaw.constant)
     else:
         yaw_jet = Jet.from_derivatives(list(yaw.derivatives(t, order)))
-    return rigid_body(acc, yaw_jet, vehicle, guard=numeric_guard)  # type: ignore[arg-type]
+    return rigid_body(acc, yaw_jet, vehicle, guard=numeric_guard, vel=vel)  # type: ignore[arg-type]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -443,7 +487,8 @@ def casadi_rigid_body(vehicle: Vehicle, yaw: float | None = 0.0, *, commands: bo
     ``sqrt(f_min) r_i <= u_i <= sqrt(f_max) r_i``.
 
     ``yaw`` is a constant yaw (rad); ``None`` adds the input ``yaw`` with its derivatives 0..2
-    (0..3 with lag) for a yaw that varies.
+    (0..3 with lag) for a yaw that varies. A vehicle with rotor drag (``vehicle.has_drag``) takes
+    the velocity ``vel`` as a first input (the path derivatives are then 1..4, or 1..5).
 
     ``Function.map(n)`` evaluates it over n samples (columns). This is the same physics the checker
     uses: the optimisers pose eqs. (12)-(13) and the command limits through it.
@@ -451,18 +496,20 @@ def casadi_rigid_body(vehicle: Vehicle, yaw: float | None = 0.0, *, commands: bo
     import casadi as ca
 
     lag = commands and vehicle.has_lag
-    names = ["acc", "jerk", "snap"] + (["crackle"] if lag else [])
+    drag = vehicle.has_drag
+    names = (["vel"] if drag else []) + ["acc", "jerk", "snap"] + (["crackle"] if lag else [])
     args = [ca.SX.sym(nm, 3) for nm in names]
-    jets = tuple(Jet.from_derivatives([a[i] for a in args]) for i in range(3))
+    order = len(names) - 1 - (1 if drag else 0)
+    vel, jets = path_jets(lambda c: args[c // 3][c % 3], order, first_path_order(vehicle))
     yaw_jet: Jet | float
     if yaw is None:
-        y = ca.SX.sym("yaw", len(names))
-        yaw_jet = Jet.from_derivatives([y[k] for k in range(len(names))])
+        y = ca.SX.sym("yaw", order + 1)
+        yaw_jet = Jet.from_derivatives([y[k] for k in range(order + 1)])
         args.append(y)
         names.append("yaw")
     else:
         yaw_jet = float(yaw)
-    rb = rigid_body(jets, yaw_jet, vehicle)  # type: ignore[arg-type]
+    rb = rigid_body(jets, yaw_jet, vehicle, vel=vel)  # type: ignore[arg-type]
     outs = [rb.thrust.c[0], ca.vertcat(*[m.c[0] for m in rb.motors]), rb.cos_roll.c[0]]
     out_names = ["thrust", "motors", "cos_roll"]
     if lag:

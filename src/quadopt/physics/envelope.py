@@ -231,7 +231,10 @@ def envelope_jets(position: Any, yaw: Any, vehicle: Any, envelope: Envelope,
     if e.acceleration is not None:
         rows.append(e.acceleration ** 2 - (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]))
     if e.needs_attitude():
-        j = rigid_body(acc, yaw, vehicle, guard=guard)
+        drag_vel = None
+        if getattr(vehicle, "has_drag", False):  # rotor drag reads the velocity, at acc's order
+            drag_vel = tuple(v.truncate(acc[0].order) for v in vel)
+        j = rigid_body(acc, yaw, vehicle, guard=guard, vel=drag_vel)
         if e.tilt is not None:
             rows.append(j.z_b[2] - math.cos(e.tilt))  # z_b . e3 = cos(tilt)
         if e.body_rate is not None:

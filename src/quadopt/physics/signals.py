@@ -22,7 +22,7 @@ import numpy as np
 from quadopt.physics import _kernel
 from quadopt.physics._kernel import Layout
 from quadopt.physics._kernel_rows import limit_params
-from quadopt.physics.dynamics import _times, numeric_jets
+from quadopt.physics.dynamics import _times, first_path_order, numeric_jets
 from quadopt.physics.vehicle import Vehicle, as_vehicle
 from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.protocols import Trajectory
@@ -80,9 +80,12 @@ def path_order(vehicle: Vehicle, order: int) -> int:
     return order + (1 if vehicle.has_lag else 0)
 
 
-def acceleration_derivatives(trajectory: Any, t: np.ndarray, order: int) -> np.ndarray:
-    """Derivatives 2..order+2 of the position, (T, 3 (order + 1)), in the kernel's input layout."""
-    return trajectory.derivatives_flat(t, 2, order + 2)  # the Trajectory protocol
+def acceleration_derivatives(trajectory: Any, t: np.ndarray, order: int,
+                             vehicle: Vehicle | None = None) -> np.ndarray:
+    """Derivatives 2..order+2 of the position, (T, 3 (order + 1)), in the kernel's input layout;
+    1..order+2 for a vehicle with rotor drag, whose physics reads the velocity too."""
+    first = 2 if vehicle is None else first_path_order(vehicle)
+    return trajectory.derivatives_flat(t, first, order + 2)  # the Trajectory protocol
 
 
 def signals_from_derivatives(d: np.ndarray, yaw: Any, vehicle: Vehicle, order: int,
@@ -92,7 +95,8 @@ def signals_from_derivatives(d: np.ndarray, yaw: Any, vehicle: Vehicle, order: i
     Parameters
     ----------
     d : (T, 3 (J + 1)) array
-        Position derivatives 2..J+2 (:func:`acceleration_derivatives`), J = :func:`path_order`.
+        Position derivatives 2..J+2 (1..J+2 with rotor drag; :func:`acceleration_derivatives`),
+        J = :func:`path_order`.
     yaw : float or (T, J + 1) array
         A constant yaw (rad), or the yaw's derivatives 0..J at each sample.
     vehicle : Vehicle
@@ -176,7 +180,7 @@ def signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, o
             parallel: bool = True) -> Signals:
     """:func:`signals_from_derivatives` of a trajectory at times ``t`` (yaw through ``as_yaw``)."""
     jet_order = path_order(vehicle, order)
-    return signals_from_derivatives(acceleration_derivatives(trajectory, t, jet_order),
+    return signals_from_derivatives(acceleration_derivatives(trajectory, t, jet_order, vehicle),
                                     _yaw_input(yaw, t, jet_order), vehicle, order, parallel)
 
 

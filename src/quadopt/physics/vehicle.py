@@ -79,8 +79,15 @@ class Vehicle:
         Thrust coefficient, N s^2/rad^2: ``F_i = k_eta omega_i^2``. Optional; with it the rotor
         speeds are known in rad/s (:attr:`rotor_speed_max`, ``nominal_inputs(...).rotor_speeds``).
     k_d, k_z : float or None
-        rotorpy's rotor drag coefficients (in-plane and induced inflow), kg/rad, carried for
-        simulators. quadopt's physics does not model rotor drag (they are not used by the checker).
+        rotorpy's rotor drag coefficients (in-plane and induced inflow), kg/rad: each rotor feels
+        ``H_i = -omega_i diag(k_d, k_d, k_z) u_i`` at its local airspeed ``u_i`` (rotorpy's
+        ``compute_body_wrench``). Used by the physics only with ``rotor_drag``.
+    rotor_drag : bool
+        Model the rotor drag in the physics (default off: the paper's model), linearised about
+        hover as in Faessler, Franchi, Scaramuzza, RA-L 2018 (docs/flyable.md): a force
+        ``-R diag(d_xy, d_xy, d_z) R^T v`` (:attr:`drag_force`) and a moment ``-m b * w``
+        (:attr:`drag_moment`), so that the flatness map stays closed-form. Needs ``k_eta``,
+        ``k_d`` and ``k_z``.
 
     Notes
     -----
@@ -101,6 +108,7 @@ class Vehicle:
     k_eta: float | None = None
     k_d: float | None = None
     k_z: float | None = None
+    rotor_drag: bool = False
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -144,6 +152,14 @@ class Vehicle:
             if value is not None:
                 set_(self, field, finite_float(f"Vehicle.{field}", value,
                                                positive=field == "k_eta", nonnegative=True))
+        if not isinstance(self.rotor_drag, (bool, np.bool_)):
+            raise InvalidInput("Vehicle.rotor_drag", self.rotor_drag, "true or false")
+        set_(self, "rotor_drag", bool(self.rotor_drag))
+        if self.rotor_drag:
+            for field in ("k_eta", "k_d", "k_z"):
+                if getattr(self, field) is None:
+                    raise InvalidInput(f"Vehicle.{field}", None,
+                                       "a coefficient (rotor_drag needs k_eta, k_d and k_z)")
         set_(self, "_mixer", _mixer(self))
 
     # -- value semantics: a vehicle can key a cache ------------------------------------------------
@@ -192,6 +208,46 @@ class Vehicle:
     def has_lag(self) -> bool:
         """True when the motors lag (tau > 0): the command limits apply besides eq. (12)."""
         return self.tau > 0.0
+
+    @property
+    def has_drag(self) -> bool:
+        """True when the physics models the rotor drag (``rotor_drag`` with a non-zero k_d or k_z):
+        the rigid body then needs the path's velocity besides its acceleration."""
+        return self.rotor_drag and (bool(self.k_d) or bool(self.k_z))
+
+    @property
+    def hover_rotor_speed(self) -> float | None:
+        """Rotor speed at hover, rad/s: ``sqrt(m g / (4 k_eta))`` (None without k_eta)."""
+        return None if self.k_eta is None else math.sqrt(self.mass * G / (4.0 * self.k_eta))
+
+    @property
+    def drag_force(self) -> tuple[float, float]:
+        """(d_xy, d_z), 1/s: the linear rotor drag per unit mass, ``-R diag(d_xy, d_xy, d_z) R^T v``.
+
+        rotorpy's ``sum_i H_i = -diag(k_d, k_d, k_z) sum_i omega_i u_i`` with every rotor at the
+        hover speed omega_h and ``sum_i u_i = 4 v_b`` (the ``w x r_i`` parts cancel over a
+        symmetric frame): ``d_xy = 4 k_d omega_h / m``, ``d_z = 4 k_z omega_h / m``. (0, 0)
+        without ``rotor_drag``.
+        """
+        if not self.has_drag:
+            return 0.0, 0.0
+        w = 4.0 * self.hover_rotor_speed / self.mass  # type: ignore[operator]
+        return float(self.k_d or 0.0) * w, float(self.k_z or 0.0) * w
+
+    @property
+    def drag_moment(self) -> np.ndarray:
+        """(3,) array, m^2/s: the rotor drag's moment per unit mass is ``-drag_moment * w`` (body).
+
+        ``sum_i r_i x H_i`` with every rotor at omega_h: the ``v_b`` parts cancel (``sum_i r_i = 0``),
+        and ``H_i``'s part ``-omega_h diag(k_d, k_d, k_z) (w x r_i)`` gives, with
+        ``sum r_x^2 = sum r_y^2 = 2 L^2`` and ``sum r_x r_y = 0`` (plus and x frames),
+        ``-omega_h (2 k_z L^2 w_x, 2 k_z L^2 w_y, 4 k_d L^2 w_z)``. Zeros without ``rotor_drag``.
+        """
+        if not self.has_drag:
+            return np.zeros(3)
+        s = self.hover_rotor_speed * self.arm_length**2 / self.mass  # type: ignore[operator]
+        kd, kz = float(self.k_d or 0.0), float(self.k_z or 0.0)
+        return np.array([2.0 * kz * s, 2.0 * kz * s, 4.0 * kd * s])
 
     @property
     def k_m(self) -> float | None:
@@ -313,6 +369,8 @@ class Vehicle:
             extra += f", tau={self.tau:g} s"
         if self.yaw_convention != "euler_zyx":
             extra += f", yaw {self.yaw_convention}"
+        if self.has_drag:
+            extra += ", rotor drag"
         return (f"Vehicle({self.name!r}, m={self.mass:g} kg, L={self.arm_length:g} m, "
                 f"I={self.inertia.tolist()}, k={self.k:g} m, f_i in [{self.f_min:g}, {self.f_max:g}] "
                 f"m/s^2, {self.configuration}{extra})")
@@ -393,17 +451,22 @@ def _crazyflie2() -> Vehicle:
     #   mass 0.03 kg; Ixx = Iyy = 1.43e-5, Izz = 2.89e-5 kg m^2; rotors at d = 0.043 m on the
     #   diagonals ("x" frame); thrust coefficient k_eta = 2.3e-8 N/(rad/s)^2; yaw-moment
     #   coefficient k_m = 7.8e-10 N m/(rad/s)^2; rotor speed 0..2500 rad/s; motor response time
-    #   tau_m = 0.072 s; rotor drag k_d = 10.2506e-7, induced inflow k_z = 7.553e-7 kg/rad.
+    #   tau_m = 0.072 s; rotor drag k_d = 10.2506e-7, induced inflow k_z = 7.553e-7 kg/rad
+    #   (rotorpy's file: "k_drag is mostly made up"; its frame's parasitic drag c_Dx.. is 0).
     # Converted: k = k_m / k_eta = 0.0339 m (Forster's own identification gives about 0.006 m;
     # the sources disagree several-fold, so treat yaw-limited verdicts for this preset with care);
     # F_max = k_eta * 2500^2 = 0.14375 N per rotor, f_max = F_max / m = 4.79 m/s^2; f_min = 0
     # (rotor speed 0). Thrust-to-weight 4 * 4.79 / 9.81 = 1.95.
     # Yaw: the attitude its flight stacks fly (rotorpy's SE3Control, the firmware's Mellinger
     # controller) is built from the heading, not from Z-Y-X Euler angles (YAW_CONVENTIONS).
+    # Rotor drag on, linearised about hover (docs/flyable.md): flown in rotorpy with its drag, the
+    # saturation onsets then meet the certified boundary within 0.6 % at 4-11 rad/s instead of
+    # 0.2-6.7 % (benchmarks/results/fly.md).
     return Vehicle.from_rotor_speeds(
         mass=0.03, arm_length=0.043, inertia=(1.43e-5, 1.43e-5, 2.89e-5), k_eta=2.3e-8,
         k_m=7.8e-10, rotor_speed_min=0.0, rotor_speed_max=2500.0, configuration="x",
-        name="crazyflie2", tau=0.072, yaw_convention="heading", k_d=10.2506e-7, k_z=7.553e-7)
+        name="crazyflie2", tau=0.072, yaw_convention="heading", k_d=10.2506e-7, k_z=7.553e-7,
+        rotor_drag=True)
 
 
 PRESETS = {"fma2011": _fma2011, "fma2011_k_inf": _fma2011_k_inf, "crazyflie2": _crazyflie2}
