@@ -50,6 +50,25 @@ def expected_code(path: Path) -> int:
         return 0 if run_show(p.show, p.vehicle).feasible else 1
     return 0  # boundary, map: done; repair: the shipped repairs all succeed
 
+def circle_thrust_limit_with_drag(vehicle: q.Vehicle, w: float) -> float:
+    """Largest circle radius (m) the collective thrust allows at w (rad/s) with linear rotor drag.
+
+    On a circle of radius A the acceleration (A w^2) and velocity (A w) are horizontal and
+    perpendicular, so ``alpha = s_ddot + g e3 + d_xy s_dot`` has ``|alpha|^2 = A^2 w^2 (w^2 + d_xy^2)
+    + g^2`` and ``z_b . s_dot = d_xy A^2 w^2 / |alpha|``; the thrust ``|alpha| + (d_z - d_xy) z_b . s_dot``
+    (docs/flyable.md) is constant and increasing in A: solved for ``4 f_max``.
+    """
+    from scipy.optimize import brentq
+
+    d_xy, d_z = vehicle.drag_force
+
+    def thrust(a: float) -> float:
+        norm = math.sqrt(a * a * w * w * (w * w + d_xy * d_xy) + 9.81**2)
+        return norm + (d_z - d_xy) * d_xy * a * a * w * w / norm - vehicle.thrust_max
+
+    return brentq(thrust, 0.0, 10.0 * vehicle.thrust_max / w**2, xtol=1e-15, rtol=1e-14)
+
+
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
 def test_every_shipped_file_end_to_end(capsys, tmp_path, path):
@@ -86,9 +105,15 @@ def test_every_shipped_file_end_to_end(capsys, tmp_path, path):
         assert rows[0] == ["amplitude_m", "omega_rad_s", "class"] and len(rows) == fmap.size + 1
     if task == "boundary":
         w = np.array(doc["omegas"])
-        # eq. (22)/(32) for the file's vehicle (Table I: THRUST_BOUND)
-        bound = math.sqrt(load_problem(path).vehicle.thrust_max**2 - 9.81**2)
-        np.testing.assert_allclose(doc["thrust_limit"], bound / w**2, rtol=RTOL_THRUST_CURVE)
+        # eq. (22)/(32) for the file's vehicle (Table I: THRUST_BOUND); with rotor drag the
+        # circle's closed form below
+        problem = load_problem(path)
+        if problem.vehicle.has_drag:
+            assert problem.primitive.a[0, 0] != 0.0 and problem.primitive.b[0, 1] != 0.0  # a circle
+            want = [circle_thrust_limit_with_drag(problem.vehicle, x) for x in w]
+        else:
+            want = math.sqrt(problem.vehicle.thrust_max**2 - 9.81**2) / w**2
+        np.testing.assert_allclose(doc["thrust_limit"], want, rtol=RTOL_THRUST_CURVE)
         assert np.all(np.array(doc["motor_limit"]) <= np.array(doc["thrust_limit"]))
     if task == "repair":
         assert doc["result"]["feasible"]

@@ -124,6 +124,25 @@ def test_vehicle_forms():
     assert v.k == math.inf and v.configuration == "x" and v.name == "mine"
 
 
+def test_vehicle_rotor_drag_keys():
+    assert parse_vehicle("crazyflie2", "f.toml").has_drag  # the preset models rotorpy's drag
+    off = parse_vehicle({"preset": "crazyflie2", "rotor_drag": False}, "f.toml")
+    assert not off.has_drag and off.name == "crazyflie2 (modified)"
+    mine = parse_vehicle({"preset": "fma2011", "k_eta": 1e-5, "k_d": 2e-5, "k_z": 1e-5,
+                          "rotor_drag": True}, "f.toml")
+    assert mine.has_drag and mine.drag_force[0] > 0
+    with pytest.raises(ProblemFileError, match=r"vehicle\.rotor_drag: expected true or false"):
+        parse_vehicle({"preset": "crazyflie2", "rotor_drag": "yes"}, "f.toml")
+    with pytest.raises(ProblemFileError, match=r"vehicle\.k_d"):
+        parse_vehicle({"preset": "crazyflie2", "k_d": -1.0}, "f.toml")
+    with pytest.raises(ProblemFileError, match=r"k_eta"):  # drag needs rotor speeds
+        parse_vehicle({"preset": "fma2011", "k_d": 1e-6, "k_z": 1e-6, "rotor_drag": True}, "f.toml")
+    # a modified vehicle with drag is written field by field and reads back with its drag
+    v = q.Vehicle.preset("crazyflie2").with_margin(0.1)
+    back = loads_problem(problem_to_toml(q.side_to_side(0.1, 5.0), v, 0.0)).vehicle
+    assert back == v
+
+
 def test_yaw_forms():
     assert parse_yaw(0.25, "f.toml") == 0.25
     y = parse_yaw({"period": 2.0, "a0": 0.1, "a": [0.2], "b": [0.0]}, "f.toml")

@@ -177,10 +177,11 @@ class _Problem:
         return res
 
 
-def _scales_with_omega(prim: FourierPrimitive) -> bool:
-    """Thrust depends on A W^2 alone when the phase interval does not move with W."""
+def _scales_with_omega(prim: FourierPrimitive, vehicle: Vehicle) -> bool:
+    """Thrust depends on A W^2 alone when the phase interval does not move with W, and the vehicle
+    has no rotor drag (whose force ``d_xy s_dot`` grows with A W, not A W^2)."""
     periods = prim.duration / prim.period
-    return prim.t0 == 0.0 or abs(periods - round(periods)) < 1e-12
+    return not vehicle.has_drag and (prim.t0 == 0.0 or abs(periods - round(periods)) < 1e-12)
 
 
 def _whole_periods(prim: FourierPrimitive) -> bool:

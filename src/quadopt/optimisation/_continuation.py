@@ -82,7 +82,7 @@ class Boundary:
 
 def _thrust_curve(pb: _Problem, shape: FourierPrimitive, omegas: np.ndarray) -> np.ndarray:
     """Eq. (18) boundary at each omega; s_ddot = A W^2 (unit shape at W = 1), so A W^2 is constant."""
-    if _scales_with_omega(shape):
+    if _scales_with_omega(shape, pb.vehicle):
         w_ref = float(omegas[np.argmin(np.abs(omegas - shape.omega))])
         try:
             u = _first_boundary(pb, shape.with_omega(w_ref)).lo * w_ref**2
@@ -293,7 +293,7 @@ def _point(motors: _Problem, shape: FourierPrimitive, prim: FourierPrimitive, tr
         br = _track(motors, prim, tracked, w)
         if br is not None:
             return _first_below(motors, prim, br)
-    capped = math.isfinite(thrust) and _scales_with_omega(shape)
+    capped = math.isfinite(thrust) and _scales_with_omega(shape, motors.vehicle)
     return _first_boundary(motors, prim, guess, seeds, thrust * (1 + 1e-3) if capped else None)
 
 
@@ -358,8 +358,6 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
         w = float(omegas[i])
         prim = shape.with_omega(w)
         try:
-            g0 = None if guess is None else guess * (w_prev / w) ** 2
-            br = _point(motors, shape, prim, tracked, w, float(thrust[i]), g0, seeds)
             motor[i] = min(br.lo, thrust[i])
             seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done,
                                                    cfg.nlp_extra_samples)

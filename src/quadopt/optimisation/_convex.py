@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from quadopt.errors import SolverFailed
+from quadopt.errors import InvalidInput, SolverFailed
 from quadopt.optimisation._amplitude import _bracket_by_search, _cap, _refine, _worst_times
 from quadopt.optimisation._context import _margin, _ok, _Problem, _sample_times
 from quadopt.optimisation._inputs import Limit, _shape_at, _vehicle
@@ -57,6 +57,10 @@ def thrust_limit_convex(shape: FourierPrimitive, vehicle: Vehicle | str, omega: 
 
     prim = _shape_at(shape, omega)
     v = _vehicle(vehicle, margin)
+    if v.has_drag:  # the cone is eq. (17)'s ||s_ddot + g e3||; the drag adds d_xy s_dot and more
+        raise InvalidInput("vehicle", v.name, "a vehicle without rotor drag (rotor_drag = false): the "
+                           "cone program is the drag-free thrust; max_amplitude(..., limit='thrust') "
+                           "certifies any vehicle")
     cfg = boundary_settings(settings)
     if not math.isfinite(_cap(prim, v, cfg)):
         return math.inf

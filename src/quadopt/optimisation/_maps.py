@@ -70,7 +70,7 @@ def feasibility_map(shape: FourierPrimitive, vehicle: Vehicle | str, amplitudes:
     pb = _Problem(v, yaw, Limit.MOTORS, cfg, _envelope(envelope))
     out = np.empty((amps.size, omegas.size), dtype=int)
     u_max = math.inf
-    if _scales_with_omega(shape):
+    if _scales_with_omega(shape, v):
         # above this A W^2 the thrust exceeds 4 f_max for sure (convex in A, checker-rejected)
         u_max = thrust_limit_convex(shape, v, settings=cfg) * shape.omega**2 * (1 + 2 * cfg.rtol_certify)
     for j, w in enumerate(omegas):

@@ -18,7 +18,7 @@ __all__ = ["BUILDERS", "MAX_GRID", "REPAIR_FIXABLE", "REPAIR_WEIGHTS", "parse_gr
            "parse_vehicle", "parse_yaw"]
 
 _VEHICLE_FIELDS = ("mass", "arm_length", "inertia", "k", "f_min", "f_max", "configuration", "name",
-                   "tau", "yaw_convention", "k_eta")
+                   "tau", "yaw_convention", "k_eta", "k_d", "k_z", "rotor_drag")
 #: Largest grid a problem file may ask for (cells); larger sweeps are almost surely a typo.
 MAX_GRID = 100_000
 
@@ -44,7 +44,7 @@ def parse_vehicle(value: Any, source: str, key: str = "vehicle") -> Vehicle:
     if t.has("preset"):
         name = t.string("preset", choices=tuple(PRESETS))
         base = Vehicle.preset(name)
-        # every field of the preset, also those a file cannot write (k_d, k_z: rotorpy's rotor drag)
+        # every field of the preset
         fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     required = not t.has("preset")
     for f in ("mass", "arm_length", "f_max"):
@@ -65,6 +65,14 @@ def parse_vehicle(value: Any, source: str, key: str = "vehicle") -> Vehicle:
         fields["yaw_convention"] = t.string("yaw_convention", choices=YAW_CONVENTIONS)
     if t.has("k_eta"):
         fields["k_eta"] = t.number("k_eta", positive=True, unit="N s^2/rad^2")
+    for f in ("k_d", "k_z"):
+        if t.has(f):
+            fields[f] = t.number(f, nonnegative=True, unit="kg/rad")
+    if t.has("rotor_drag"):
+        value = t.raw("rotor_drag")
+        if not isinstance(value, bool):
+            raise t.error("rotor_drag", f"expected true or false, got {value!r}")
+        fields["rotor_drag"] = value
     if t.has("name"):
         fields["name"] = t.string("name")
     elif t.has("preset") and any(t.has(f) for f in _VEHICLE_FIELDS if f != "name"):

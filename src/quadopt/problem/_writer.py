@@ -49,6 +49,11 @@ def vehicle_to_table(vehicle: Vehicle) -> dict[str, Any]:
         table["yaw_convention"] = vehicle.yaw_convention
     if vehicle.k_eta is not None:
         table["k_eta"] = vehicle.k_eta
+    for f in ("k_d", "k_z"):
+        if getattr(vehicle, f) is not None:
+            table[f] = getattr(vehicle, f)
+    if vehicle.rotor_drag:
+        table["rotor_drag"] = True
     return table
 
 
