@@ -128,7 +128,7 @@ def test_zero_drag_is_the_paper_model_to_the_bit():
     # default (rotor_drag off) and a vehicle without coefficients change nothing
     p = q.circle(0.4, 5.0)
     t = np.linspace(0.0, p.period, 50)
-    v = Vehicle.preset("crazyflie2")
+    v = Vehicle.preset("crazyflie2").replace(rotor_drag=False)
     assert not v.replace(rotor_drag=True, k_d=0.0, k_z=0.0).has_drag
     d = acceleration_derivatives(p, t, 3, CF2)  # derivatives 1..5 (velocity first)
     vel, acc = path_jets(lambda c: d[:, c], 3, 1)
