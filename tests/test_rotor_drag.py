@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from scipy.integrate import solve_ivp
 
 import quadopt as q
+from _oracles import hat, rotor_torque
 from quadopt import InvalidInput, Vehicle
 from quadopt.checking import check
 from quadopt.optimisation import max_amplitude
@@ -32,7 +33,7 @@ from quadopt.physics.dynamics import (
 )
 from quadopt.physics.signals import acceleration_derivatives, signals_from_derivatives
 from quadopt.physics.vehicle import ROTOR_AZIMUTHS
-from test_motor_lag import gentle_primitives, hat, rotor_torque, yaws
+from test_motor_lag import gentle_primitives, yaws
 
 G = 9.81  # the paper's gravity (Sec. III-A)
 

@@ -193,6 +193,15 @@ def _matrix_to_quat(r: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(r).as_quat()
 
 
+def _controller_kind(controller: Any) -> ControllerKind:
+    """``controller`` as a :class:`ControllerKind` (None: quadopt's), or a clear error."""
+    try:
+        return ControllerKind(ControllerKind.QUADOPT if controller is None else controller)
+    except ValueError as e:
+        raise InvalidInput("controller", controller,
+                           "one of " + ", ".join(repr(k.value) for k in ControllerKind)) from e
+
+
 def fly(motion: Any, vehicle: Any, yaw: Any = None, periods: int | None = None, dt: float = DEFAULT_DT,
         controller: Any = None, aero: bool = True, wind: Any = None,
         progress: Callable[[int, int], None] | None = None) -> FlightResult:
@@ -234,12 +243,7 @@ def fly(motion: Any, vehicle: Any, yaw: Any = None, periods: int | None = None, 
     _plant.require_rotorpy()
     vehicle = as_vehicle(vehicle)
     dt = finite_float("dt", dt, positive=True)
-    kind = ControllerKind.QUADOPT if controller is None else controller
-    try:
-        kind = ControllerKind(kind)
-    except ValueError as e:
-        raise InvalidInput("controller", controller,
-                           "one of " + ", ".join(repr(k.value) for k in ControllerKind)) from e
+    kind = _controller_kind(controller)
     path, yaw_obj, intervals = _resolve_motion(motion, yaw, periods)
     if path.duration < 2 * dt:
         raise InvalidInput("dt", dt, f"a step well below the flight's duration {path.duration:g} s")

@@ -144,7 +144,8 @@ class _Problem:
             a0 = q[6 * n:]
             pos = ca.repmat(a0, 1, n) + amp * ca.reshape(q[:3 * n], 3, n)
             vel = amp * ca.reshape(q[3 * n: 6 * n], 3, n)
-            g_e, lb_e, ub_e = envelope_limits_at(self.vehicle, self.envelope, [pos, vel, d[2], d[3], d[4]], yaw)
+            g_e, lb_e, ub_e = envelope_limits_at(self.vehicle, self.envelope,
+                                                 [pos, vel, d[2], d[3], d[4]], yaw)
             g, lbg, ubg = ca.vertcat(g, g_e), np.concatenate([lbg, lb_e]), np.concatenate([ubg, ub_e])
             p = ca.vertcat(p, q)
         return make_ipopt(amp, -amp, g, params=p, options=dict(self.settings.ipopt_options)), lbg, ubg

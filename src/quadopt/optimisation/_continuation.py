@@ -358,6 +358,8 @@ def trace_boundary(shape: FourierPrimitive, vehicle: Vehicle | str, omegas: Any,
         w = float(omegas[i])
         prim = shape.with_omega(w)
         try:
+            g0 = None if guess is None else guess * (w_prev / w) ** 2
+            br = _point(motors, shape, prim, tracked, w, float(thrust[i]), g0, seeds)
             motor[i] = min(br.lo, thrust[i])
             seeds, frac_prev = _continuation_seeds(br, prim, frac_prev, w_prev, w, omegas, order, done,
                                                    cfg.nlp_extra_samples)

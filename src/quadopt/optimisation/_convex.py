@@ -18,6 +18,16 @@ from quadopt.trajectories.fourier import FourierPrimitive
 __all__ = ["thrust_limit_convex"]
 
 
+def _drag_free(v: Vehicle) -> Vehicle:
+    """``v``, refused if it has rotor drag: the cone is eq. (17)'s ||s_ddot + g e3||, and the drag
+    adds d_xy s_dot and more."""
+    if v.has_drag:
+        raise InvalidInput("vehicle", v.name, "a vehicle without rotor drag (rotor_drag = false): the "
+                           "cone program is the drag-free thrust; max_amplitude(..., limit='thrust') "
+                           "certifies any vehicle")
+    return v
+
+
 def thrust_limit_convex(shape: FourierPrimitive, vehicle: Vehicle | str, omega: float | None = None, *,
                         margin: float | None = None, settings: BoundarySettings | None = None) -> float:
     """The amplitude at which the collective thrust first reaches 4 f_max, by cvxpy/Clarabel.
@@ -56,11 +66,7 @@ def thrust_limit_convex(shape: FourierPrimitive, vehicle: Vehicle | str, omega: 
     from quadopt.optimisation._solvers import cvxpy_status
 
     prim = _shape_at(shape, omega)
-    v = _vehicle(vehicle, margin)
-    if v.has_drag:  # the cone is eq. (17)'s ||s_ddot + g e3||; the drag adds d_xy s_dot and more
-        raise InvalidInput("vehicle", v.name, "a vehicle without rotor drag (rotor_drag = false): the "
-                           "cone program is the drag-free thrust; max_amplitude(..., limit='thrust') "
-                           "certifies any vehicle")
+    v = _drag_free(_vehicle(vehicle, margin))
     cfg = boundary_settings(settings)
     if not math.isfinite(_cap(prim, v, cfg)):
         return math.inf

@@ -228,7 +228,7 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
   return 0;
 }}
 """)
-        wrappers.append(rows_wrapper(order, layout, f, 3 * (jet_order + 1), jet_order + 1))
+        wrappers.append(rows_wrapper(order, layout, f, n_d, jet_order + 1))
     return "\n".join(parts) + "\n" + "\n".join(wrappers)
 
 

@@ -53,6 +53,8 @@ class RigidBodyJets:
     motors: tuple[Jet, Jet, Jet, Jet]
 
 
+# long: the one copy of the physics, read top to bottom in the paper's order (thrust, attitude,
+# body rates, torques, rotor forces, with lag and drag); split, its steps would pass every jet around
 def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
                guard: Callable[[Any], Any] | None = None, vel: Vec | None = None) -> RigidBodyJets:
     """Nominal inputs of the rigid body for a given acceleration jet (order K >= 2).

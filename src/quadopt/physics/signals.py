@@ -151,7 +151,7 @@ def limit_rows(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any
     if _kernel.kernel(order, _kernel.variant_of(vehicle)) is None:
         return None
     jet_order = path_order(vehicle, order)
-    return limit_rows_from_derivatives(acceleration_derivatives(trajectory, t, jet_order),
+    return limit_rows_from_derivatives(acceleration_derivatives(trajectory, t, jet_order, vehicle),
                                        _yaw_input(yaw, t, jet_order), vehicle, order, parallel)
 
 
