@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -332,3 +333,24 @@ def test_boundary_of_a_lagging_vehicle_gives_both_curves(capsys, tmp_path):
     # the gap grows with the tempo: the command is f + (tau/2) f', and f' grows with omega
     ratio = lag / paper
     assert ratio[-1] < ratio[0] - 0.1
+
+
+#: What `quadopt repair` has no use for: plotting, the cvxpy modelling layer (and the scipy it
+#: pulls in), the parallel and simulator extras, audio. Each costs a cold process 0.1-0.8 s.
+UNUSED_BY_REPAIR = ("matplotlib", "cvxpy", "scipy", "dask", "rotorpy", "librosa", "soundfile",
+                    "pandas", "sympy")
+
+
+def test_cli_repair_imports_nothing_it_does_not_use():
+    code = ("import contextlib, io, sys\n"
+            "from quadopt.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+            "    code = main(['repair', 'problems/repair_fig1_fast.toml'])\n"
+            "assert code == 0 and 'verdict: FEASIBLE' in out.getvalue(), out.getvalue()\n"
+            f"loaded = sorted({{m.split('.')[0] for m in sys.modules}} & set({UNUSED_BY_REPAIR!r}))\n"
+            "print(' '.join(loaded))\n")
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    env["PYTHONPATH"] = str(ROOT / "src")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == []

@@ -179,8 +179,10 @@ def cmd_repair(args: argparse.Namespace) -> int:
         from quadopt.problem import RepairOptions
 
         problem = _replace_options(problem, RepairOptions())
-    intent_report = check(problem.primitive, problem.vehicle, problem.yaw, **envelope_kw(problem))
     result = repair_of(problem)
+    intent_report = result.intent_report
+    if intent_report is None or result.margin != 0.0:  # a report against other limits than shown
+        intent_report = check(problem.primitive, problem.vehicle, problem.yaw, **envelope_kw(problem))
     if args.json:
         print_json({"command": "repair", "file": problem.path, "title": problem.name,
                      "intent": intent_report.as_dict(), "result": result.as_dict()})

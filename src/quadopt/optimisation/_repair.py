@@ -79,12 +79,13 @@ class _Request:
     start: float  # perf_counter at the call
     iterations: int = 0  # optimiser iterations (Clarabel, IPOPT)
     solves: int = 0  # optimiser solves
+    first: FeasibilityReport | None = None  # the checker's report on the intent
 
     def result(self, prim: FourierPrimitive, rep: FeasibilityReport, status: RepairStatus, reason: str,
                refinements: int = 0, scale: float | None = None) -> RepairResult:
         return RepairResult(self.intent, prim, rep, parseval_distance(self.intent, prim), status, reason,
                             self.iterations, refinements, time.perf_counter() - self.start, self.veh,
-                            self.fixed, self.margin, scale, self.checker.calls, self.solves)
+                            self.fixed, self.margin, scale, self.checker.calls, self.solves, self.first)
 
     def hover(self) -> FeasibilityReport:
         return self.checker(self.intent.scaled(0.0))
@@ -184,7 +185,7 @@ def repair(intent: FourierPrimitive, vehicle: Vehicle, fixed: Iterable[str] = ("
     """
     req = _request(intent, vehicle, fixed, margin, yaw, weights, omega_bounds, settings, time.perf_counter(),
                    envelope)
-    first = req.checker(req.intent)
+    first = req.first = req.checker(req.intent)
     if first.feasible:
         return req.result(req.intent, first, RepairStatus.ALREADY_FEASIBLE,
                           "the checker accepts the intent as it is: nothing to repair")

@@ -83,6 +83,9 @@ class RepairResult:
         Checker calls over the whole repair (scipy's ``nfev``: the checker is what is evaluated).
     solves : int
         Optimiser solves (Clarabel and IPOPT).
+    intent_report : FeasibilityReport or None
+        The checker's report on ``intent`` against ``vehicle`` (the shrunk limits), the repair's
+        first question: a caller that shows it needs no check of its own.
     """
 
     intent: FourierPrimitive
@@ -100,6 +103,7 @@ class RepairResult:
     scale: float | None = None
     checks: int = 0
     solves: int = 0
+    intent_report: FeasibilityReport | None = dataclasses.field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.status, str) or self.status not in STATUSES:

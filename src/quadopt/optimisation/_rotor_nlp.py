@@ -20,7 +20,7 @@ from quadopt.optimisation._solvers import (
     sqp_status,
     vehicle_key,
 )
-from quadopt.physics.vehicle import Vehicle
+from quadopt.physics.vehicle import G, Vehicle
 
 
 def _symbolic_derivatives(coef: Any, omega: Any, phases: Any, n: int, order: int):
@@ -88,8 +88,39 @@ def _rotor_nlp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool
            options)
     if envelope is not None:
         key += (envelope,)
-    return SOLVERS.get(key, lambda: _build(vehicle, n, slots, mode, omega_free, yaw_value, dict(options),
-                                           METHODS[method], envelope))
+    return SOLVERS.get(key, lambda: _made(vehicle, n, slots, mode, omega_free, yaw_value, dict(options),
+                                          METHODS[method], envelope))
+
+
+def _made(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw_value: float | None,
+          options: dict[str, Any], method: _Method, envelope: Any = None) -> _Nlp:
+    """The solver of :func:`_build`; the SQP without an envelope compiled to C and kept on disk
+    (:mod:`quadopt.optimisation._compiled`), so that a new process loads it instead of building
+    the graph, and its iterations run compiled. The graph solver when no compiled one can be had."""
+    graph: list[_Nlp] = []
+
+    def build() -> _Nlp:
+        if not graph:
+            graph.append(_build(vehicle, n, slots, mode, omega_free, yaw_value, options, method, envelope))
+        return graph[0]
+
+    if method is METHODS["sqp"] and envelope is None:
+        from quadopt.optimisation import _compiled
+        from quadopt.optimisation._solvers import sqp_options
+
+        args = (repr(vehicle_key(vehicle, limits=False)), n, slots, mode, omega_free, repr(yaw_value),
+                sorted(options.items()))
+        hover = np.asarray(vehicle.mixer, dtype=float)[:, 0] * G  # eq. (8) at zero torque
+
+        def known(path):
+            return _compiled.known_answer(path, n, slots, mode, omega_free, yaw_value is None, hover,
+                                          vehicle.has_lag)
+
+        solver = _compiled.cached_solver(_compiled.recipe(args, __file__), lambda: build().solver, known,
+                                         sqp_options(options, graph=False))
+        if solver is not None:
+            return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None, method)
+    return build()
 
 
 def _one_sample(vehicle: Vehicle, yaw_value: float | None):

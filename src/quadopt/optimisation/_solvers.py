@@ -150,6 +150,16 @@ SQP_DEFAULTS: dict[str, Any] = {
 }
 
 
+def sqp_options(options: dict[str, Any] | None, graph: bool = True) -> dict[str, Any]:
+    """sqpmethod's options: :data:`SQP_DEFAULTS` and ``options``, nested options (which arrive as
+    (name, value) pairs, hashable, a cache key) as the dicts CasADi wants; without ``expand`` for
+    a solver on compiled functions (``graph=False``: there is no graph to expand)."""
+    opts = {k: dict(v) if k.endswith("_options") else v for k, v in (options or {}).items()}
+    if not graph:
+        opts.pop("expand", None)
+    return {**SQP_DEFAULTS, **opts}
+
+
 def make_sqp(x: Any, f: Any, g: Any, params: Any = None, options: dict[str, Any] | None = None):
     """Build CasADi's ``sqpmethod`` for the same problem as :func:`make_ipopt`; ``options`` are
     sqpmethod's (``qpsol``, ``hessian_approximation``, ``tol_pr``, ``tol_du``, ...)."""
@@ -158,9 +168,7 @@ def make_sqp(x: Any, f: Any, g: Any, params: Any = None, options: dict[str, Any]
     nlp = {"x": x, "f": f, "g": g}
     if params is not None:
         nlp["p"] = params
-    # nested options arrive as (name, value) pairs (hashable, a cache key); CasADi wants dicts
-    opts = {k: dict(v) if k.endswith("_options") else v for k, v in (options or {}).items()}
-    return ca.nlpsol("quadopt_sqp", "sqpmethod", nlp, {**SQP_DEFAULTS, **opts})
+    return ca.nlpsol("quadopt_sqp", "sqpmethod", nlp, sqp_options(options))
 
 
 def solve_ipopt(solver: Any, x0: Any, lbx: Any = -np.inf, ubx: Any = np.inf, lbg: Any = -np.inf,

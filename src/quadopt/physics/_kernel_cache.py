@@ -84,11 +84,11 @@ def clean_stale_builds(cache: Path) -> list[Path]:
     return removed
 
 
-def _compile(cc: str, src: str, workdir: Path) -> Path:
+def _compile(cc: str, src: str, workdir: Path, optimise: str = "-O2") -> Path:
     c_file = workdir / "rb.c"
     c_file.write_text(src)
     out = workdir / "rb.so"
-    cmd = [cc, "-O2", "-shared", "-fPIC", "-fno-math-errno", str(c_file), "-o", str(out), "-lm"]
+    cmd = [cc, optimise, "-shared", "-fPIC", "-fno-math-errno", str(c_file), "-o", str(out), "-lm"]
     limit = _timeout()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # its own group: the children die with it
