@@ -134,6 +134,24 @@ def test_the_cache_policy_never_compiles_and_off_never_loads(policy, tmp_path, m
     assert a.iterations == b.iterations and not _libraries(tmp_path)
 
 
+def test_the_background_builder_compiles_what_a_process_met_for_the_next(policy, tmp_path, monkeypatch):
+    """The default: a miss solves on the graph (no wait) and leaves a job; the background builder
+    compiles it, and the next process (here: the solver cache emptied) loads it, same answer."""
+    intent = figure1().with_omega(2 * math.pi / 4.0)
+    cache = tmp_path / "cache"
+    policy("background")
+    monkeypatch.setenv("QUADOPT_CACHE", str(cache))
+    first = _sampled_solve(intent, 24)
+    builder = _compiled._BUILDERS.pop(str(cache))
+    assert builder.wait(timeout=TIMEOUT_S) == 0
+    assert len(_libraries(cache)) == 1 and not list(_compiled._jobs(cache).glob("*"))
+    SOLVERS.clear()
+    monkeypatch.setattr(_rotor_nlp, "_build", None)  # the graph is not built again: loaded
+    again = _sampled_solve(intent, 24)
+    assert again.iterations == first.iterations
+    np.testing.assert_allclose(again.x, first.x, rtol=0, atol=ATOL_SAME)
+
+
 #: A fresh process: one sampled solve (of argv[1] slots), its coefficients to full precision.
 PROBE = """
 import math, sys, quadopt as q

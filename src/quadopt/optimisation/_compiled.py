@@ -4,33 +4,44 @@ physics and building CasADi's graph (40-60 ms for the first solver of a process)
 iteration evaluates the constraint Jacobian in compiled code instead of CasADi's virtual machine
 (about ten times faster per solve; ``benchmarks/results/repair_speed.md``).
 
-The library is the solver's own oracle functions (``nlp_fg``, ``nlp_jac_fg``, ``nlp_grad``)
-emitted by CasADi (``Function.generate_dependencies``) from the very graph :func:`_rotor_nlp._build`
+The library is the solver's own oracle functions (``nlp``, ``nlp_fg``, ``nlp_jac_fg``,
+``nlp_grad``) emitted by CasADi's code generator from the very graph :func:`_rotor_nlp._build`
 builds, and ``nlpsol(..., "sqpmethod", library)`` solves on them: the same arithmetic, the same
-iterates (the tests compare every iterate's answer to 1e-12 and the iteration counts). CasADi's own
+iterates (the tests compare the answers to 1e-12 and the iteration counts). CasADi's own
 serialisation (``Function.serialize``) was measured and not used: deserialising a solver takes
 longer than building it (20-24 ms against 14 ms unexpanded; an expanded one is 10 MB and 130-270 ms).
 
 Keyed without building the graph (:func:`recipe`): the text of the modules that write the
 expressions, CasADi's version, the compiler and every argument of the build. The file's name
 carries the SHA-256 of its bytes, checked before it is loaded; after loading, the constraint and
-objective functions must give a known answer (hover: the rotors carry the mixer's share of g, the
-objective its closed form), else the file is removed, said once, and built again. The compiler runs with the
-kernel's time limit in its own process group (:mod:`quadopt.physics._kernel_cache`).
+objective functions must give a known answer (hover: the rotors carry the mixer's share of g,
+the objective its closed form), else the file is removed, said once, and built again. The
+compiler runs with the kernel's time limit in its own process group
+(:mod:`quadopt.physics._kernel_cache`).
 
-``$QUADOPT_COMPILED_SOLVERS`` picks the policy: ``build`` (the default: compile on a miss, a few
-seconds once per machine and problem size), ``cache`` (use what is on disk, never compile: the
-test suite runs so), ``off`` (CasADi's virtual machine always, as before).
+``$QUADOPT_COMPILED_SOLVERS`` picks the policy on a miss:
+
+- ``background`` (the default): this process solves on the graph solver, as before, and leaves
+  the C source as a job for one background builder per cache (a detached, low-priority
+  ``python -m quadopt.optimisation._compiled``), so that the next process loads the library; a
+  compile takes 1-2 s of CPU per problem size, which no user waits for;
+- ``build``: compile now and use it (benchmarks and the tests of this module);
+- ``cache``: load what is on disk, never compile (the test suite: a fresh CI machine would
+  otherwise compile every size the suite meets);
+- ``off``: CasADi's virtual machine always, as before.
 """
 
 from __future__ import annotations
 
 import enum
 import hashlib
+import json
 import logging
 import math
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
@@ -54,22 +65,24 @@ RTOL_KNOWN_ANSWER = 1e-12
 #: What CasADi's sqpmethod calls on a library (limited-memory Hessian: no ``nlp_hess_l``).
 SYMBOLS = ("nlp_fg", "nlp_jac_fg", "nlp_grad")
 _SAID: set[str] = set()  # damage said once per file name and process
+_BUILDERS: dict[str, subprocess.Popen] = {}  # the background builder this process started, by cache
 
 
 class Policy(enum.Enum):
     """When a compiled solver is used (``$QUADOPT_COMPILED_SOLVERS``)."""
 
+    BACKGROUND = "background"  # on a miss the graph solver; compiled by a background builder
     BUILD = "build"  # compile on a miss, then load
     CACHE = "cache"  # load what is on disk; on a miss CasADi's virtual machine
     OFF = "off"  # never
 
     @classmethod
     def current(cls) -> Policy:
-        text = os.environ.get("QUADOPT_COMPILED_SOLVERS", "build").strip().lower()
+        text = os.environ.get("QUADOPT_COMPILED_SOLVERS", "background").strip().lower()
         try:
             return cls(text)
         except ValueError:
-            return cls.BUILD
+            return cls.BACKGROUND
 
 
 def compiler() -> str | None:
@@ -95,34 +108,42 @@ def recipe(build_args: tuple, builder: str) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:16]
 
 
-def known_answer(path: Path, n: int, slots: int, mode: str, omega_free: bool, varying_yaw: bool,
-                 hover: np.ndarray, lag: bool) -> bool:
-    """Hover (no oscillation) at every slot: the rotors carry ``hover`` (4,), the mixer's thrust
-    column times g (eq. 8 at zero torque; g / 4 each on a symmetric vehicle; with motor lag each
-    command row u_i / sqrt(f_i) is sqrt(f_i)), and the objective is its closed form 1/2 sum w T^2
-    for the target T; at the intent's tempo the tempo term is zero."""
+def known_answer(path: Path, meta: dict[str, Any]) -> bool:
+    """Hover (no oscillation) at every slot: the rotors carry ``meta["hover"]`` (4,), the mixer's
+    thrust column times g (eq. 8 at zero torque; g / 4 each on a symmetric vehicle; with motor lag
+    each command row u_i / sqrt(f_i) is sqrt(f_i)), and the objective is its closed form
+    1/2 sum w T^2 for the target T; at the intent's tempo the tempo term is zero. ``meta``: the
+    build's n, slots, mode, omega_free, varying_yaw, hover, lag (:func:`meta`)."""
     import casadi as ca
 
+    n, slots, lag = meta["n"], meta["slots"], meta["lag"]
     fg = ca.external("nlp_fg", str(path))
     rng = np.random.default_rng(13)
     target = rng.normal(size=(2 * n, 3))
     w = 1.0 + rng.random((2 * n, 3))
     omega0 = 2.0
-    x = [np.zeros(6 * n)] if mode == "coef" else [np.zeros(1)]
-    if omega_free:
+    x = [np.zeros(6 * n)] if meta["mode"] == "coef" else [np.zeros(1)]
+    if meta["omega_free"]:
         x.append([omega0])
     p = [np.linspace(0.0, 2 * math.pi, slots, endpoint=False), target.T.ravel(), w.T.ravel(),
          [omega0], [1.0]]
-    if varying_yaw:
+    if meta["varying_yaw"]:
         p.append(np.zeros((4 if lag else 3) * slots))
     out = fg(np.concatenate([np.ravel(v) for v in x]), np.concatenate([np.ravel(v) for v in p]))
     f, g = float(out[0]), np.asarray(out[1], dtype=float).ravel()
-    want_g = np.tile(hover, slots)
+    want_g = np.tile(np.asarray(meta["hover"], dtype=float), slots)
     if lag:
         want_g = np.concatenate([want_g, np.sqrt(want_g)])
     want_f = 0.5 * float(np.sum(w * target**2))
     return bool(g.shape == want_g.shape and np.allclose(g, want_g, rtol=RTOL_KNOWN_ANSWER, atol=0)
                 and math.isclose(f, want_f, rel_tol=RTOL_KNOWN_ANSWER))
+
+
+def meta(n: int, slots: int, mode: str, omega_free: bool, varying_yaw: bool, hover: Any,
+         lag: bool) -> dict[str, Any]:
+    """What :func:`known_answer` needs of a build (JSON, so that a background build reads it)."""
+    return {"n": n, "slots": slots, "mode": mode, "omega_free": omega_free, "varying_yaw": varying_yaw,
+            "hover": [float(v) for v in hover], "lag": lag}
 
 
 def _say(path: Path, reason: str) -> None:
@@ -131,27 +152,52 @@ def _say(path: Path, reason: str) -> None:
         log.warning("quadopt: the cached solver %s is damaged (%s); building it again", path, reason)
 
 
-def cached_solver(key: str, make_solver: Callable[[], Any], known: Callable[[Path], bool],
+def cached_solver(key: str, make_solver: Callable[[], Any], info: dict[str, Any],
                   options: dict[str, Any]) -> Any | None:
-    """The compiled sqpmethod of ``key`` with ``options``: loaded from the cache when a verified
-    library is there; else, with the policy ``build``, compiled from ``make_solver()`` (the graph
-    solver, whose oracle functions are emitted), verified and kept. None when no compiled solver
-    can be had (policy, no compiler, a failed build): the caller uses the graph solver."""
+    """The compiled sqpmethod of ``key`` with ``options``, loaded from the cache when a verified
+    library is there. On a miss, by the policy: ``background`` writes the C of ``make_solver()``
+    (the graph solver, whose oracle functions are emitted) as a job and starts the background
+    builder; ``build`` compiles it now. None when no compiled solver is loaded (the caller uses
+    the graph solver)."""
     import casadi as ca
 
     policy = Policy.current()
     if policy is Policy.OFF:
         return None
     cache = cache_dir()
-    path = _verified(cache, key, known)
-    if path is None and policy is Policy.BUILD:
-        path = _build(cache, key, make_solver, known)
+    path = _verified(cache, key, info)
+    if path is None and policy in (Policy.BUILD, Policy.BACKGROUND) and compiler() is not None:
+        try:
+            src = _source(make_solver(), info)
+        except (OSError, RuntimeError) as e:
+            log.warning("quadopt: the rotor stage's solver is not compiled (%s)", e)
+            return None
+        if policy is Policy.BUILD:
+            path = _build(cache, key, src, info)
+        else:
+            _queue(cache, key, src)
     if path is None:
         return None
     return ca.nlpsol(_STEM, "sqpmethod", str(path), options)
 
 
-def _verified(cache: Path, key: str, known: Callable[[Path], bool]) -> Path | None:
+def _source(solver: Any, info: dict[str, Any]) -> str:
+    """The C of a graph solver's oracle and of the functions it evaluates (what
+    ``generate_dependencies`` writes, without its working-directory file), headed by ``info``."""
+    import casadi as ca
+
+    gen = ca.CodeGenerator("nlp.c", {"with_header": False})
+    gen.add(solver.oracle())
+    for name in solver.get_function():
+        gen.add(solver.get_function(name))
+    return f"/* quadopt {json.dumps(info)} */\n" + gen.dump()
+
+
+def _info(src: str) -> dict[str, Any]:
+    return json.loads(src.split("\n", 1)[0].removeprefix("/* quadopt ").removesuffix(" */"))
+
+
+def _verified(cache: Path, key: str, info: dict[str, Any]) -> Path | None:
     """The cached library of ``key`` whose bytes match its name and whose known answer holds;
     damaged ones are removed (and said once)."""
     if not cache.is_dir():
@@ -160,7 +206,7 @@ def _verified(cache: Path, key: str, known: Callable[[Path], bool]) -> Path | No
         want = path.stem[len(f"{_STEM}_{key}_"):]
         try:
             if path.stat().st_size > 0 and _digest(path) == want:
-                if known(path):
+                if known_answer(path, info):
                     return path
                 reason = "it gives a wrong answer on its known case"
             else:
@@ -172,8 +218,8 @@ def _verified(cache: Path, key: str, known: Callable[[Path], bool]) -> Path | No
     return None
 
 
-def _build(cache: Path, key: str, make_solver: Callable[[], Any],
-           known: Callable[[Path], bool]) -> Path | None:
+def _build(cache: Path, key: str, src: str, info: dict[str, Any]) -> Path | None:
+    """Compile ``src``, check its known answer, and move it into the cache under its checksum."""
     cc = compiler()
     if cc is None:
         return None
@@ -185,17 +231,9 @@ def _build(cache: Path, key: str, make_solver: Callable[[], Any],
         log.debug("quadopt: no compiled solver (%s)", e)
         return None
     try:
-        solver = make_solver()
-        here = os.getcwd()
-        os.chdir(workdir)  # generate_dependencies writes into the working directory
-        try:
-            solver.generate_dependencies("nlp.c")
-        finally:
-            os.chdir(here)
-        src = (workdir / "nlp.c").read_text(encoding="utf-8")
         # -O1: half of -O2's compile time (1.8 against 3.3 s of CPU at N = 3) for solves as fast
         built = _compile(cc, src, workdir, "-O1")
-        if not known(built):
+        if not known_answer(built, info):
             raise KernelUnavailable("the compiled solver gives a wrong answer on its known case")
         final = cache / f"{_STEM}_{key}_{_digest(built)}.so"
         os.replace(built, final)  # atomic: concurrent builders agree, readers see whole files
@@ -205,3 +243,85 @@ def _build(cache: Path, key: str, make_solver: Callable[[], Any],
         return None
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+def _jobs(cache: Path) -> Path:
+    return cache / f"{_STEM}_jobs"
+
+
+def _queue(cache: Path, key: str, src: str) -> None:
+    """Leave ``src`` as a job for the background builder and start one unless one runs."""
+    try:
+        jobs = _jobs(cache)
+        jobs.mkdir(parents=True, exist_ok=True)
+        job = jobs / f"{key}.c"
+        tmp = job.with_name(f"{job.name}.{os.getpid()}.tmp")
+        tmp.write_text(src, encoding="utf-8")
+        os.replace(tmp, job)  # atomic: the builder reads whole jobs
+        started = _BUILDERS.get(str(cache))
+        if (started is not None and started.poll() is None) or _busy(cache):
+            return  # a builder runs (or is starting: it takes the lock once imported)
+        _BUILDERS[str(cache)] = subprocess.Popen(
+            [sys.executable, "-m", "quadopt.optimisation._compiled", str(cache)], stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+            env={**os.environ, "PYTHONPATH": _here_on_path()})
+    except OSError as e:
+        log.debug("quadopt: the solver is not queued for compiling (%s)", e)
+
+
+def _here_on_path() -> str:
+    """This quadopt first on the background builder's path (it may run from a source tree)."""
+    src = str(Path(__file__).resolve().parents[2])
+    return os.pathsep.join([src, *[p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]])
+
+
+def _lock(cache: Path):
+    import fcntl
+
+    fh = (cache / f"{_STEM}.lock").open("a")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        return None
+    return fh
+
+
+def _busy(cache: Path) -> bool:
+    """Whether a background builder holds the cache's lock."""
+    fh = _lock(cache)
+    if fh is None:
+        return True
+    fh.close()
+    return False
+
+
+def run_jobs(cache: Path) -> int:
+    """The background builder: compile every job in ``cache`` (one builder per cache, at low
+    priority), until none is left; returns how many libraries it built."""
+    fh = _lock(cache)
+    if fh is None:
+        return 0  # another builder runs and picks up every job
+    built = 0
+    try:
+        os.nice(10)  # the user's own processes first
+        while True:
+            jobs = sorted(_jobs(cache).glob("*.c"), key=lambda p: p.stat().st_mtime)
+            if not jobs:
+                return built
+            job = jobs[0]
+            try:
+                src = job.read_text(encoding="utf-8")
+                info = _info(src)
+                key = job.stem
+                if _verified(cache, key, info) is None and _build(cache, key, src, info) is not None:
+                    built += 1
+            except (OSError, ValueError) as e:
+                log.debug("quadopt: job %s dropped (%s)", job, e)
+            job.unlink(missing_ok=True)
+    finally:
+        fh.close()
+
+
+if __name__ == "__main__":
+    run_jobs(Path(sys.argv[1]))

@@ -111,12 +111,8 @@ def _made(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw
         args = (repr(vehicle_key(vehicle, limits=False)), n, slots, mode, omega_free, repr(yaw_value),
                 sorted(options.items()))
         hover = np.asarray(vehicle.mixer, dtype=float)[:, 0] * G  # eq. (8) at zero torque
-
-        def known(path):
-            return _compiled.known_answer(path, n, slots, mode, omega_free, yaw_value is None, hover,
-                                          vehicle.has_lag)
-
-        solver = _compiled.cached_solver(_compiled.recipe(args, __file__), lambda: build().solver, known,
+        info = _compiled.meta(n, slots, mode, omega_free, yaw_value is None, hover, vehicle.has_lag)
+        solver = _compiled.cached_solver(_compiled.recipe(args, __file__), lambda: build().solver, info,
                                          sqp_options(options, graph=False))
         if solver is not None:
             return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None, method)
