@@ -32,6 +32,9 @@ from _common import machine, process_env
 
 ROOT = Path(__file__).resolve().parent.parent
 REPAIR = ["-m", "quadopt", "repair", "problems/repair_fig1_fast.toml"]
+#: Warm-up runs compile their solvers at once (the default leaves them to a background builder,
+#: which would then compete with the timed runs).
+BUILD = {"QUADOPT_COMPILED_SOLVERS": "build"}
 
 
 def _load() -> str:
@@ -61,9 +64,18 @@ def _kernel_only_cache() -> Path:
     return fresh
 
 
+def _wait_for_builder(cache: Path, limit: float = 300.0) -> None:
+    from quadopt.optimisation import _compiled
+
+    end = time.perf_counter() + limit
+    time.sleep(1.0)  # the builder takes its lock once it has imported quadopt
+    while _compiled._busy(cache) and time.perf_counter() < end:
+        time.sleep(0.2)
+
+
 def cli(base: Path, repeats: int) -> list[str]:
     here = ROOT / "src"
-    _run(here, REPAIR)  # the compiled solvers in the cache, as after a user's first run
+    _run(here, REPAIR, BUILD)  # the compiled solvers in the cache, as after a user's first run
     cases = {"python -c pass (interpreter floor)": (here, ["-c", "pass"]),
              "python -c 'import quadopt' (this tree)": (here, ["-c", "import quadopt"]),
              "baseline: quadopt repair": (base, REPAIR),
@@ -75,14 +87,16 @@ def cli(base: Path, repeats: int) -> list[str]:
             extra = {"QUADOPT_COMPILED_SOLVERS": "off"} if "off" in name else None
             times[name].append(_run(src, args, extra))
     first = []
-    for _ in range(2):
+    for _ in range(2):  # the default policy: the graph solvers now, compiled in the background
         cache = _kernel_only_cache()
         first.append(_run(here, REPAIR, {"QUADOPT_CACHE": str(cache)}))
+        _wait_for_builder(cache)  # not to load the runs that follow
         shutil.rmtree(cache, ignore_errors=True)
     base_med = statistics.median(times["baseline: quadopt repair"])
     rows = ["| process | ms, median (min-max) | / baseline repair |", "|---|---:|---:|"]
     rows += [f"| {k} | {_stats(v)} | {statistics.median(v) / base_med:.2f} |" for k, v in times.items()]
-    rows.append(f"| this tree, first run on a machine (solvers compiled; 2 runs) | {_stats(first)} | "
+    rows.append(f"| this tree, first run on a machine (graph solvers; C left to the background builder; "
+                f"2 runs) | {_stats(first)} | "
                 f"{statistics.median(first) / base_med:.2f} |")
     return [f"## `quadopt repair problems/repair_fig1_fast.toml`, whole processes ({repeats} runs each, "
             "interleaved)", "", *rows, ""]
@@ -175,8 +189,8 @@ def repairs(base: Path, processes: int) -> list[str]:
     for n in (1, 3, 6, 12):
         a, b = _intent(n)
         script = _REPAIR_SCRIPT.format(a=a.tolist(), b=b.tolist())
-        subprocess.run([sys.executable, "-c", script], cwd=ROOT, env=process_env(here), check=True,
-                       capture_output=True)  # this tree's solvers compiled once (per machine)
+        subprocess.run([sys.executable, "-c", script], cwd=ROOT, env={**process_env(here), **BUILD},
+                       check=True, capture_output=True)  # this tree's solvers compiled once (per machine)
         runs: dict[str, list[list[str]]] = {k: [] for k in trees}
         for _ in range(processes):
             for name, src in trees.items():
