@@ -24,7 +24,7 @@ from quadopt.checking import _enclosure
 from quadopt.checking._feasibility import check
 from quadopt.errors import InvalidInput
 from quadopt.physics import _kernel
-from quadopt.physics.dynamics import enclose_slacks, evaluate, limit_slacks
+from quadopt.physics.dynamics import enclose_slacks, evaluate, limit_slacks, monitor_slacks
 from quadopt.physics.interval import Interval
 from quadopt.trajectories.fourier import ConstantYaw
 from quadopt.trajectories.piecewise import PiecewiseTrajectory, PolynomialPiece
@@ -169,7 +169,8 @@ def test_every_slack_stays_in_its_enclosure(omega, n, seed, amp, yaw_amp):
     for i in range(lo.size):
         ts = np.linspace(lo[i], hi[i], 41)
         rb = evaluate(p, FMA, ts, yaw, order=5)
-        s3 = np.vstack([np.broadcast_to(r.c[3] * 6.0, ts.shape) for r in limit_slacks(rb, FMA)])
+        rows = limit_slacks(rb, FMA) + monitor_slacks(rb)  # the bounds, then the two monitors
+        s3 = np.vstack([np.broadcast_to(r.c[3] * 6.0, ts.shape) for r in rows])
         assert np.all(np.abs(s3) <= m[:, [i]]), (i, np.max(np.abs(s3), axis=1), m[:, i])
 
 

@@ -1,7 +1,9 @@
-"""The proof behind a verdict: a rigorous lower bound of every slack over every cell.
+"""The proof behind a verdict: a rigorous lower bound of every row over every cell.
 
-The checker's grid gives, at each of its times, every slack s (eqs. 12-13) with its first two
-derivatives, exact from the jets. Between two grid times a and b = a + 2h, Taylor's theorem with
+The rows are every slack the report gives -- thrust (eq. 13), rotor forces (eq. 12), with motor
+lag the command limits, the safety envelope's limits -- and the two singularity monitors. The
+checker's grid gives, at each of its times, every row s with its first two derivatives, exact
+from the jets. Between two grid times a and b = a + 2h, Taylor's theorem with
 the Lagrange remainder, expanded from the nearer end (distance u <= h), gives
 
     s(a + u) >= s(a) + s'(a) u + s''(a) u^2 / 2 - M h^3 / 6,     M >= max |s'''| over [a, b],
@@ -12,33 +14,46 @@ derivatives over the cell are enclosed (Taylor about the cell's centre, with the
 of a higher derivative: ``derivative_bound``, for a Fourier series ``sum_k (k W)^r |c_k|``), and
 :func:`quadopt.physics.dynamics.rigid_body` -- the one copy of the physics -- runs on those
 intervals (:class:`quadopt.physics.interval.Interval`, outward rounded), compiled by
-:mod:`quadopt.physics._kernel` or in numpy. A cell whose enclosure holds a zero thrust or a zero
-cos(roll) gets M = inf (no proof there).
+:mod:`quadopt.physics._kernel` (one library per yaw convention and motor lag) or in numpy; the
+envelope's rows are :func:`quadopt.physics.envelope.envelope_jets` on numpy intervals. A cell whose
+enclosure holds a zero thrust or a zero cos(roll) gets M = inf (no proof there), and so do a
+rotor's command rows where its force's enclosure reaches 0.
 
-A slack's cell is *closed* when ``L >= best - CERT_TOL``, where ``best`` is the smallest slack found
-at any point evaluated (a true value). Every cell that is not closed -- all of them, no cap -- is
-refined: its Newton points (the minimisers of the two quadratic models) are evaluated, which
-lowers ``best``, and it is bisected, which shrinks h and so the remainder as h^3. When every cell
-of every slack is closed, the true minimum lies in ``[best - CERT_TOL, best]``: a violation larger
-than CERT_TOL cannot be missed. A cell that cannot be split further (floating point cannot
-resolve its times) or an exhausted budget leaves the piece "not certified".
+A row's cell is *closed* when ``L >= best - CERT_TOL``, where ``best`` is the smallest value found
+at any point evaluated (a true value), or, for a monitor, when L clears its floor. Every cell that
+is not closed -- all of them, no cap -- is refined: its Newton points (the minimisers of the two
+quadratic models) are evaluated, which lowers ``best``, and it is bisected, which shrinks h and so
+the remainder as h^3. When every cell of every row is closed, the true minimum lies in
+``[best - CERT_TOL, best]``: a violation larger than CERT_TOL cannot be missed. A cell that cannot
+be split further (floating point cannot resolve its times) or an exhausted budget leaves the piece
+"not certified".
 
-What rests on floating point: the point values of the slacks and their two derivatives (double
+What rests on floating point: the point values of the rows and their two derivatives (double
 precision jets, errors near 1e-13 m/s^2 on ordinary paths, four orders below CERT_TOL), the path's
-derivatives at the cell centres, the vehicle's constants as doubles, and the library's sin and cos
-(widened by a few ulps, see :mod:`quadopt.physics.interval`). The enclosures themselves are
-outward rounded.
+derivatives at the cell centres, the vehicle's and the envelope's constants as doubles, and the
+library's sin and cos (widened by a few ulps, see :mod:`quadopt.physics.interval`). The enclosures
+themselves are outward rounded (docs/proof.md).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Callable
 
 import numpy as np
 
 from quadopt.physics import _kernel
-from quadopt.physics.dynamics import ENCLOSURE_ORDER, SINGULAR_EPS, enclose_slacks, first_path_order
+from quadopt.physics.dynamics import (
+    ENCLOSURE_ORDER,
+    REMAINDER_ORDER,
+    SINGULAR_EPS,
+    enclose_slacks,
+    enclosure_order,
+    first_path_order,
+    root_limits,
+)
+from quadopt.physics.jet import Jet
 
 #: A slack's minimum is certified to this, m/s^2: no violation larger than it is missed.
 CERT_TOL = 1e-9
@@ -82,58 +97,129 @@ def _bound(obj: Any, order: int, a: float, b: float) -> Any:
     return np.asarray(bound, dtype=float)
 
 
-def derivative_bounds(piece: Any, yaw: Any, a: float, b: float,
-                      first: int = 2) -> tuple[np.ndarray, np.ndarray | None]:
-    """The bounds ``B_r`` the enclosures take from the path (orders first+2..K+4, flat in the
-    kernel's column layout; ``first`` = 1 for a vehicle with rotor drag, which reads the velocity)
-    and the yaw (orders 2..K+2; None for a yaw of 0) on [a, b]."""
-    k = ENCLOSURE_ORDER
-    acc = np.concatenate([_bound(piece, r, a, b) for r in range(first + 2, k + 5)])
+def derivative_bounds(piece: Any, yaw: Any, a: float, b: float, order: int = ENCLOSURE_ORDER,
+                      low: int = 2) -> tuple[np.ndarray, np.ndarray | None]:
+    """The bounds ``B_r`` the enclosures take from the path (orders low+2..K+4, flat in the
+    kernel's column layout; K = ``order``) and the yaw (orders 2..K+2; None for a yaw of 0) on
+    [a, b]."""
+    acc = np.concatenate([_bound(piece, r, a, b) for r in range(low + 2, order + 5)])
     if yaw.constant == 0.0:  # the paper's yaw: the physics drops its terms
         return acc, None
-    return acc, np.array([float(_bound(yaw, r, a, b)) for r in range(2, k + 3)])
+    return acc, np.array([float(_bound(yaw, r, a, b)) for r in range(2, order + 3)])
 
 
 def derivative_enclosures(piece: Any, yaw: Any, a: float, b: float, lo: np.ndarray, hi: np.ndarray,
-                          bounds: tuple | None = None, first: int = 2):
-    """Intervals (centre, radius) holding the path's derivatives first..K+2 (``first`` = 2, or 1
-    for a vehicle with rotor drag) and the yaw's 0..K over each cell [lo, hi].
+                          bounds: tuple | None = None, order: int = ENCLOSURE_ORDER, low: int = 2):
+    """Intervals (centre, radius) holding the path's derivatives low..K+2 and the yaw's 0..K over
+    each cell [lo, hi] (K = ``order``).
 
     ``x^(r)(t) in x^(r)(m) +- (|x^(r+1)(m)| h + B_(r+2) h^2 / 2)`` for t within h of the centre m
     (Taylor with remainder; ``B_(r+2)`` the path's ``derivative_bound``). Returns
     ``(acc_mid, acc_rad, yaw_mid, yaw_rad)`` in the layout of
-    :func:`quadopt.physics.dynamics.enclose_slacks` (the yaw pair is None for a yaw of 0).
+    :func:`quadopt.physics.dynamics.enclose_slacks` when ``low`` is 2 (the yaw pair is None for a
+    yaw of 0); ``low = 0`` puts the position and the velocity first (the envelope's rows).
     """
-    k = ENCLOSURE_ORDER
-    acc_bounds, y_bounds = derivative_bounds(piece, yaw, a, b, first) if bounds is None else bounds
+    k = order
+    acc_bounds, y_bounds = derivative_bounds(piece, yaw, a, b, k, low) if bounds is None else bounds
     m = 0.5 * (lo + hi)
     h = np.nextafter(np.maximum(hi - m, m - lo), np.inf)[:, None]
-    d = piece.derivatives_flat(m, first, k + 3)  # orders first..K+3 (the Trajectory protocol)
-    cols = 3 * (k + 3 - first)
+    d = piece.derivatives_flat(m, low, k + 3)  # orders low..K+3 (the Trajectory protocol)
     acc_rad = (np.abs(d[:, 3:]) * h + acc_bounds * (0.5 * h * h)) * (1.0 + RADIUS_RTOL)
+    width = 3 * (k + 3 - low)
     if y_bounds is None:
-        return d[:, :cols], acc_rad, None, None
+        return d[:, :width], acc_rad, None, None
     y = yaw.derivatives(m, k + 1).T  # (n, K + 2)
     yaw_rad = (np.abs(y[:, 1:]) * h + y_bounds * (0.5 * h * h)) * (1.0 + RADIUS_RTOL)
-    return d[:, :cols], acc_rad, y[:, :k + 1], yaw_rad
+    return d[:, :width], acc_rad, y[:, :k + 1], yaw_rad
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """What the enclosures of one piece need: the jet order, the lowest path derivative enclosed
+    (0 when the envelope's rows need the position), the path's and yaw's derivative bounds and the
+    envelope (None without one)."""
+
+    order: int
+    low: int
+    bounds: tuple
+    envelope: Any = None
+
+
+def plan(piece: Any, yaw: Any, vehicle: Any, a: float, b: float, envelope: Any = None) -> Plan:
+    """The :class:`Plan` of the piece [a, b]; raises NoDerivativeBound for a path or yaw without
+    ``derivative_bound``."""
+    k = enclosure_order(vehicle)
+    env = envelope if envelope is not None and not envelope.empty else None
+    low = 0 if env is not None else first_path_order(vehicle)
+    return Plan(k, low, derivative_bounds(piece, yaw, a, b, k, low), env)
 
 
 def remainder_bounds(piece: Any, yaw: Any, vehicle: Any, a: float, b: float, lo: np.ndarray,
-                     hi: np.ndarray, bounds: tuple | None = None) -> np.ndarray:
-    """``M``: (rows, n) bounds of the third derivative of every slack over each cell, m/s^5;
-    inf where the enclosure proves nothing."""
+                     hi: np.ndarray, bounds: tuple | Plan | None = None) -> np.ndarray:
+    """``M``: (rows, n) bounds of the third derivative of every row the checker proves over each
+    cell, m/s^5 (the rows' units per s^3); inf where the enclosure proves nothing.
+
+    Rows, in :class:`quadopt.checking.MarginRows` order: the bounds of
+    :func:`quadopt.physics.dynamics.limit_slacks` (with the command rows under motor lag), the two
+    singularity monitors, then the envelope's rows when the plan has an envelope.
+    """
     first = first_path_order(vehicle)
-    enc = derivative_enclosures(piece, yaw, a, b, lo, hi, bounds, first)
-    # the compiled kernel is traced for the Euler yaw of eq. (3) without rotor drag; another
-    # convention, or the drag, runs the same expressions in numpy
-    euler = getattr(vehicle, "yaw_convention", "euler_zyx") == "euler_zyx"
-    kern = _kernel.interval_kernel() if euler and first == 2 else None
+    p = bounds if isinstance(bounds, Plan) else Plan(enclosure_order(vehicle), first, bounds)
+    if p.bounds is None:
+        p = plan(piece, yaw, vehicle, a, b, p.envelope)
+    mid, rad, y_mid, y_rad = derivative_enclosures(piece, yaw, a, b, lo, hi, p.bounds, p.order, p.low)
+    off = 3 * (first - p.low)  # the physics reads from the acceleration (the velocity with drag)
+    enc = (mid[:, off:], rad[:, off:], y_mid, y_rad)
+    variant = _kernel.variant_of(vehicle)
+    kern = _kernel.interval_kernel(variant)
     e_lo, e_hi = kern(*enc, vehicle) if kern is not None else enclose_slacks(*enc, vehicle)
+    n_guarded = 6 if variant.lag else 2
     with np.errstate(invalid="ignore"):
+        # the attitude is defined over the whole cell: thrust and cos(roll) clear of the guard
         valid = (e_lo[0] > VALID_FLOOR) & (e_lo[1] > VALID_FLOOR)
-        valid &= np.all(np.isfinite(e_lo) & np.isfinite(e_hi) & (e_lo <= e_hi), axis=0)
-    m = np.maximum(np.abs(e_lo[2:]), np.abs(e_hi[2:]))
+        m = np.maximum(np.abs(e_lo[n_guarded:]), np.abs(e_hi[n_guarded:]))
+        m[~(np.isfinite(e_lo[n_guarded:]) & np.isfinite(e_hi[n_guarded:])
+            & (e_lo[n_guarded:] <= e_hi[n_guarded:]))] = np.inf
+        if variant.lag:  # sqrt(f_i) is smooth only where f_i stays clear of 0 over the cell
+            root_min = root_limits(vehicle)[0]
+            for i in range(4):
+                bad = ~(e_lo[2 + i] > VALID_FLOOR)
+                m[10 + 2 * i, bad] = np.inf
+                if root_min > 0:  # with f_min = 0 the lower command row is u_i alone
+                    m[11 + 2 * i, bad] = np.inf
+    if p.envelope is not None:
+        m = np.vstack([m, envelope_remainders(mid, rad, y_mid, y_rad, vehicle, p.envelope)])
     m[:, ~valid] = np.inf
+    return m
+
+
+def envelope_remainders(mid: np.ndarray, rad: np.ndarray, y_mid: np.ndarray | None,
+                        y_rad: np.ndarray | None, vehicle: Any, envelope: Any) -> np.ndarray:
+    """(rows, n) bounds of the third derivative of every envelope row over each cell: the rows of
+    :func:`quadopt.physics.envelope.envelope_jets`, the same function the point rows come from,
+    on numpy intervals of the path's derivatives 0.. (``mid``, ``rad`` with ``low = 0``); inf
+    where an enclosure is not finite."""
+    from quadopt.physics.envelope import envelope_jets
+    from quadopt.physics.interval import Interval
+
+    n = mid.shape[0]
+    top = min(mid.shape[1] // 3 - 1, 6)  # a body rate's third derivative holds the path's sixth
+    pos = tuple(Jet.from_derivatives([Interval(mid[:, 3 * j + i], rad[:, 3 * j + i])
+                                      for j in range(top + 1)]) for i in range(3))
+    yaw: Any = 0.0
+    if y_mid is not None and y_rad is not None:
+        yaw = Jet.from_derivatives([Interval(y_mid[:, j], y_rad[:, j]) for j in range(top - 1)])
+    elif envelope.yaw_rate is not None:  # a yaw of 0: its rate row is a constant
+        yaw = Jet.from_derivatives([Interval(np.zeros(n), np.zeros(n))] * (top - 1))
+    r = REMAINDER_ORDER
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        rows = envelope_jets(pos, yaw, vehicle, envelope, guard=lambda x: x.at_least(SINGULAR_EPS**2))
+        out = [row.c[r] * math.factorial(r) if len(row.c) > r else Interval(np.zeros(n), np.zeros(n))
+               for row in rows]
+        lo = np.vstack([np.broadcast_to(o.lo, (n,)) for o in out])
+        hi = np.vstack([np.broadcast_to(o.hi, (n,)) for o in out])
+        m = np.maximum(np.abs(lo), np.abs(hi))
+    m[~(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi))] = np.inf
     return m
 
 
@@ -257,9 +343,9 @@ def _split(cells: _Cells, pts: np.ndarray, own: np.ndarray, absorb: Callable, ro
 # long: one refinement loop whose state (best values, cells, lower bounds, effort) every step
 # updates; its body is 65 lines, the rest its docstring, and pieces would pass all of it around
 def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows: int,
-            budget: int = MAX_REFINE_POINTS):
+            budget: int = MAX_REFINE_POINTS, floors: np.ndarray | None = None):
     """Lower bounds of slack rows 0..rows-1 over [t[0], t[-1]], refined until each is within
-    CERT_TOL of the smallest value found.
+    CERT_TOL of the smallest value found (or, where ``floors`` says so, proven above its floor).
 
     Parameters
     ----------
@@ -272,6 +358,10 @@ def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows
     rows : int
     budget : int
         Samples (grid included) at most before the piece is left "not certified".
+    floors : (rows,) array, optional
+        A row's cell is also closed when its bound reaches this (the singularity monitors need
+        only to be proven clear of their limit); +inf (the default) for rows whose minimum itself
+        is reported.
 
     Returns
     -------
@@ -290,6 +380,7 @@ def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows
     m, eff.enclosures = _block_bounds(enclose, t[:-1], t[1:])
     cells = _Cells(t[:-1], t[1:], ends, m, np.zeros(t.size - 1, bool), np.ones((rows, t.size - 1), bool))
     lower = np.full(rows, np.inf)
+    floor = np.full((rows, 1), np.inf) if floors is None else np.asarray(floors, float)[:rows, None]
 
     def absorb(times: np.ndarray) -> list:
         s = evaluate(times)
@@ -302,7 +393,8 @@ def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows
 
     def opened(cl: _Cells, low: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):  # NaN (no proof) stays open
-            return cl.active & ~(low >= (best_v[:rows] - tolerance(best_v[:rows]))[:, None])
+            return cl.active & ~((low >= (best_v[:rows] - tolerance(best_v[:rows]))[:, None])
+                                 | (low >= floor))
 
     for level in range(MAX_LEVELS + 1):
         h = cells.half_widths()

@@ -88,6 +88,11 @@ class EnvelopeMargin:
     time : float, s
     value : float
         The quantity at ``time`` (a norm for speed, acceleration, rates; the angle for tilt).
+    lower : float
+        A proven lower bound of the margin over the whole interval, in the quantity's unit: the
+        row (the squared norm's slack for a norm) is proven to within ``CERT_TOL max(1, |row|)``
+        of its smallest value, and mapped to the margin by the same increasing function as
+        ``margin`` (-inf where nothing is proven).
     """
 
     quantity: str
@@ -96,6 +101,7 @@ class EnvelopeMargin:
     margin: float
     time: float
     value: float
+    lower: float = -math.inf
 
     @property
     def ok(self) -> bool:
@@ -122,26 +128,33 @@ _UNITS = {"horizontal speed": "m/s", "vertical speed": "m/s", "acceleration": "m
           "tilt": "rad", "body": "rad/s", "yaw rate": "rad/s", "altitude": "m", "x": "m", "y": "m"}
 
 
-def envelope_margins(envelope: Envelope, rows: np.ndarray, times: np.ndarray) -> tuple[EnvelopeMargin, ...]:
-    """Margins from the smallest value of each row (``rows``) and when (``times``)."""
+def envelope_margins(envelope: Envelope, rows: np.ndarray, times: np.ndarray,
+                     lower: np.ndarray | None = None) -> tuple[EnvelopeMargin, ...]:
+    """Margins from the smallest value of each row (``rows``) and when (``times``); ``lower``,
+    proven lower bounds of the rows, become the margins' ``lower``."""
     out = []
-    for (q, b, lim), r, t in zip(envelope.limits(), rows, times):
-        r = float(r)
-        if q in ("horizontal speed", "acceleration") or q.startswith("body rate") or q == "yaw rate":
-            value = math.sqrt(max(lim * lim - r, 0.0))  # row = lim^2 - norm^2
-            margin = lim - value
-        elif q == "tilt":
-            cos_t = r + math.cos(lim)  # row = cos(tilt) - cos(limit)
-            value = math.acos(min(1.0, max(-1.0, cos_t)))
-            margin = lim - value
-        elif q == "vertical speed":
-            value = lim - r if b == "max" else r + lim
-            margin = r
-        else:  # positions: the row is the slack in metres
-            value = lim + r if b == "min" else lim - r
-            margin = r
-        out.append(EnvelopeMargin(q, b, float(lim), float(margin), float(t), float(value)))
+    lower = np.full(len(rows), -np.inf) if lower is None else lower
+    for (q, b, lim), r, t, low in zip(envelope.limits(), rows, times, lower):
+        value, margin = _value_and_margin(q, b, lim, float(r))
+        proven = -math.inf if not low > -math.inf else min(_value_and_margin(q, b, lim, float(low))[1],
+                                                            margin)
+        out.append(EnvelopeMargin(q, b, float(lim), float(margin), float(t), float(value), float(proven)))
     return tuple(out)
+
+
+def _value_and_margin(q: str, b: str, lim: float, r: float) -> tuple[float, float]:
+    """The quantity and its margin from a row's value: an increasing function of the row, so a
+    lower bound of the row maps to a lower bound of the margin."""
+    if q in ("horizontal speed", "acceleration") or q.startswith("body rate") or q == "yaw rate":
+        value = math.sqrt(max(lim * lim - r, 0.0))  # row = lim^2 - norm^2
+        return value, lim - value
+    if q == "tilt":
+        cos_t = r + math.cos(lim)  # row = cos(tilt) - cos(limit)
+        value = math.acos(min(1.0, max(-1.0, cos_t)))
+        return value, lim - value
+    if q == "vertical speed":
+        return (lim - r if b == "max" else r + lim), r
+    return (lim + r if b == "min" else lim - r), r  # positions: the row is the slack in metres
 
 
 def binding_limit(report: Any) -> str:

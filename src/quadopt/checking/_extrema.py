@@ -8,32 +8,26 @@ from typing import Any
 
 import numpy as np
 
-from quadopt.checking._enclosure import (
-    MAX_REFINE_POINTS,
-    Effort,
-    certify,
-    derivative_bounds,
-    remainder_bounds,
-)
+from quadopt.checking._enclosure import MAX_REFINE_POINTS, Effort, certify, plan, remainder_bounds
 from quadopt.checking._grid import _adaptive_grid
 from quadopt.checking._newton import polish_rows
-from quadopt.checking._rows import _QUANTITIES, margin_signals
+from quadopt.checking._rows import margin_rows, margin_signals, proof_floors
 from quadopt.limits import get_limits
-from quadopt.physics.dynamics import first_path_order
 from quadopt.physics.vehicle import Vehicle
 from quadopt.trajectories.fourier import FourierPrimitive, FourierYaw
 from quadopt.trajectories.protocols import Trajectory
 
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
-                   cells: int, signals: Any = None):
-    """Smallest value and its time of each of the 12 signal rows over [t0, t1], certified lower
-    bounds of the ten slacks, whether the piece is resolved, and the effort. Raises
-    NoDerivativeBound for a path or yaw that cannot be enclosed."""
+                   cells: int, signals: Any = None, envelope: Any = None):
+    """Smallest value and its time of every row (:class:`~._rows.MarginRows`, then the envelope's)
+    over [t0, t1], certified lower bounds of all of them, whether the piece is resolved, and the
+    effort. Raises NoDerivativeBound for a path or yaw that cannot be enclosed."""
     signals = signals or margin_signals
-    bounds = derivative_bounds(trajectory, yaw, t0, t1, first_path_order(vehicle))
+    how = plan(trajectory, yaw, vehicle, t0, t1, envelope)
     t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
-    rows = len(_QUANTITIES) * 2
+    rows = sig[0].shape[0]
+    floors = proof_floors(margin_rows(vehicle), rows)
     if not resolved:
         # not certifiable whatever the proof finds (too fast, or the attitude undefined at a
         # sample): report the samples, prove nothing
@@ -45,7 +39,7 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         return signals(trajectory, vehicle, times, yaw, order=4)
 
     def enclose(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        return remainder_bounds(trajectory, yaw, vehicle, t0, t1, lo, hi, bounds)
+        return remainder_bounds(trajectory, yaw, vehicle, t0, t1, lo, hi, how)
 
     budget = max(MAX_REFINE_POINTS, get_limits().check_samples)
     period = _joint_period(trajectory, yaw)
@@ -57,15 +51,15 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         tail = evaluate(end)
         one = [np.concatenate([x[:, sel], y], axis=1) for x, y in zip(sig, tail)]
         best_v, best_t, lower, proven, effort = certify(evaluate, enclose, np.r_[t[sel], end], one,
-                                                        rows, budget)
+                                                        rows, budget, floors)
         idx = np.argmin(sig[0], axis=1)
         grid_v = sig[0][np.arange(idx.size), idx]
         better = grid_v < best_v
         best_v[better], best_t[better] = grid_v[better], t[idx][better]
         effort.samples += int(np.count_nonzero(~sel))
     else:
-        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget)
-    # Newton where each row turns: minima to rounding, and the rows the proof does not cover
+        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget, floors)
+    # Newton where each row turns: the located minima to rounding
     polish_rows(evaluate, t, sig, range(sig[0].shape[0]), best_v, best_t, effort, t0, t1)
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)

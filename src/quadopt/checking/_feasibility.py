@@ -8,7 +8,9 @@ derivatives from the jets at its times; :mod:`._enclosure` turns each cell into 
 bound (Taylor's theorem with a remainder enclosed by interval arithmetic on the same physics) and
 refines every cell that does not yet prove its bound, with no cap on their number. The reported
 margins are values of the true functions at the located minima; ``BoundMargin.lower`` is the
-proven bound, within ``CERT_TOL`` (1e-9 m/s^2) of it.
+proven bound, within ``CERT_TOL`` (1e-9 m/s^2) of it -- for the thrust, the rotor forces, the
+motor-lag command rows and (``EnvelopeMargin.lower``) every envelope limit; the singularity
+monitors are proven too (docs/proof.md).
 
 The parts: :mod:`._report` (the report types), :mod:`._rows` (the slack rows, the monitors and
 what their minima mean), :mod:`._grid` (pieces and the adaptive grid), :mod:`._extrema` (the
@@ -98,7 +100,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     ``sqrt(f_i f_min) <= f_i + (tau/2) f_i' <= sqrt(f_i f_max)``
     (:func:`quadopt.physics.command_jets`).
     Every margin's minimum over the interval is proven to within ``CERT_TOL`` (see
-    :mod:`quadopt.checking._enclosure`): ``BoundMargin.lower`` is a rigorous lower bound.
+    :mod:`quadopt.checking._enclosure`): ``BoundMargin.lower`` and ``EnvelopeMargin.lower`` are
+    rigorous lower bounds, and the free-fall and attitude monitors behind ``singular`` are proven.
     """
     vehicle = as_vehicle(vehicle)
     if margin is not None:
@@ -107,7 +110,7 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     signals, n_env = _validated(trajectory, samples_per_feature, envelope)
     rows = margin_rows(vehicle)
     best_v, best_t, lower, effort, unresolved = _search(trajectory, vehicle, yaw, rows.size + n_env,
-                                                        samples_per_feature, signals)
+                                                        samples_per_feature, signals, envelope)
     bounds = _bounds(trajectory, vehicle, yaw, rows, best_v, best_t, lower)
     singular = _singular(vehicle, rows, best_v, best_t)
     if singular is None and unresolved is not None:
@@ -115,7 +118,8 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     thrust_ok = bounds[0].ok and bounds[1].ok
     # where the attitude is undefined, so are the body rates and the rotor forces
     motors_ok = all(b.ok for b in bounds[2:]) and singular is None
-    env = envelope_margins(envelope, best_v[rows.size:], best_t[rows.size:]) if n_env else ()
+    env = (envelope_margins(envelope, best_v[rows.size:], best_t[rows.size:], lower[rows.size:])
+           if n_env else ())
     return FeasibilityReport(
         feasible=bool(thrust_ok and motors_ok and singular is None and all(m.ok for m in env)),
         thrust_feasible=bool(thrust_ok), motors_feasible=bool(motors_ok), bounds=tuple(bounds),
@@ -125,17 +129,17 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
 
 
 def _search(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, n_rows: int, samples_per_feature: int,
-            signals: Any):
+            signals: Any, envelope: Any = None):
     """Over every smooth piece: the smallest value of each row and its time, the proven lower
-    bounds of the ten slacks, the effort, and why the path is not certified (None when it is)."""
+    bound of every row, the effort, and why the path is not certified (None when it is)."""
     best_v = np.full(n_rows, np.inf)
     best_t = np.full(n_rows, float(trajectory.t0))
-    lower = np.full(10, np.inf)
+    lower = np.full(n_rows, np.inf)
     effort = CheckEffort()
     unresolved: str | None = None
     for piece, a, b, scale in _resolved_pieces(trajectory, yaw):
         v, t, low, eff, why = _piece_result(piece, vehicle, a, b, yaw, scale, samples_per_feature,
-                                            signals)
+                                            signals, envelope)
         effort = effort.plus(eff)
         unresolved = unresolved or why
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
@@ -179,14 +183,14 @@ def _resolved_pieces(trajectory: Trajectory, yaw: Any) -> list[tuple[Trajectory,
 
 
 def _piece_result(piece: Trajectory, vehicle: Vehicle, a: float, b: float, yaw: Any, scale: float,
-                  samples_per_feature: int, signals: Any):
+                  samples_per_feature: int, signals: Any, envelope: Any = None):
     """One piece's smallest values, their times, the proven lower bounds, the effort, and why the
     piece is not certified (None when it is)."""
     cap = get_limits().check_samples
     cells = max(MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
     why = None
     try:
-        v, t, low, resolved, eff = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals)
+        v, t, low, resolved, eff = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals, envelope)
     except _NotProven as e:
         v, t, low, eff = e.args
         resolved = True
@@ -196,7 +200,7 @@ def _piece_result(piece: Trajectory, vehicle: Vehicle, a: float, b: float, yaw: 
                f"with quadopt.set_limits(check_samples=...) or QUADOPT_CHECK_SAMPLES")
     except NoDerivativeBound as e:
         v, t, resolved = _grid_only(piece, vehicle, a, b, yaw, cells, signals)
-        low, eff = np.full(10, -np.inf), Effort()
+        low, eff = np.full(v.size, -np.inf), Effort()
         why = (f"not certified: the {e} on t = [{a:.3f}, {b:.3f}] s gives no "
                f"derivative_bound, so no proof covers the times between samples")
     if not resolved and why is None:

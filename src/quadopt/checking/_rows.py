@@ -22,6 +22,9 @@ from quadopt.trajectories.protocols import Trajectory
 SINGULAR_LIMIT = 1e-4
 
 _QUANTITIES = ("thrust", "rotor 1", "rotor 2", "rotor 3", "rotor 4")
+#: The proof needs a singularity monitor's minimum only where it comes near its limit: a cell whose
+#: proven bound of the squared monitor reaches this is closed (twice the limit, squared).
+MONITOR_FLOOR = (2 * SINGULAR_LIMIT) ** 2
 #: The jet order at which ``_adaptive_grid`` evaluates its grid (what ``check_many`` batches).
 GRID_ORDER = 4
 #: Margin rows already evaluated by :func:`quadopt.checking.check_many` for the check in progress,
@@ -65,6 +68,15 @@ class MarginRows:
 
 def margin_rows(vehicle: Vehicle) -> MarginRows:
     return MarginRows(vehicle.has_lag)
+
+
+def proof_floors(layout: MarginRows, n_rows: int) -> np.ndarray:
+    """Per row, the value a proven cell bound may stop at (see
+    :func:`quadopt.checking._enclosure.certify`): +inf for the bounds and the envelope (their
+    minima are reported, to CERT_TOL), ``MONITOR_FLOOR`` for the two singularity monitors."""
+    floors = np.full(n_rows, np.inf)
+    floors[[layout.thrust_monitor, layout.attitude_monitor]] = MONITOR_FLOOR
+    return floors
 
 
 def margin_signals(trajectory: Trajectory, vehicle: Vehicle, t: np.ndarray, yaw: Any, order: int):
@@ -152,8 +164,8 @@ def _with_envelope(envelope: Envelope, trajectory: Trajectory, vehicle: Vehicle,
 def _bounds(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, rows: MarginRows,
             best_v: np.ndarray, best_t: np.ndarray, lower: np.ndarray | None = None) -> list[BoundMargin]:
     """The report's bounds from the smallest slack of each row and its time; ``lower`` the proven
-    bounds of the thrust and force rows (0..9; the lag's command rows are sampled), each capped by
-    its margin."""
+    bounds of every row (the lag's command rows too: their margin is the row), each capped by its
+    margin."""
     limits = [vehicle.thrust_max, vehicle.thrust_min] + [vehicle.f_max, vehicle.f_min] * 4
     out = []
     for i in range(10):
@@ -179,8 +191,10 @@ def _bounds(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, rows: MarginRows
             scale = math.sqrt(vehicle.mass / vehicle.k_eta)
             speed = scale * value / root  # omega_cmd = sqrt(m / k_eta) u / sqrt(f)
             speed_limit = vehicle.rotor_speed_max if side == "max" else vehicle.rotor_speed_min
+        low = -math.inf if lower is None else float(min(lower[i], best_v[i]))
         out.append(BoundMargin(quantity, side, float(limit), float(best_v[i]), float(best_t[i]),
-                               float(value), kind="command", speed=speed, speed_limit=speed_limit))
+                               float(value), kind="command", speed=speed, speed_limit=speed_limit,
+                               lower=low))
     return out
 
 

@@ -348,10 +348,11 @@ _PARAMS: dict[int, tuple] = {}
 class _IntervalKernel:
     """``(acc_mid, acc_rad, yaw_mid, yaw_rad, vehicle) -> (lo, hi)`` as
     :func:`quadopt.physics.dynamics.enclose_slacks`, from the same expressions traced with
-    :class:`~quadopt.physics.interval.Interval` coefficients over CasADi symbols."""
+    :class:`~quadopt.physics.interval.Interval` coefficients over CasADi symbols, for one
+    :class:`Variant` (yaw convention, motor lag)."""
 
-    def __init__(self, lib: ctypes.CDLL, n_in: int, n_yaw: int, n_out: int):
-        self.n_in, self.n_yaw, self.n_out = n_in, n_yaw, n_out
+    def __init__(self, lib: ctypes.CDLL, n_in: int, n_yaw: int, n_out: int, variant: Variant):
+        self.n_in, self.n_yaw, self.n_out, self.variant = n_in, n_yaw, n_out, variant
         self._fn = lib["quadopt_enclose"]
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
@@ -362,46 +363,73 @@ class _IntervalKernel:
             yaw_mid = yaw_rad = np.zeros((n, self.n_yaw))
         d = np.ascontiguousarray(np.hstack([acc_mid, acc_rad]), dtype=float)
         y = np.ascontiguousarray(np.hstack([yaw_mid, yaw_rad]), dtype=float)
-        params = np.concatenate([np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
-                                 np.asarray(vehicle.mixer, dtype=float).ravel(),
-                                 [vehicle.f_min, vehicle.f_max]])
         out = np.empty((n, 2 * self.n_out))
-        if self._fn(n, d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data):
+        if self._fn(n, d.ctypes.data, y.ctypes.data, interval_params(vehicle, self.variant).ctypes.data,
+                    out.ctypes.data):
             raise RuntimeError("quadopt: the compiled interval evaluator failed")
         return out[:, :self.n_out].T, out[:, self.n_out:].T
 
 
-#: The interval kernel's parameters: inertia / mass (3), the mixer row by row (16), f_min, f_max.
+def interval_params(vehicle, variant: Variant) -> np.ndarray:
+    """The interval kernel's parameters: inertia / mass (3), the mixer row by row (16), f_min,
+    f_max, with motor lag tau, sqrt(f_min), sqrt(f_max) (the doubles the checker's rows use,
+    :func:`quadopt.physics.dynamics.root_limits`), with rotor drag d_xy, d_z (1/s) and the drag
+    moment's three coefficients."""
+    parts = [np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
+             np.asarray(vehicle.mixer, dtype=float).ravel(), [vehicle.f_min, vehicle.f_max]]
+    if variant.lag:
+        from quadopt.physics.dynamics import root_limits
+
+        parts.append([vehicle.tau, *root_limits(vehicle)])
+    if variant.drag:
+        parts += [list(vehicle.drag_force), np.asarray(vehicle.drag_moment, dtype=float)]
+    return np.ascontiguousarray(np.concatenate(parts), dtype=float)
+
+
+#: The interval kernel's parameters without lag; with lag three more, with drag five more
+#: (:func:`interval_params`).
 _IV_PARAMS = 21
 
 
+def _iv_n_params(variant: Variant) -> int:
+    return _IV_PARAMS + 3 * variant.extra + (5 if variant.drag else 0)
+
+
 class _IntervalVehicle:
-    """The vehicle as the interval kernel's parameters (Euler Z-Y-X yaw, no lag rows)."""
+    """The vehicle as the interval kernel's parameters (see :func:`interval_params`)."""
 
     mass = 1.0
 
-    def __init__(self, p):
+    def __init__(self, p, variant: Variant):
         self.inertia = [p[0], p[1], p[2]]
         self.mixer = [[p[3 + 4 * i + j] for j in range(4)] for i in range(4)]
         self.f_min, self.f_max = p[19], p[20]
         self.thrust_min, self.thrust_max = 4.0 * self.f_min, 4.0 * self.f_max
+        self.yaw_convention = variant.yaw_convention
+        self.has_lag = variant.lag
+        self.tau = p[21] if variant.lag else 0.0
+        self.root_limits = (p[22], p[23]) if variant.lag else None
+        self.has_drag = variant.drag
+        if variant.drag:
+            i = _IV_PARAMS + 3 * variant.extra
+            self.drag_force = (p[i], p[i + 1])
+            self.drag_moment = [p[i + 2], p[i + 3], p[i + 4]]
 
 
-def _interval_source() -> tuple[str, int, int, int]:
+def _interval_source(variant: Variant) -> tuple[str, int, int, int]:
     import casadi as ca
 
     from quadopt.physics.dynamics import ENCLOSURE_ORDER, slack_enclosure_outputs
     from quadopt.physics.interval import Interval
 
-    k = ENCLOSURE_ORDER
-    d = ca.SX.sym("d", 6 * (k + 1))
-    y = ca.SX.sym("y", 2 * (k + 1))
-    p = ca.SX.sym("p", _IV_PARAMS)
-    half, yh = 3 * (k + 1), k + 1
-    acc = tuple(Jet.from_derivatives([Interval(d[3 * j + i], d[half + 3 * j + i]) for j in range(k + 1)])
-                for i in range(3))
+    k = ENCLOSURE_ORDER + variant.extra
+    half, yh = 3 * (k + 3 - variant.first), k + 1  # the path's derivatives first..K+2
+    d = ca.SX.sym("d", 2 * half)
+    y = ca.SX.sym("y", 2 * yh)
+    p = ca.SX.sym("p", _iv_n_params(variant))
+    vel, acc = path_jets(lambda c: Interval(d[c], d[half + c]), k, variant.first)
     yaw = Jet.from_derivatives([Interval(y[j], y[yh + j]) for j in range(k + 1)])
-    out = slack_enclosure_outputs(acc, yaw, _IntervalVehicle(p))
+    out = slack_enclosure_outputs(acc, yaw, _IntervalVehicle(p, variant), vel)
     f = ca.Function("quadopt_iv", [d, y, p], [ca.vertcat(*[o.lo for o in out], *[o.hi for o in out])],
                     {"cse": True})
     gen = ca.CodeGenerator("quadopt_iv.c", {"with_header": False, "prefix": "quadopt_iv_"})
@@ -415,7 +443,7 @@ int quadopt_enclose(long n, const double* d, const double* y, const double* p, d
   casadi_int iw[{max(f.sz_iw(), 1)}];
   casadi_real w[{max(f.sz_w(), 1)}];
   for (long i = 0; i < n; ++i) {{
-    arg[0] = d + i * {6 * (k + 1)}; arg[1] = y + i * {2 * (k + 1)}; arg[2] = p;
+    arg[0] = d + i * {2 * half}; arg[1] = y + i * {2 * yh}; arg[2] = p;
     res[0] = out + i * {2 * n_out};
     if (quadopt_iv(arg, res, iw, w, 0)) return 1;
   }}
@@ -425,15 +453,16 @@ int quadopt_enclose(long n, const double* d, const double* y, const double* p, d
     return gen.dump() + wrapper, half, yh, n_out
 
 
-def _interval_key() -> str:
-    """What the interval kernel's source is made of: the modules that write its expressions and
-    CasADi's version (tracing the graph only to name the cached library would cost a second)."""
+def _interval_key(variant: Variant) -> str:
+    """What the interval kernel's source is made of: the modules that write its expressions,
+    CasADi's version and the variant (tracing the graph only to name the cached library would
+    cost a second)."""
     import casadi as ca
 
     from quadopt.physics import dynamics, interval, jet
 
     parts = [Path(m.__file__).read_text() for m in (dynamics, interval, jet)]  # type: ignore[arg-type]
-    return "\n".join(parts + [Path(__file__).read_text(), ca.__version__])
+    return "\n".join(parts + [Path(__file__).read_text(), ca.__version__, repr(variant)])
 
 
 #: No fused multiply-adds in the interval kernel: the outward widening of physics/interval.py
@@ -444,59 +473,71 @@ _NO_CONTRACTION = ("#pragma STDC FP_CONTRACT OFF\n"
                    "#endif\n")
 
 
-def _interval_source_cached() -> str:
+def _stem(variant: Variant) -> str:
+    """The cache name of a variant's interval kernel (the Euler, lag-free one keeps its old name)."""
+    if variant == Variant():
+        return "quadopt_iv"
+    lag, drag = "_lag" if variant.lag else "", "_drag" if variant.drag else ""
+    return f"quadopt_iv_{variant.yaw_convention}{lag}{drag}"
+
+
+def _interval_source_cached(variant: Variant) -> str:
     """The interval kernel's C source, kept in the cache (keyed by what it is made of), so that a
     process traces the expressions only when they change."""
-    return cached_source(cache_dir(), "quadopt_iv_src", [_interval_key()],
-                         lambda: _NO_CONTRACTION + _interval_source()[0])
+    return cached_source(cache_dir(), _stem(variant) + "_src", [_interval_key(variant)],
+                         lambda: _NO_CONTRACTION + _interval_source(variant)[0])
 
 
-def _interval_known_answer(lib: ctypes.CDLL) -> bool:
-    """Hover, as points: the thrust is g, cos(roll) 1 and every slack's third derivative 0, each
-    inside its interval, and the intervals only rounding wide."""
+def _interval_known_answer(lib: ctypes.CDLL, variant: Variant) -> bool:
+    """Hover, as points: the thrust is g, cos(roll) 1, each rotor force g/4 (with lag) and every
+    slack's third derivative 0, each inside its interval, and the intervals only rounding wide."""
     from quadopt.physics.vehicle import G
 
     n_in, n_yaw, n_out = (ctypes.c_long * 3).in_dll(lib, "quadopt_enclose_shape")
-    kern = _IntervalKernel(lib, n_in, n_yaw, n_out)
+    kern = _IntervalKernel(lib, n_in, n_yaw, n_out, variant)
 
     class _Hover:
-        inertia, mass, f_min, f_max = np.array([1.0, 1.0, 2.0]), 1.0, 0.1, 6.0
+        inertia, mass, f_min, f_max, tau = np.array([1.0, 1.0, 2.0]), 1.0, 0.1, 6.0, 0.05
+        drag_force, drag_moment = (0.3, 0.1), np.array([0.01, 0.01, 0.02])  # no effect at rest
         mixer = np.array([[0.25, 0.0, -2.94, 15.6], [0.25, 2.94, 0.0, -15.6],
                           [0.25, 0.0, 2.94, 15.6], [0.25, -2.94, 0.0, -15.6]])
 
     lo, hi = kern(np.zeros((1, n_in)), np.zeros((1, n_in)), None, None, _Hover())
-    want = np.r_[G, 1.0, np.zeros(n_out - 2)]
+    guarded = [G, 1.0] + ([G / 4] * 4 if variant.lag else [])
+    want = np.r_[guarded, np.zeros(n_out - len(guarded))]
     return bool(np.all(np.isfinite(lo) & np.isfinite(hi)) and np.all(lo[:, 0] <= want)
                 and np.all(want <= hi[:, 0]) and np.all(hi[:, 0] - lo[:, 0] <= 1e-12 * (1 + abs(want))))
 
 
-_IV_KERNEL: list[_IntervalKernel | None] = []
+_IV_KERNELS: dict[Variant, _IntervalKernel | None] = {}
 
 
-def interval_kernel() -> _IntervalKernel | None:
-    """The compiled interval evaluator, or None (then the checker runs the same in numpy).
+def interval_kernel(variant: Variant = Variant()) -> _IntervalKernel | None:
+    """The compiled interval evaluator of a variant (yaw convention, motor lag), or None (then
+    the checker runs the same in numpy).
 
     Built and verified through :func:`quadopt.physics._kernel_cache.compiled_library` (checksum and
     a known answer), without fused multiply-adds (see ``_NO_CONTRACTION``).
     """
     if os.environ.get("QUADOPT_BACKEND", "").lower() == "numpy":
         return None
-    if not _IV_KERNEL:
+    if variant not in _IV_KERNELS:
         with _LOCK:
-            if not _IV_KERNEL:
+            if variant not in _IV_KERNELS:
                 kern = None
                 cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
                 try:
                     if cc is not None:
-                        lib = compiled_library(_interval_source_cached(), cc, cache_dir(),
+                        lib = compiled_library(_interval_source_cached(variant), cc, cache_dir(),
                                                ["quadopt_enclose", "quadopt_enclose_shape"],
-                                               _interval_known_answer, stem="quadopt_iv")
+                                               lambda lib: _interval_known_answer(lib, variant),
+                                               stem=_stem(variant))
                         shape = (ctypes.c_long * 3).in_dll(lib, "quadopt_enclose_shape")
-                        kern = _IntervalKernel(lib, *shape)
+                        kern = _IntervalKernel(lib, *shape, variant)
                 except (KernelUnavailable, OSError, subprocess.SubprocessError) as e:
                     # said once: when the point evaluator is unavailable too, it has said it already
                     say = log.warning if kernel(2) is not None else log.info
                     say("quadopt: compiled interval evaluator unavailable (%s); the checker encloses "
                         "in numpy", e)
-                _IV_KERNEL.append(kern)
-    return _IV_KERNEL[0]
+                _IV_KERNELS[variant] = kern
+    return _IV_KERNELS[variant]

@@ -51,6 +51,10 @@ class RigidBodyJets:
     angular_acceleration: Vec
     torque: Vec
     motors: tuple[Jet, Jet, Jet, Jet]
+    #: ``|s_ddot + g e3|^2`` and ``|n|^2`` (n the attitude's unnormalised axis, ``|n| = cos_roll``)
+    #: before the guard: the checker's singularity monitors.
+    thrust_square: Jet | None = None
+    roll_square: Jet | None = None
 
 
 # long: the one copy of the physics, read top to bottom in the paper's order (thrust, attitude,
@@ -100,13 +104,15 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
         if getattr(vehicle, "has_drag", False):
             raise ValueError("a vehicle with rotor drag needs the velocity jets (vel=)")
         a = (acc[0], acc[1], acc[2] + G)
-        thrust = _guarded_norm(dot(a, a), guard)
+        thrust_square = dot(a, a)
+        thrust = _guarded_norm(thrust_square, guard)
         z_b = scale(a, 1.0 / thrust)
     else:  # Faessler et al. 2018: z_b along alpha = s_ddot + g e3 + d_xy s_dot (Notes)
         d_xy, d_z = vehicle.drag_force
         drag_moment = vehicle.drag_moment
         a = (acc[0] + vel[0] * d_xy, acc[1] + vel[1] * d_xy, acc[2] + vel[2] * d_xy + G)
-        norm = _guarded_norm(dot(a, a), guard)
+        thrust_square = dot(a, a)  # the attitude is undefined where alpha vanishes
+        norm = _guarded_norm(thrust_square, guard)
         z_b = scale(a, 1.0 / norm)
         thrust = norm + dot(z_b, vel) * (d_z - d_xy)
     heading = getattr(vehicle, "yaw_convention", "euler_zyx") == "heading"
@@ -120,7 +126,8 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
     else:
         s, c = math.sin(yaw), math.cos(yaw)
         n = _heading_cross(s, c, z_b, heading)
-    cos_roll = _guarded_norm(dot(n, n), guard)
+    roll_square = dot(n, n)
+    cos_roll = _guarded_norm(roll_square, guard)
     if heading:  # b2 = normalize(b3 x c1), b1 = b2 x b3
         y_b = scale(n, 1.0 / cos_roll)
         x_b = cross(y_b, z_b)
@@ -151,7 +158,8 @@ def rigid_body(acc: Vec, yaw: Jet | float, vehicle: Vehicle,
             piece = term * coef
             total = piece if total is None else total + piece
         motors.append(total)
-    return RigidBodyJets(thrust, x_b, y_b, z_b, cos_roll, w, w_dot, torque, tuple(motors))
+    return RigidBodyJets(thrust, x_b, y_b, z_b, cos_roll, w, w_dot, torque, tuple(motors),
+                         thrust_square, roll_square)
 
 
 def _guarded_norm(square: Jet, guard: Callable[[Any], Any] | None) -> Jet:
@@ -235,43 +243,85 @@ def path_jets(column: Callable[[int], Any], order: int, first: int) -> tuple[Vec
     return vel, acc  # type: ignore[return-value]
 
 
-def limit_slacks(rb: RigidBodyJets, vehicle: Vehicle) -> tuple[Jet, ...]:
+def limit_slacks(rb: RigidBodyJets, vehicle: Vehicle,
+                 commands: tuple[Sequence[Jet], Sequence[Jet]] | None = None) -> tuple[Jet, ...]:
     """The slack of every bound the checker certifies, as jets, in its row order.
 
     Rows: collective thrust ``4 f_max - f`` and ``f - 4 f_min`` (eq. 13), then for rotors 1..4
-    ``f_max - f_i`` and ``f_i - f_min`` (eq. 12); m/s^2, mass-normalised. A new limit on the
-    nominal inputs is a new row here: the checker's enclosures (:func:`enclose_slacks` and the
-    compiled interval kernel) then bound it over every cell with no other change.
+    ``f_max - f_i`` and ``f_i - f_min`` (eq. 12); m/s^2, mass-normalised. With ``commands`` (the
+    ``(u, r)`` of :func:`command_jets`, a vehicle with motor lag) eight more, for rotors 1..4:
+    ``sqrt(f_max) r_i - u_i`` and ``u_i - sqrt(f_min) r_i``. A new limit on the nominal inputs is
+    a new row here: the checker's enclosures (:func:`enclose_slacks` and the compiled interval
+    kernel) then bound it over every cell with no other change.
     """
     rows = [vehicle.thrust_max - rb.thrust, rb.thrust - vehicle.thrust_min]
     for m in rb.motors:
         rows += [vehicle.f_max - m, m - vehicle.f_min]
+    if commands is not None:
+        root_min, root_max = root_limits(vehicle)
+        for u, r in zip(*commands):
+            rows += [r * root_max - u, u - r * root_min]
     return tuple(rows)
+
+
+def root_limits(vehicle: Any) -> tuple[Any, Any]:
+    """``(sqrt(f_min), sqrt(f_max))``, the doubles of the command rows (the symbolic vehicle of
+    the compiled interval kernel carries them as parameters, ``root_limits``)."""
+    given = getattr(vehicle, "root_limits", None)
+    if given is not None:
+        return given
+    return math.sqrt(vehicle.f_min), math.sqrt(vehicle.f_max)
+
+
+def monitor_slacks(rb: RigidBodyJets) -> tuple[Jet, Jet]:
+    """The two singularity monitors as jets: the squared thrust and the squared cos(roll) (the
+    attitude is undefined where either vanishes; the squares are smooth where the norms have a
+    kink)."""
+    if rb.thrust_square is None or rb.roll_square is None:
+        raise ValueError("rigid_body sets thrust_square and roll_square")
+    return rb.thrust_square, rb.roll_square
 
 
 #: The order r of the slack derivative that :func:`enclose_slacks` bounds over a cell: the checker
 #: knows each slack with two exact derivatives at points and encloses the third (Taylor's theorem
 #: with the Lagrange remainder, see :mod:`quadopt.checking._enclosure`).
 REMAINDER_ORDER = 3
-#: Jet order of the enclosures: the rotor rows are two orders below the acceleration (snap).
+#: Jet order of the enclosures: the rotor rows are two orders below the acceleration (snap); a
+#: vehicle with motor lag needs one more (:func:`enclosure_order`).
 ENCLOSURE_ORDER = REMAINDER_ORDER + 2
+
+
+def enclosure_order(vehicle: Any) -> int:
+    """Jet order of the acceleration the enclosures need: ``ENCLOSURE_ORDER``, one more with motor
+    lag (a command row holds ``f_i'``, so its third derivative holds the fourth of ``f_i``)."""
+    return ENCLOSURE_ORDER + (1 if getattr(vehicle, "has_lag", False) else 0)
 
 
 def slack_enclosure_outputs(acc: Vec, yaw: "Jet | float", vehicle: Any, vel: Vec | None = None) -> list[Any]:
     """What an enclosure of the physics over a cell returns, for any interval backend.
 
-    ``acc`` are Jets of order ``ENCLOSURE_ORDER`` with :class:`~quadopt.physics.interval.Interval`
-    coefficients holding the acceleration's Taylor coefficients at every time of the cell.
-    Returns, as Intervals: thrust, cos(roll), then the ``REMAINDER_ORDER``-th derivative of every
-    row of :func:`limit_slacks`. The guard keeps the squared norms >= SINGULAR_EPS^2 so that no
-    division by an interval holding 0 occurs; the results are enclosures only where the thrust and
-    cos(roll) bounds stay above it (the caller checks). ``vel``: the velocity's, for a vehicle with
-    rotor drag.
+    ``acc`` are Jets of order :func:`enclosure_order` with
+    :class:`~quadopt.physics.interval.Interval` coefficients holding the acceleration's Taylor
+    coefficients at every time of the cell. Returns, as Intervals: the guarded quantities --
+    thrust (with rotor drag the norm it is guarded through), cos(roll) and, with motor lag, the
+    rotor forces f1..f4 -- then the
+    ``REMAINDER_ORDER``-th derivative of every row of :func:`limit_slacks` (with the command rows
+    under motor lag) and of the two :func:`monitor_slacks`. The guard keeps the squared norms (and
+    the forces under a square root) >= SINGULAR_EPS^2 as intervals, so that no division by an
+    interval holding 0 occurs; the results are enclosures only where the guarded quantities stay
+    above it (the caller checks: every row needs the thrust and cos(roll), the command rows of
+    rotor i also f_i). ``vel``: the velocity's jets, for a vehicle with rotor drag.
     """
-    rb = rigid_body(acc, yaw, vehicle, guard=lambda x: x.at_least(SINGULAR_EPS**2), vel=vel)
+    guard = lambda x: x.at_least(SINGULAR_EPS**2)  # noqa: E731  (an interval, never a point value)
+    rb = rigid_body(acc, yaw, vehicle, guard=guard, vel=vel)
+    lag = getattr(vehicle, "has_lag", False)
+    commands = command_jets(rb.motors, vehicle.tau, guard=guard) if lag else None
     r = REMAINDER_ORDER
-    return [rb.thrust.c[0], rb.cos_roll.c[0]] + [row.c[r] * math.factorial(r)
-                                                 for row in limit_slacks(rb, vehicle)]
+    # the guarded norm: the thrust itself, or with rotor drag |alpha| (the thrust adds z_b . D v)
+    norm = rb.thrust.c[0] if vel is None else rb.thrust_square.c[0].at_least(SINGULAR_EPS**2).sqrt()
+    guarded = [norm, rb.cos_roll.c[0]] + ([m.c[0] for m in rb.motors] if lag else [])
+    rows = limit_slacks(rb, vehicle, commands) + monitor_slacks(rb)
+    return guarded + [row.c[r] * math.factorial(r) for row in rows]
 
 
 def enclose_slacks(acc_mid: np.ndarray, acc_rad: np.ndarray, yaw_mid: np.ndarray | None,
@@ -282,7 +332,7 @@ def enclose_slacks(acc_mid: np.ndarray, acc_rad: np.ndarray, yaw_mid: np.ndarray
     ----------
     acc_mid, acc_rad : (T, 3 (K + 1)) or (T, 3 (K + 2)) arrays
         Centres and radii of intervals holding the position derivatives 2..K+2 over each of T
-        cells (K = ``ENCLOSURE_ORDER``), column ``3 k + i`` for derivative k + 2 of coordinate i;
+        cells (K = :func:`enclosure_order`), column ``3 k + i`` for derivative k + 2 of coordinate i;
         m/s^(k+2). For a vehicle with rotor drag, derivatives 1..K+2 (:func:`first_path_order`).
     yaw_mid, yaw_rad : (T, K + 1) arrays or None
         The same for the yaw's derivatives 0..K, rad/s^k; None for a yaw of 0.
@@ -290,13 +340,14 @@ def enclose_slacks(acc_mid: np.ndarray, acc_rad: np.ndarray, yaw_mid: np.ndarray
 
     Returns
     -------
-    lo, hi : (2 + rows, T) arrays
-        As :func:`slack_enclosure_outputs`: thrust, cos(roll), then slack derivatives.
+    lo, hi : (guarded + rows, T) arrays
+        As :func:`slack_enclosure_outputs`: thrust, cos(roll)[, f1..f4], then slack derivatives.
     """
     from quadopt.physics.interval import Interval
 
-    k_max = ENCLOSURE_ORDER
-    vel, acc = path_jets(lambda c: Interval(acc_mid[:, c], acc_rad[:, c]), k_max, first_path_order(vehicle))
+    first = first_path_order(vehicle)
+    k_max = acc_mid.shape[1] // 3 - 1 - (2 - first)  # enclosure_order(vehicle)
+    vel, acc = path_jets(lambda c: Interval(acc_mid[:, c], acc_rad[:, c]), k_max, first)
     yaw: Jet | float = 0.0
     if yaw_mid is not None and yaw_rad is not None:
         yaw = Jet.from_derivatives([Interval(yaw_mid[:, k], yaw_rad[:, k]) for k in range(k_max + 1)])
