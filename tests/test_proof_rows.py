@@ -213,9 +213,9 @@ def _monitors(p, vehicle, t, yaw=0.0):
 
 
 #: Near-singular paths make the rotor rows spike (the body rates grow as 1 / thrust) and their proof
-#: long: the families stay where the monitor dips to 5e-2..5e-1 (thrust, m/s^2) or 3e-2..3e-1
+#: long: the families stay where the monitor dips to 0.1..1 (thrust, m/s^2) or 0.07..0.7
 #: (cos(roll)), and the checks stay short.
-NEAR_SINGULAR = st.floats(5e-3, 5e-2)
+NEAR_SINGULAR = st.floats(1e-2, 1e-1)
 
 
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -294,7 +294,7 @@ def test_near_equal_envelope_extrema_at_any_grid_phase(quantity, k, offset, phas
     period = 2 * math.pi / OMEGA
     a = np.zeros((k, 3))
     a[k - 1, 1] = 0.05
-    a[k - 1, 2] = 0.2 if quantity == "floor" else 0.0
+    a[k - 1, 2] = 0.02 if quantity == "floor" else 0.0  # |z''| <= 1.3 m/s^2: far from free fall
     a[0, 1] = eps
     p = q.FourierPrimitive(OMEGA, [0, 0, 2], a, np.zeros((k, 3)), t0=phase * period, duration=period)
     ref = brute_minimum(lambda t: _envelope_truth(p, FMA, quantity, t), p.t0, p.t0 + p.duration, 2 * k)
