@@ -364,8 +364,10 @@ class _IntervalKernel:
         d = np.ascontiguousarray(np.hstack([acc_mid, acc_rad]), dtype=float)
         y = np.ascontiguousarray(np.hstack([yaw_mid, yaw_rad]), dtype=float)
         out = np.empty((n, 2 * self.n_out))
-        if self._fn(n, d.ctypes.data, y.ctypes.data, interval_params(vehicle, self.variant).ctypes.data,
-                    out.ctypes.data):
+        # every array held by a name through the call: a temporary's buffer would be freed once
+        # its address is read, and another thread's allocation could reuse it mid-call
+        params = interval_params(vehicle, self.variant)
+        if self._fn(n, d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data):
             raise RuntimeError("quadopt: the compiled interval evaluator failed")
         return out[:, :self.n_out].T, out[:, self.n_out:].T
 
