@@ -44,15 +44,8 @@ from typing import Any, Callable
 import numpy as np
 
 from quadopt.physics import _kernel
-from quadopt.physics.dynamics import (
-    ENCLOSURE_ORDER,
-    REMAINDER_ORDER,
-    SINGULAR_EPS,
-    enclose_slacks,
-    enclosure_order,
-    first_path_order,
-    root_limits,
-)
+from quadopt.physics.dynamics import SINGULAR_EPS, first_path_order, root_limits
+from quadopt.physics.enclosures import ENCLOSURE_ORDER, REMAINDER_ORDER, enclose_slacks, enclosure_order
 from quadopt.physics.jet import Jet
 
 #: A slack's minimum is certified to this, m/s^2: no violation larger than it is missed.
@@ -116,7 +109,7 @@ def derivative_enclosures(piece: Any, yaw: Any, a: float, b: float, lo: np.ndarr
     ``x^(r)(t) in x^(r)(m) +- (|x^(r+1)(m)| h + B_(r+2) h^2 / 2)`` for t within h of the centre m
     (Taylor with remainder; ``B_(r+2)`` the path's ``derivative_bound``). Returns
     ``(acc_mid, acc_rad, yaw_mid, yaw_rad)`` in the layout of
-    :func:`quadopt.physics.dynamics.enclose_slacks` when ``low`` is 2 (the yaw pair is None for a
+    :func:`quadopt.physics.enclosures.enclose_slacks` when ``low`` is 2 (the yaw pair is None for a
     yaw of 0); ``low = 0`` puts the position and the velocity first (the envelope's rows).
     """
     k = order
@@ -336,8 +329,11 @@ def _split(cells: _Cells, pts: np.ndarray, own: np.ndarray, absorb: Callable, ro
         left[i][:, ~first] = s[i][:rows]
         right[i][:, ~tail] = left[i][:, nxt]
         right[i][:, tail] = cells.ends[3 + i][:, owner[tail]]
+    # a piece of a cell inherits its bound (valid: a sub-cell) but not as its own, so that the
+    # next level encloses it anew wherever it is still open: a bound enclosed over the parent may
+    # be far looser than the piece's own, and would otherwise only close through h^3
     return _Cells(starts, stops, tuple(left) + tuple(right), cells.m[:, owner].copy(),
-                  cells.own[owner], cells.active[:, owner])
+                  np.zeros(n, bool), cells.active[:, owner])
 
 
 # long: one refinement loop whose state (best values, cells, lower bounds, effort) every step
