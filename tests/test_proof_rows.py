@@ -27,12 +27,12 @@ from quadopt.checking._rows import MONITOR_FLOOR, SINGULAR_LIMIT, margin_rows
 from quadopt.physics import _kernel
 from quadopt.physics.dynamics import (
     command_jets,
-    enclose_slacks,
     evaluate,
     limit_slacks,
     monitor_slacks,
     numeric_guard,
 )
+from quadopt.physics.enclosures import enclose_slacks
 from quadopt.physics.envelope import envelope_jets
 from quadopt.physics.jet import Jet
 from quadopt.trajectories.fourier import as_yaw

@@ -24,7 +24,8 @@ from quadopt.checking import _enclosure
 from quadopt.checking._feasibility import check
 from quadopt.errors import InvalidInput
 from quadopt.physics import _kernel
-from quadopt.physics.dynamics import enclose_slacks, evaluate, limit_slacks, monitor_slacks
+from quadopt.physics.dynamics import evaluate, limit_slacks, monitor_slacks
+from quadopt.physics.enclosures import enclose_slacks
 from quadopt.physics.interval import Interval
 from quadopt.trajectories.fourier import ConstantYaw
 from quadopt.trajectories.piecewise import PiecewiseTrajectory, PolynomialPiece

@@ -347,7 +347,7 @@ _PARAMS: dict[int, tuple] = {}
 # -- the interval evaluator: the checker's enclosures over cells, compiled ---------------------------
 class _IntervalKernel:
     """``(acc_mid, acc_rad, yaw_mid, yaw_rad, vehicle) -> (lo, hi)`` as
-    :func:`quadopt.physics.dynamics.enclose_slacks`, from the same expressions traced with
+    :func:`quadopt.physics.enclosures.enclose_slacks`, from the same expressions traced with
     :class:`~quadopt.physics.interval.Interval` coefficients over CasADi symbols, for one
     :class:`Variant` (yaw convention, motor lag)."""
 
@@ -421,7 +421,7 @@ class _IntervalVehicle:
 def _interval_source(variant: Variant) -> tuple[str, int, int, int]:
     import casadi as ca
 
-    from quadopt.physics.dynamics import ENCLOSURE_ORDER, slack_enclosure_outputs
+    from quadopt.physics.enclosures import ENCLOSURE_ORDER, slack_enclosure_outputs
     from quadopt.physics.interval import Interval
 
     k = ENCLOSURE_ORDER + variant.extra
@@ -461,9 +461,9 @@ def _interval_key(variant: Variant) -> str:
     cost a second)."""
     import casadi as ca
 
-    from quadopt.physics import dynamics, interval, jet
+    from quadopt.physics import dynamics, enclosures, interval, jet
 
-    parts = [Path(m.__file__).read_text() for m in (dynamics, interval, jet)]  # type: ignore[arg-type]
+    parts = [Path(m.__file__).read_text() for m in (dynamics, enclosures, interval, jet)]  # type: ignore[arg-type]
     return "\n".join(parts + [Path(__file__).read_text(), ca.__version__, repr(variant)])
 
 
