@@ -145,7 +145,9 @@ def test_envelope_free_answers_are_unchanged_to_the_bit():
     assert b.thrust_limit.tolist() == [2.4337226174117177, 0.6084306543529294, 0.27041362415685755]
     m = q.feasibility_map(s2s, FMA, np.linspace(0.05, 1.5, 12), [3.0, 6.0, 9.0, 12.0])
     assert m[:, 1].tolist() == [0] * 5 + [2] * 7 and m[:, 3].tolist() == [0] + [2] * 11
-    assert q.repair(q.circle(0.8, 6.0), FMA).distance == 0.5446709686060218
+    # re-recorded when the proof's refinement changed (1aa3614: split cells enclose their own
+    # bounds): the points it evaluates moved, and with them the repair's last bit
+    assert q.repair(q.circle(0.8, 6.0), FMA).distance == 0.5446709686060219
 
 
 # -- repair ------------------------------------------------------------------------------------------
