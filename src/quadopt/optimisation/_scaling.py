@@ -61,5 +61,21 @@ def _scaling_guard(intent: FourierPrimitive, checker: Checker, distance: float,
     search over [0, 1].
     """
     rms = parseval_distance(intent, intent.scaled(0.0))
-    c_eq = 1.0 - distance / rms if rms > 0 else 0.0
-    return _largest_feasible(intent.scaled, max(0.0, c_eq), 1.0, checker, 1, settings.scale_xtol)
+    c_eq = max(0.0, 1.0 - distance / rms if rms > 0 else 0.0)
+    if _certainly_violated(intent.scaled(c_eq), checker, settings):
+        return None, None  # the checker would reject c_eq (and the intent): one check saved
+    return _largest_feasible(intent.scaled, c_eq, 1.0, checker, 1, settings.scale_xtol)
+
+
+#: A sampled rotor slack below this, m/s^2, is a violation beyond rounding: the checker's margin,
+#: the minimum over the whole interval, is at most the sampled one (the same physics, numpy jets).
+SCREEN_TOL = 1e-9
+
+
+def _certainly_violated(prim: FourierPrimitive, checker: Checker, settings: RepairSettings) -> bool:
+    """Whether the rotor slacks on the refinement's grid (:func:`_grid_minima`, a few hundred
+    samples, ~1 ms) already show a violation, so that the checker (~10 ms) would reject."""
+    from quadopt.optimisation._refinement import _grid_minima
+
+    lowest = _grid_minima(prim, checker.vehicle, checker.yaw, settings)[1]
+    return bool(lowest < -SCREEN_TOL)  # NaN (an undefined attitude on the grid): the checker decides
