@@ -216,19 +216,21 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--label", default="")
-    ap.add_argument("sections", nargs="*", default=["cli", "stages", "repairs"])
+    ap.add_argument("sections", nargs="*", default=["cli", "stages", "repairs"],
+                    choices=["cli", "stages", "repairs"])
     args = ap.parse_args()
     before = _load()
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     parts = []
     for section in args.sections:
         if section == "cli":
-            parts += cli(args.baseline, args.repeats)
+            new = cli(args.baseline, args.repeats)
         elif section == "stages":
-            parts += stages(args.repeats)
-        elif section == "repairs":
-            parts += repairs(args.baseline, args.processes)
-        print("\n".join(parts), flush=True)
+            new = stages(args.repeats)
+        else:
+            new = repairs(args.baseline, args.processes)
+        print("\n".join(new), flush=True)
+        parts += new
     text = "\n".join([
         "# The repair's speed (issue 13) beside a baseline tree", "",
         f"Machine: {machine()}. Started {started}; load average (1 min) {before} before, {_load()} after "

@@ -22,9 +22,9 @@ compiler runs with the kernel's time limit in its own process group
 ``$QUADOPT_COMPILED_SOLVERS`` picks the policy on a miss:
 
 - ``background`` (the default): this process solves on the graph solver, as before, and leaves
-  the C source as a job for one background builder per cache (a detached, low-priority
-  ``python -m quadopt.optimisation._compiled``), so that the next process loads the library; a
-  compile takes 1-2 s of CPU per problem size, which no user waits for;
+  the build's arguments as a job (about a millisecond) for one background builder per cache (a
+  detached, low-priority Python process), which builds the graph, emits its C and compiles it,
+  so that the next process loads the library; 1-2 s of CPU per problem size that no user waits for;
 - ``build``: compile now and use it (benchmarks and the tests of this module);
 - ``cache``: load what is on disk, never compile (the test suite: a fresh CI machine would
   otherwise compile every size the suite meets);
@@ -39,6 +39,7 @@ import json
 import logging
 import math
 import os
+import pickle
 import shutil
 import subprocess
 import sys
@@ -153,11 +154,13 @@ def _say(path: Path, reason: str) -> None:
 
 
 def cached_solver(key: str, make_solver: Callable[[], Any], info: dict[str, Any],
-                  options: dict[str, Any]) -> Any | None:
+                  options: dict[str, Any], job: tuple[Callable[..., Any], tuple]) -> Any | None:
     """The compiled sqpmethod of ``key`` with ``options``, loaded from the cache when a verified
-    library is there. On a miss, by the policy: ``background`` writes the C of ``make_solver()``
-    (the graph solver, whose oracle functions are emitted) as a job and starts the background
-    builder; ``build`` compiles it now. None when no compiled solver is loaded (the caller uses
+    library is there. On a miss, by the policy: ``background`` leaves ``job`` (a module-level
+    function and its arguments that build the graph solver, pickled: the background builder
+    builds the graph and writes the C, so that this process pays about a millisecond) and
+    starts the builder; ``build`` compiles the C of ``make_solver()`` (the graph solver, whose
+    oracle functions are emitted) now. None when no compiled solver is loaded (the caller uses
     the graph solver)."""
     import casadi as ca
 
@@ -166,16 +169,14 @@ def cached_solver(key: str, make_solver: Callable[[], Any], info: dict[str, Any]
         return None
     cache = cache_dir()
     path = _verified(cache, key, info)
-    if path is None and policy in (Policy.BUILD, Policy.BACKGROUND) and compiler() is not None:
-        try:
-            src = _source(make_solver(), info)
-        except (OSError, RuntimeError) as e:
-            log.warning("quadopt: the rotor stage's solver is not compiled (%s)", e)
-            return None
-        if policy is Policy.BUILD:
-            path = _build(cache, key, src, info)
-        else:
-            _queue(cache, key, src)
+    if path is None and compiler() is not None:
+        if policy is Policy.BACKGROUND:
+            _queue(cache, key, pickle.dumps((job, info)))
+        elif policy is Policy.BUILD:
+            try:
+                path = _build(cache, key, _source(make_solver(), info), info)
+            except (OSError, RuntimeError) as e:
+                log.warning("quadopt: the rotor stage's solver is not compiled (%s)", e)
     if path is None:
         return None
     return ca.nlpsol(_STEM, "sqpmethod", str(path), options)
@@ -191,10 +192,6 @@ def _source(solver: Any, info: dict[str, Any]) -> str:
     for name in solver.get_function():
         gen.add(solver.get_function(name))
     return f"/* quadopt {json.dumps(info)} */\n" + gen.dump()
-
-
-def _info(src: str) -> dict[str, Any]:
-    return json.loads(src.split("\n", 1)[0].removeprefix("/* quadopt ").removesuffix(" */"))
 
 
 def _verified(cache: Path, key: str, info: dict[str, Any]) -> Path | None:
@@ -249,20 +246,22 @@ def _jobs(cache: Path) -> Path:
     return cache / f"{_STEM}_jobs"
 
 
-def _queue(cache: Path, key: str, src: str) -> None:
-    """Leave ``src`` as a job for the background builder and start one unless one runs."""
+def _queue(cache: Path, key: str, payload: bytes) -> None:
+    """Leave ``payload`` as a job for the background builder and start one unless one runs."""
     try:
         jobs = _jobs(cache)
         jobs.mkdir(parents=True, exist_ok=True)
-        job = jobs / f"{key}.c"
+        job = jobs / f"{key}.job"
+        if job.exists():
+            return  # queued already (by this process or another)
         tmp = job.with_name(f"{job.name}.{os.getpid()}.tmp")
-        tmp.write_text(src, encoding="utf-8")
+        tmp.write_bytes(payload)
         os.replace(tmp, job)  # atomic: the builder reads whole jobs
         started = _BUILDERS.get(str(cache))
         if (started is not None and started.poll() is None) or _busy(cache):
             return  # a builder runs (or is starting: it takes the lock once imported)
         _BUILDERS[str(cache)] = subprocess.Popen(
-            [sys.executable, "-m", "quadopt.optimisation._compiled", str(cache)], stdin=subprocess.DEVNULL,
+            [sys.executable, "-c", _BUILDER, str(cache)], stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
             env={**os.environ, "PYTHONPATH": _here_on_path()})
     except OSError as e:
@@ -296,32 +295,38 @@ def _busy(cache: Path) -> bool:
     return False
 
 
+#: The background builder's process: low priority from its first instruction (before it imports
+#: quadopt), so that the user's process that started it keeps the CPU.
+_BUILDER = ("import os, sys; os.nice(10)\n"
+            "from pathlib import Path\n"
+            "from quadopt.optimisation._compiled import run_jobs\n"
+            "run_jobs(Path(sys.argv[1]))\n")
+
+
 def run_jobs(cache: Path) -> int:
-    """The background builder: compile every job in ``cache`` (one builder per cache, at low
-    priority), until none is left; returns how many libraries it built."""
+    """The background builder: build the graph solver of every job in ``cache``, emit its C,
+    compile, verify and keep it (one builder per cache), until none is left; returns how many
+    libraries it built. A job is a pickle this user's quadopt wrote into this user's cache (as
+    trusted as the libraries beside it)."""
     fh = _lock(cache)
     if fh is None:
         return 0  # another builder runs and picks up every job
     built = 0
     try:
-        os.nice(10)  # the user's own processes first
         while True:
-            jobs = sorted(_jobs(cache).glob("*.c"), key=lambda p: p.stat().st_mtime)
+            jobs = sorted(_jobs(cache).glob("*.job"), key=lambda p: p.stat().st_mtime)
             if not jobs:
                 return built
             job = jobs[0]
             try:
-                src = job.read_text(encoding="utf-8")
-                info = _info(src)
+                (make, args), info = pickle.loads(job.read_bytes())
                 key = job.stem
-                if _verified(cache, key, info) is None and _build(cache, key, src, info) is not None:
+                if _verified(cache, key, info) is None and \
+                        _build(cache, key, _source(make(*args), info), info) is not None:
                     built += 1
-            except (OSError, ValueError) as e:
+            except (OSError, ValueError, RuntimeError, pickle.UnpicklingError, AttributeError,
+                    ImportError, TypeError) as e:
                 log.debug("quadopt: job %s dropped (%s)", job, e)
             job.unlink(missing_ok=True)
     finally:
         fh.close()
-
-
-if __name__ == "__main__":
-    run_jobs(Path(sys.argv[1]))

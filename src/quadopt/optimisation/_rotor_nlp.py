@@ -112,11 +112,18 @@ def _made(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw
                 sorted(options.items()))
         hover = np.asarray(vehicle.mixer, dtype=float)[:, 0] * G  # eq. (8) at zero torque
         info = _compiled.meta(n, slots, mode, omega_free, yaw_value is None, hover, vehicle.has_lag)
-        solver = _compiled.cached_solver(_compiled.recipe(args, __file__), lambda: build().solver, info,
-                                         sqp_options(options, graph=False))
+        solver = _compiled.cached_solver(
+            _compiled.recipe(args, __file__), lambda: build().solver, info, sqp_options(options, graph=False),
+            (_graph_sqp, (vehicle, n, slots, mode, omega_free, yaw_value, options)))
         if solver is not None:
             return _Nlp(solver, slots, n, mode, omega_free, yaw_value is None, method)
     return build()
+
+
+def _graph_sqp(vehicle: Vehicle, n: int, slots: int, mode: str, omega_free: bool, yaw_value: float | None,
+               options: dict[str, Any]) -> Any:
+    """The SQP on CasADi's graph, as the background builder of compiled solvers builds it."""
+    return _build(vehicle, n, slots, mode, omega_free, yaw_value, options, METHODS["sqp"]).solver
 
 
 def _one_sample(vehicle: Vehicle, yaw_value: float | None):
