@@ -216,19 +216,20 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--label", default="")
-    ap.add_argument("sections", nargs="*", default=["cli", "stages", "repairs"],
-                    choices=["cli", "stages", "repairs"])
+    ap.add_argument("sections", nargs="*", help="cli, stages, repairs (default: all)")
     args = ap.parse_args()
     before = _load()
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     parts = []
-    for section in args.sections:
+    for section in args.sections or ["cli", "stages", "repairs"]:
         if section == "cli":
             new = cli(args.baseline, args.repeats)
         elif section == "stages":
             new = stages(args.repeats)
-        else:
+        elif section == "repairs":
             new = repairs(args.baseline, args.processes)
+        else:
+            ap.error(f"unknown section {section!r}: expected cli, stages or repairs")
         print("\n".join(new), flush=True)
         parts += new
     text = "\n".join([
