@@ -192,13 +192,16 @@ def test_boundary_reports_the_checker_calls_it_made(monkeypatch):
     import quadopt.optimisation._context as context
 
     calls = []
-    real = context.check
 
-    def counting(*args, **kwargs):
-        calls.append(1)
-        return real(*args, **kwargs)
+    def counting(real):
+        def counted(*args, **kwargs):
+            calls.append(1)
+            return real(*args, **kwargs)
+        return counted
 
-    monkeypatch.setattr(context, "check", counting)
+    # the thrust boundary's checks prove eq. (18) alone (check_thrust): both are checker calls
+    monkeypatch.setattr(context, "check", counting(context.check))
+    monkeypatch.setattr(context, "check_thrust", counting(context.check_thrust))
     b = q.trace_boundary(q.circle(1.0, 1.0), FMA, [6.0, 6.1, 6.2])
     assert b.checks == len(calls) > 0
     assert b.solves >= 1 and b.iterations >= b.solves

@@ -236,3 +236,22 @@ def test_top_level_names_stay_functions_after_their_modules_are_imported():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     assert importlib.import_module("quadopt.checking._feasibility").check is q.check
+
+
+@pytest.mark.parametrize("vehicle", ["fma2011", "crazyflie2"])
+@pytest.mark.parametrize("path", [q.circle(0.3, 5.0), q.circle(1.5, 5.0), q.side_to_side(0.8, 6.0)],
+                         ids=["circle_small", "circle_large", "side_to_side"])
+def test_check_thrust_proves_the_thrust_rows_as_check_does_and_claims_nothing_else(vehicle, path):
+    """The thrust boundaries' check: eq. (18)'s two bounds proven to check's tolerance (their
+    margins within it of check's, their proven bounds within it below), the same verdict on them;
+    the rotor rows unproven and no overall verdict given."""
+    from quadopt.checking._enclosure import CERT_TOL
+    from quadopt.checking._feasibility import check_thrust
+
+    full, thrust = q.check(path, vehicle), check_thrust(path, vehicle)
+    for a, b in zip(full.bounds[:2], thrust.bounds[:2]):
+        tol = CERT_TOL * max(1.0, abs(a.margin))
+        assert abs(a.margin - b.margin) <= tol and b.lower <= b.margin <= b.lower + tol
+    assert thrust.thrust_feasible == full.thrust_feasible
+    assert not thrust.feasible and not thrust.motors_feasible
+    assert all(b.lower == -math.inf for b in thrust.bounds[2:])

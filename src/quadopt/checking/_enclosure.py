@@ -357,7 +357,8 @@ def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows
     floors : (rows,) array, optional
         A row's cell is also closed when its bound reaches this (the singularity monitors need
         only to be proven clear of their limit); +inf (the default) for rows whose minimum itself
-        is reported.
+        is reported; -inf for rows not to be proven at all (closed at once, their ``lower`` then
+        means nothing).
 
     Returns
     -------
@@ -387,10 +388,12 @@ def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows
         best_v[better], best_t[better] = v[better], times[j][better]
         return s
 
+    unproven = np.isneginf(floor)  # rows closed as they come (sampled only: the caller says so)
+
     def opened(cl: _Cells, low: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):  # NaN (no proof) stays open
             return cl.active & ~((low >= (best_v[:rows] - tolerance(best_v[:rows]))[:, None])
-                                 | (low >= floor))
+                                 | (low >= floor) | unproven)
 
     for level in range(MAX_LEVELS + 1):
         h = cells.half_widths()

@@ -19,15 +19,18 @@ from quadopt.trajectories.protocols import Trajectory
 
 
 def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: float, yaw: Any,
-                   cells: int, signals: Any = None, envelope: Any = None):
+                   cells: int, signals: Any = None, envelope: Any = None, n_proven: int | None = None):
     """Smallest value and its time of every row (:class:`~._rows.MarginRows`, then the envelope's)
     over [t0, t1], certified lower bounds of all of them, whether the piece is resolved, and the
-    effort. Raises NoDerivativeBound for a path or yaw that cannot be enclosed."""
+    effort. ``n_proven``: only rows 0..n_proven-1 are refined and proven (the rest closed at once,
+    sampled only). Raises NoDerivativeBound for a path or yaw that cannot be enclosed."""
     signals = signals or margin_signals
     how = plan(trajectory, yaw, vehicle, t0, t1, envelope)
     t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
     rows = sig[0].shape[0]
     floors = proof_floors(margin_rows(vehicle), rows)
+    if n_proven is not None:
+        floors[n_proven:] = -np.inf  # every cell of these rows is closed as it comes
     if not resolved:
         # not certifiable whatever the proof finds (too fast, or the attitude undefined at a
         # sample): report the samples, prove nothing
@@ -60,7 +63,8 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     else:
         best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget, floors)
     # Newton where each row turns: the located minima to rounding
-    polish_rows(evaluate, t, sig, range(sig[0].shape[0]), best_v, best_t, effort, t0, t1)
+    polished = range(rows if n_proven is None else n_proven)
+    polish_rows(evaluate, t, sig, polished, best_v, best_t, effort, t0, t1)
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)
     return best_v, best_t, lower, resolved, effort

@@ -52,7 +52,10 @@ from quadopt.trajectories.fourier import as_yaw
 from quadopt.trajectories.protocols import Trajectory, is_trajectory
 
 __all__ = ["BASE_SAMPLES_PER_FEATURE", "BoundMargin", "CheckEffort", "FeasibilityReport", "MarginRows",
-           "check", "margin_rows", "margin_signals"]
+           "check", "check_thrust", "margin_rows", "margin_signals"]
+
+#: The collective thrust's rows (max, min: eq. 18) come first in every row layout.
+THRUST_ROWS = 2
 
 
 def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
@@ -103,6 +106,24 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     :mod:`quadopt.checking._enclosure`): ``BoundMargin.lower`` and ``EnvelopeMargin.lower`` are
     rigorous lower bounds, and the free-fall and attitude monitors behind ``singular`` are proven.
     """
+    return _check(trajectory, vehicle, yaw, samples_per_feature, envelope, margin)
+
+
+def check_thrust(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0) -> FeasibilityReport:
+    """Eq. (18) alone, proven as :func:`check` proves it; the rotor rows are not examined.
+
+    For the optimisers' thrust boundaries (``Limit.THRUST``): the two thrust rows are refined and
+    proven as in :func:`check`, to the same tolerance (their cells are split where theirs are
+    open, not where the rotors' are, so the points and the last digits of ``margin`` and
+    ``lower`` may differ), so ``thrust_feasible`` is :func:`check`'s. Every other row is only
+    sampled on the grid: its ``lower`` is -inf, and ``feasible`` and ``motors_feasible`` are
+    False (not examined), so that no verdict on the rotors can be read from this report.
+    """
+    return _check(trajectory, vehicle, yaw, BASE_SAMPLES_PER_FEATURE, None, None, thrust_only=True)
+
+
+def _check(trajectory: Any, vehicle: Any, yaw: Any, samples_per_feature: Any, envelope: Any,
+           margin: Any, thrust_only: bool = False) -> FeasibilityReport:
     vehicle = as_vehicle(vehicle)
     if margin is not None:
         vehicle = vehicle.with_margin(margin)
@@ -110,14 +131,17 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
     signals, n_env = _validated(trajectory, samples_per_feature, envelope)
     rows = margin_rows(vehicle)
     best_v, best_t, lower, effort, unresolved = _search(trajectory, vehicle, yaw, rows.size + n_env,
-                                                        samples_per_feature, signals, envelope)
+                                                        samples_per_feature, signals, envelope,
+                                                        thrust_only)
+    if thrust_only:  # sampled only: nothing is proven of them
+        lower[THRUST_ROWS:] = -np.inf
     bounds = _bounds(trajectory, vehicle, yaw, rows, best_v, best_t, lower)
     singular = _singular(vehicle, rows, best_v, best_t)
     if singular is None and unresolved is not None:
         singular = unresolved
     thrust_ok = bounds[0].ok and bounds[1].ok
     # where the attitude is undefined, so are the body rates and the rotor forces
-    motors_ok = all(b.ok for b in bounds[2:]) and singular is None
+    motors_ok = all(b.ok for b in bounds[2:]) and singular is None and not thrust_only
     env = (envelope_margins(envelope, best_v[rows.size:], best_t[rows.size:], lower[rows.size:])
            if n_env else ())
     return FeasibilityReport(
@@ -129,7 +153,7 @@ def check(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0, *,
 
 
 def _search(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, n_rows: int, samples_per_feature: int,
-            signals: Any, envelope: Any = None):
+            signals: Any, envelope: Any = None, thrust_only: bool = False):
     """Over every smooth piece: the smallest value of each row and its time, the proven lower
     bound of every row, the effort, and why the path is not certified (None when it is)."""
     best_v = np.full(n_rows, np.inf)
@@ -139,7 +163,7 @@ def _search(trajectory: Trajectory, vehicle: Vehicle, yaw: Any, n_rows: int, sam
     unresolved: str | None = None
     for piece, a, b, scale in _resolved_pieces(trajectory, yaw):
         v, t, low, eff, why = _piece_result(piece, vehicle, a, b, yaw, scale, samples_per_feature,
-                                            signals, envelope)
+                                            signals, envelope, thrust_only)
         effort = effort.plus(eff)
         unresolved = unresolved or why
         v = np.where(np.isnan(v), -np.inf, v)  # never report a NaN as a margin
@@ -183,14 +207,15 @@ def _resolved_pieces(trajectory: Trajectory, yaw: Any) -> list[tuple[Trajectory,
 
 
 def _piece_result(piece: Trajectory, vehicle: Vehicle, a: float, b: float, yaw: Any, scale: float,
-                  samples_per_feature: int, signals: Any, envelope: Any = None):
+                  samples_per_feature: int, signals: Any, envelope: Any = None, thrust_only: bool = False):
     """One piece's smallest values, their times, the proven lower bounds, the effort, and why the
     piece is not certified (None when it is)."""
     cap = get_limits().check_samples
     cells = max(MIN_CELLS, int(min(math.ceil((b - a) / scale * samples_per_feature), cap)))
     why = None
     try:
-        v, t, low, resolved, eff = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals, envelope)
+        v, t, low, resolved, eff = _piece_extrema(piece, vehicle, a, b, yaw, cells, signals, envelope,
+                                                  THRUST_ROWS if thrust_only else None)
     except _NotProven as e:
         v, t, low, eff = e.args
         resolved = True

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from quadopt.checking._envelope import binding_limit, envelope_rows
-from quadopt.checking._feasibility import FeasibilityReport, check, margin_rows, margin_signals
+from quadopt.checking._feasibility import FeasibilityReport, check, check_thrust, margin_rows, margin_signals
 from quadopt.optimisation._constraints import envelope_limits_at
 from quadopt.optimisation._inputs import Limit
 from quadopt.optimisation._settings import DEFAULT_BOUNDARY, BoundarySettings
@@ -90,6 +90,9 @@ class _Problem:
     # the checker, the last word
     def check(self, prim: FourierPrimitive, amplitude: float) -> FeasibilityReport:
         self.checks += 1
+        if self.limit in (Limit.THRUST, Limit.THRUST_MAX) and self.envelope is None:
+            # eq. (18) alone: its rows proven as check proves them, the rotors' not examined
+            return check_thrust(prim.scaled(amplitude), self.vehicle, self.yaw)
         if self.envelope is None:
             return check(prim.scaled(amplitude), self.vehicle, self.yaw)
         return check(prim.scaled(amplitude), self.vehicle, self.yaw, envelope=self.envelope)
