@@ -345,3 +345,12 @@ def test_yaw_is_frozen():
 
 def test_satisfies_the_trajectory_protocol():
     assert isinstance(figure1(), quadopt.Trajectory)
+
+
+@pytest.mark.parametrize("scale", [1e308, 1.0, 5e-324])
+def test_a_direction_of_any_finite_size_is_its_unit_vector(scale):
+    """[1e308, 0, 0] overflowed the norm (found by the problem-file fuzz); subnormals underflow it."""
+    p = side_to_side(0.5, 2.0, direction=(scale, 0.0, 0.0))
+    np.testing.assert_array_equal(p.a[0], [0.5, 0.0, 0.0])
+    c = side_to_side(0.5, 2.0, direction=(scale, scale, 0.0))
+    np.testing.assert_allclose(c.a[0], [0.5 / np.sqrt(2)] * 2 + [0.0], rtol=1e-15)

@@ -43,10 +43,11 @@ def _frame(field: str, direction: Any, normal: Any) -> np.ndarray:
 
 def _unit(field: str, direction: Any) -> np.ndarray:
     d = finite_array(field, direction, (3,))
-    norm = float(np.linalg.norm(d))
-    if norm == 0:
+    big = float(np.max(np.abs(d)))
+    if big == 0:
         raise InvalidInput(field, direction, "a non-zero 3-vector")
-    return d / norm
+    d = d / big  # first to the unit box: the norm of [1e308, 0, 0] (or of subnormals) stays finite
+    return d / float(np.linalg.norm(d))
 
 
 def _prim(omega: float, centre: Any, a: np.ndarray, b: np.ndarray, field: str) -> FourierPrimitive:
