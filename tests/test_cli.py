@@ -307,6 +307,27 @@ def test_margin_option_narrows_every_limit(capsys):
     assert code == 2 and "margin" in err and err.count("\n") == 1
 
 
+def test_vehicle_option_flies_the_file_on_a_preset(capsys, tmp_path):
+    """--vehicle replaces the file's [vehicle] by a preset (the file's margin still narrows it):
+    the verdict is the checker's on that preset; a show or an unknown preset is refused in one line."""
+    fig1 = ROOT / "problems" / "fig1_check.toml"
+    code, out, _ = run(capsys, "check", fig1, "--json", "--vehicle", "crazyflie2")
+    cf2 = q.Vehicle.preset("crazyflie2")
+    ref = q.check(load_problem(fig1).primitive, cf2)
+    assert code == 0 and json.loads(out)["report"]["margin"] == pytest.approx(ref.margin, rel=1e-12)
+    code, out, _ = run(capsys, "check", fig1, "--vehicle", "crazyflie2")
+    assert "vehicle crazyflie2: " in out and "motor lag tau = 72 ms, rotor drag; yaw 0 rad (heading)" in out
+    assert "rotor 2 command max  " in out  # the wider rows keep the table's columns
+    reserved = tmp_path / "reserved.toml"
+    reserved.write_text("margin = 0.25\n" + fig1.read_text())
+    assert load_problem(reserved, vehicle="crazyflie2").vehicle == cf2.with_margin(0.25)
+    code, _, err = run(capsys, "check", fig1, "--vehicle", "nope")
+    assert code == 2 and "--vehicle" in err
+    code, _, err = run(capsys, "plot", ROOT / "problems" / "show_turning.toml", "--vehicle", "crazyflie2",
+                       "-o", tmp_path / "s.png")
+    assert code == 2 and "--vehicle" in err and err.count("\n") == 1 and not (tmp_path / "s.png").exists()
+
+
 def test_problem_file_margin_narrows_the_vehicle(tmp_path):
     from quadopt.errors import ProblemFileError
     from quadopt.problem import loads_problem
@@ -354,3 +375,28 @@ def test_cli_repair_imports_nothing_it_does_not_use():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == []
+
+
+#: The CLI's paper curve and the reference are the same certified computation on the same vehicle
+#: value (deterministic solvers and bisection), so they agree to rounding.
+RTOL_SAME_COMPUTATION = 1e-12
+#: The rotor drag moves the Crazyflie circle's boundary by 0.2-0.3 % (benchmarks/results/fly.md),
+#: a thousand times the boundary's certification tolerance (rtol_certify = 1e-6).
+RTOL_DRAG_VISIBLE = 1e-3
+
+
+def test_the_paper_curve_is_the_paper_model_without_lag_and_drag(capsys):
+    """`quadopt boundary`'s dotted curve is the paper's model: no motor lag AND no rotor drag (the
+    yaw convention kept), not the vehicle with only its lag removed."""
+    code, out, _ = run(capsys, "boundary", ROOT / "problems" / "crazyflie_circle_lag.toml", "--json")
+    doc = json.loads(out)
+    assert code == 0
+    problem = load_problem(ROOT / "problems" / "crazyflie_circle_lag.toml")
+    cf2, omegas = problem.vehicle, np.array(doc["omegas"])
+    assert cf2 == q.Vehicle.preset("crazyflie2") and cf2.has_drag and cf2.has_lag
+    bare = q.trace_boundary(problem.primitive, cf2.replace(tau=0.0, rotor_drag=False), omegas).motor_limit
+    np.testing.assert_allclose(doc["paper_motor_limit"], bare, rtol=RTOL_SAME_COMPUTATION)
+    drag_kept = q.trace_boundary(problem.primitive, cf2.replace(tau=0.0), omegas).motor_limit
+    assert np.all(np.abs(drag_kept / bare - 1.0) > RTOL_DRAG_VISIBLE)
+    code, out, _ = run(capsys, "boundary", ROOT / "problems" / "crazyflie_circle_lag.toml")
+    assert "paper's model of the vehicle (no motor lag, no rotor drag; heading yaw kept)" in out

@@ -72,6 +72,33 @@ def test_boundary_figure_draws_both_curves():
     assert ax.get_ylim() == (0.0, 2.0)
 
 
+def test_boundary_and_map_legends_say_what_the_paper_curve_removes():
+    """The dotted curve of a vehicle with lag and drag is its paper's model: both legends name the
+    terms it leaves out and the yaw convention it keeps, and the dashed curve the terms it has."""
+    from quadopt.plot.maps import plot_feasibility_map
+
+    class B:
+        omegas = np.array([4.0, 8.0])
+        thrust_limit = np.array([1.0, 0.3])
+        motor_limit = np.array([0.9, 0.2])
+
+    class P(B):
+        motor_limit = np.array([0.95, 0.25])
+
+    cf2 = q.Vehicle.preset("crazyflie2")
+    own = "single-rotor limit, motor lag tau = 72 ms + rotor drag"
+    paper = "single-rotor limit, paper's model (no motor lag, no rotor drag; heading yaw)"
+    ax = plot_boundary(B(), paper_boundary=P(), vehicle=cf2)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert own in labels and paper in labels
+    dotted = [ln for ln in ax.get_lines() if ln.get_label() == paper]
+    np.testing.assert_array_equal(dotted[0].get_ydata(), P.motor_limit)
+    ax = plot_feasibility_map([0.1, 0.5], [4.0, 8.0], np.zeros((2, 2), dtype=int), B(),
+                              paper_boundary=P(), vehicle=cf2)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert own in labels and paper in labels
+
+
 @pytest.mark.parametrize("ext, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"), (".pdf", b"%PDF")])
 def test_save_by_extension(tmp_path, ext, magic):
     fig = plot_check(q.figure1(), VEHICLE, title="Fig. 1")

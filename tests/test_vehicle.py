@@ -215,6 +215,27 @@ def test_crazyflie2_carries_rotorpys_motor_model():
     assert f.rotor_speed_max is None and f.k_m is None
 
 
+def test_paper_model_removes_the_lag_and_the_drag_and_keeps_the_rest():
+    """The paper's model (ACC 2011, eqs. 7-13) is a rigid body with instant rotors and no rotor drag;
+    the yaw convention, the band (with its margin) and every other field stay the vehicle's."""
+    v = Vehicle.preset("crazyflie2").with_margin(0.1)
+    p = v.paper_model()
+    assert (p.tau, p.rotor_drag, p.has_lag, p.has_drag, p.is_paper_model) == (0.0, False, False, False, True)
+    assert p == v.replace(tau=0.0, rotor_drag=False)
+    assert (p.yaw_convention, p.f_min, p.f_max, p.k_eta, p.k_d, p.name) == (
+        v.yaw_convention, v.f_min, v.f_max, v.k_eta, v.k_d, v.name)
+    assert not v.is_paper_model and v.beyond_paper() == ("motor lag", "rotor drag")
+    assert v.beyond_paper(values=True) == ("motor lag tau = 72 ms", "rotor drag")
+    # a vehicle that is the paper's model is its own, and leaves nothing out
+    f = Vehicle.preset("fma2011")
+    assert f.paper_model() is f and f.is_paper_model and f.beyond_paper() == ()
+    lag_only = f.replace(tau=0.05)
+    assert lag_only.beyond_paper() == ("motor lag",) and lag_only.paper_model() == f
+    # drag flagged on with zero coefficients models no drag: already the paper's model
+    no_drag = v.replace(tau=0.0, k_d=0.0, k_z=0.0)
+    assert no_drag.is_paper_model and no_drag.paper_model() is no_drag
+
+
 def test_from_rotor_speeds_round_trips_the_speed_limits():
     v = Vehicle.from_rotor_speeds(mass=0.5, arm_length=0.2, inertia=(3e-3, 3e-3, 5e-3), k_eta=1e-5,
                                   k_m=2e-7, rotor_speed_min=100.0, rotor_speed_max=900.0,

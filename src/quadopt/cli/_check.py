@@ -23,7 +23,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from quadopt import check, nominal_inputs
     from quadopt.checking._feasibility import BASE_SAMPLES_PER_FEATURE
 
-    problem = load(args.file, ("check", "repair"), "check", args.margin)
+    problem = load(args.file, ("check", "repair"), "check", args.margin, args.vehicle)
     samples = getattr(problem.options, "samples_per_feature", BASE_SAMPLES_PER_FEATURE)
     report = check(problem.primitive, problem.vehicle, problem.yaw, samples_per_feature=samples,
                    envelope=getattr(problem, "envelope", None))

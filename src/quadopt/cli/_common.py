@@ -61,10 +61,13 @@ def save(fig: Any, path: str) -> Path:
     return save_figure(fig, path)
 
 
-def load(path: str, tasks: tuple[str, ...], command: str, margin: float | None = None):
+def load(path: str, tasks: tuple[str, ...], command: str, margin: float | None = None,
+         vehicle: str | None = None):
+    """The problem file for ``command``; ``vehicle`` (``--vehicle``): a preset instead of the
+    file's vehicle; ``margin`` (``--margin``): a reserve instead of the file's."""
     from quadopt.problem import load_problem
 
-    problem = load_problem(path)
+    problem = load_problem(path, vehicle)
     if margin is not None:  # --margin: the reserve for every limit, instead of the file's
         import dataclasses
 
@@ -96,13 +99,15 @@ def optional_module(name: str):
 def format_report_table(report: Any) -> str:
     """The ten bounds of a :class:`~quadopt.FeasibilityReport` as a short table, worst marked."""
     binding = report.binding
-    lines = [f"  {'bound':<12} {'limit':>8} {'extreme':>9} {'margin':>9} {'at t [s]':>9}",
-             "  " + "-" * 51]
+    # "rotor 1 command max" (motor lag) is wider than the paper's "rotor 1 max"
+    w = max([12] + [len(b.quantity + " " + b.bound) for b in report.bounds])
+    lines = [f"  {'bound':<{w}} {'limit':>8} {'extreme':>9} {'margin':>9} {'at t [s]':>9}",
+             "  " + "-" * (w + 39)]
     for b in report.bounds:
         flag = "  VIOLATED" if b.margin < 0 else ""
         if b is binding:
             flag += " <- worst" if b.margin < 0 else "  <- tightest"
-        lines.append(f"  {b.quantity + ' ' + b.bound:<12} {b.limit:>8.3f} {b.value:>9.3f} "
+        lines.append(f"  {b.quantity + ' ' + b.bound:<{w}} {b.limit:>8.3f} {b.value:>9.3f} "
                      f"{b.margin:>+9.3f} {b.time:>9.3f}{flag}")
     lines.append("  (m/s^2, mass-normalised; margin = slack to the limit, negative when violated)")
     return "\n".join(lines)
@@ -124,9 +129,11 @@ def verdict_line(report: Any) -> str:
 
 def header(problem: Any) -> str:
     v = problem.vehicle
-    yaw = problem.yaw if isinstance(problem.yaw, float) else "Fourier series"
+    yaw = f"{problem.yaw:g} rad" if isinstance(problem.yaw, float) else "Fourier series"
+    # the terms beyond the paper's rigid body and the attitude convention decide every number below
+    extra = "".join(", " + t for t in v.beyond_paper(values=True))
     return (f"{problem.name}  ({problem.path})\nvehicle {v.name}: f_i in [{v.f_min:g}, {v.f_max:g}] m/s^2, "
-            f"k = {v.k:g} m; yaw {yaw}")
+            f"k = {v.k:g} m{extra}; yaw {yaw} ({v.yaw_convention})")
 
 
 

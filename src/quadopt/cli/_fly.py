@@ -39,7 +39,7 @@ def format_flight_table(result: Any, feasible: bool | None) -> str:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     flight = optional_module("flight")
-    problem = load(args.file, ("check", "repair", "show"), "fly", args.margin)
+    problem = load(args.file, ("check", "repair", "show"), "fly", args.margin, args.vehicle)
     progress = progress_bar(wants_progress(args), "fly")
     # the margin is the check's reserve; the simulator flies the vehicle itself
     flown = problem.vehicle if problem.margin is None else load_problem_vehicle(problem)
@@ -68,7 +68,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
 def cmd_fig7(args: argparse.Namespace) -> int:
     flight = optional_module("flight")
-    problem = load(args.file, ("map",), "fig7", args.margin)
+    problem = load(args.file, ("map",), "fig7", args.margin, args.vehicle)
     o = problem.options
     show = wants_progress(args)
     steps = o.amplitudes[o.amplitudes > 0]

@@ -30,18 +30,19 @@ from quadopt.cli._common import (
 
 
 def boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool, paper: bool = False):
-    """The boundary of the problem's vehicle; ``paper``: of the same vehicle without motor lag."""
+    """The boundary of the problem's vehicle; ``paper``: of its paper's model
+    (:meth:`quadopt.Vehicle.paper_model`: no motor lag, no rotor drag, its yaw convention kept)."""
     boundary = optional_module("optimisation")
-    vehicle = problem.vehicle.replace(tau=0.0) if paper else problem.vehicle
+    vehicle = problem.vehicle.paper_model() if paper else problem.vehicle
     return call_with_progress(boundary.trace_boundary, problem.primitive, vehicle, omegas,
                                yaw=problem.yaw, progress=progress_bar(show_progress, "boundary"),
                                **envelope_kw(problem))
 
 
 def paper_boundary_of(problem: Any, omegas: np.ndarray, show_progress: bool):
-    """For a vehicle with motor lag, the boundary of the paper's model (tau = 0) to draw beside
-    the flight-realistic one; None otherwise."""
-    if not problem.vehicle.has_lag:
+    """For a vehicle with motor lag or rotor drag, the boundary of its paper's model (neither) to
+    draw beside the flight-realistic one; None for a vehicle that is the paper's model."""
+    if problem.vehicle.is_paper_model:
         return None
     return boundary_of(problem, omegas, show_progress, paper=True)
 
@@ -59,7 +60,7 @@ def format_boundary_table(b: Any, binding: bool = False) -> str:
 
 
 def cmd_boundary(args: argparse.Namespace) -> int:
-    problem = load(args.file, ("boundary", "map"), "boundary", args.margin)
+    problem = load(args.file, ("boundary", "map"), "boundary", args.margin, args.vehicle)
     omegas = problem.options.omegas
     b = boundary_of(problem, omegas, wants_progress(args))
     paper = paper_boundary_of(problem, omegas, wants_progress(args))
@@ -78,7 +79,9 @@ def cmd_boundary(args: argparse.Namespace) -> int:
               + (f" ({envelope_words(problem.envelope)}; 'rotors' is every limit):" if with_env else ":"))
         print(format_boundary_table(b, binding=with_env))
         if paper is not None:
-            print(f"with motor lag (tau = {problem.vehicle.tau:g} s); the paper's model (tau = 0) "
+            v = problem.vehicle
+            print(f"with {' and '.join(v.beyond_paper(values=True))}; the paper's model of the vehicle "
+                  f"({', '.join('no ' + t for t in v.beyond_paper())}; {v.yaw_convention} yaw kept) "
                   "allows, in m:")
             print("  " + "  ".join(f"{w:.3g}: {a:.4f}" for w, a in zip(paper.omegas, paper.motor_limit)))
     if args.csv:
@@ -87,7 +90,7 @@ def cmd_boundary(args: argparse.Namespace) -> int:
     if args.output:
         from quadopt.plot import plot_boundary
 
-        fig = plot_boundary(b, title=problem.name, paper_boundary=paper).figure
+        fig = plot_boundary(b, title=problem.name, paper_boundary=paper, vehicle=problem.vehicle).figure
         args.out.write(args.output, lambda p: save(fig, p))
     return EXIT_OK
 
@@ -112,7 +115,7 @@ def format_map(amplitudes: np.ndarray, omegas: np.ndarray, fmap: np.ndarray, wid
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    problem = load(args.file, ("map",), "map", args.margin)
+    problem = load(args.file, ("map",), "map", args.margin, args.vehicle)
     opts = problem.options
     boundary = optional_module("optimisation")
     show = wants_progress(args)
@@ -159,7 +162,7 @@ def map_figure(problem: Any, fmap: np.ndarray, boundary: Any, paper: Any = None)
     maps = optional_module("plot.maps")
     ax = maps.plot_feasibility_map(problem.options.amplitudes, problem.options.omegas, fmap,
                                    boundary=boundary, title=problem.name, paper_boundary=paper,
-                                   tau=problem.vehicle.tau)
+                                   vehicle=problem.vehicle)
     return ax.figure
 
 
@@ -174,7 +177,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
     from quadopt import check
     from quadopt.problem import problem_to_toml
 
-    problem = load(args.file, ("repair", "check"), "repair", args.margin)
+    problem = load(args.file, ("repair", "check"), "repair", args.margin, args.vehicle)
     if problem.task == "check":
         from quadopt.problem import RepairOptions
 

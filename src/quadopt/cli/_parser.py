@@ -13,6 +13,7 @@ from quadopt.cli._optimise import cmd_boundary, cmd_map, cmd_repair
 from quadopt.cli._plot import cmd_demo, cmd_plot
 from quadopt.cli._show import cmd_show
 from quadopt.cli._tempo import cmd_tempo
+from quadopt.physics.vehicle import PRESETS
 
 _EPILOG = {
     "check": """example:
@@ -252,6 +253,10 @@ def _command(sub: Any, name: str, help_: str, fn: Callable[[argparse.Namespace],
             p.add_argument("--margin", type=float, metavar="M", default=None,
                            help="reserve for feedback, m/s^2 per rotor: every limit narrowed by M "
                                 "(overrides the file's margin)")
+            # a show's drones carry their own vehicles
+            p.add_argument("--vehicle", choices=tuple(PRESETS), default=None, metavar="PRESET",
+                           help="fly the file's motion on this preset instead of its [vehicle] "
+                                f"({', '.join(PRESETS)}; the file's margin still applies)")
     p.set_defaults(func=fn)
     return p
 

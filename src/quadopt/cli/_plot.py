@@ -24,7 +24,7 @@ from quadopt.cli._optimise import boundary_of, map_figure, paper_boundary_of, re
 def cmd_plot(args: argparse.Namespace) -> int:
     from quadopt.problem import TASKS
 
-    problem = load(args.file, TASKS, "plot", args.margin)
+    problem = load(args.file, TASKS, "plot", args.margin, args.vehicle)
     fig = make_figure(problem, show_progress=wants_progress(args))
     args.out.write(args.output, lambda p: save(fig, p))
     return EXIT_OK
@@ -39,7 +39,7 @@ def make_figure(problem: Any, show_progress: bool = False):
     if problem.task == "boundary":
         b = boundary_of(problem, problem.options.omegas, show_progress)
         paper = paper_boundary_of(problem, problem.options.omegas, show_progress)
-        return plot.plot_boundary(b, title=problem.name, paper_boundary=paper).figure
+        return plot.plot_boundary(b, title=problem.name, paper_boundary=paper, vehicle=problem.vehicle).figure
     if problem.task == "map":
         boundary = optional_module("optimisation")
         o = problem.options

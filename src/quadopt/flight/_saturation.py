@@ -21,7 +21,7 @@ from quadopt._validate import finite_array, finite_float
 from quadopt.errors import InvalidInput
 from quadopt.flight import _plant
 from quadopt.flight._fly import fly
-from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.physics.vehicle import as_vehicle
 from quadopt.trajectories.fourier import FourierPrimitive
 
 #: The paper's measure (Fig. 7): motor commands saturated 1 % of the time.
@@ -68,9 +68,11 @@ class SaturationMap:
     omegas : (W,) array, rad/s
     onsets : tuple of SaturationOnset
     paper_boundary : (W,) array, m
-        Certified single-rotor boundary of the paper's model (instant motors, tau = 0).
+        Certified single-rotor boundary of the paper's model (:meth:`quadopt.Vehicle.paper_model`: instant
+        motors, no rotor drag).
     lag_boundary : (W,) array, m
-        Certified boundary of the vehicle as flown (its motor lag; equal to the paper's for tau = 0).
+        Certified boundary of the vehicle as flown (its motor lag and rotor drag; equal to the
+        paper's for a vehicle with neither).
     threshold : float
     """
 
@@ -173,11 +175,6 @@ def _onset_job(args: tuple[Any, ...]) -> SaturationOnset:
     return saturation_onset(shape, vehicle, omega, amplitudes, threshold, rtol, **fly_options)
 
 
-def paper_model(vehicle: Vehicle) -> Vehicle:
-    """The vehicle with instant motors (tau = 0), the paper's model."""
-    return vehicle.replace(tau=0.0) if vehicle.tau else vehicle
-
-
 def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitudes: Any,
                    threshold: float = SATURATION_THRESHOLD, rtol: float = BISECT_RTOL,
                    workers: int | None = None, progress: Callable[[int, int], None] | None = None,
@@ -227,9 +224,9 @@ def saturation_map(shape: FourierPrimitive, vehicle: Any, omegas: Any, amplitude
                 onsets.append(o)
                 if progress is not None:
                     progress(len(onsets), n)
-    paper = np.array([max_amplitude(shape, paper_model(vehicle), omega=w, margin=margin) for w in omegas])
+    paper = np.array([max_amplitude(shape, vehicle.paper_model(), omega=w, margin=margin) for w in omegas])
     lag = np.array([max_amplitude(shape, vehicle, omega=w, margin=margin) for w in omegas]) \
-        if vehicle.tau else paper.copy()
+        if not vehicle.is_paper_model else paper.copy()
     return SaturationMap(omegas, tuple(onsets), paper, lag, threshold)
 
 
@@ -247,7 +244,7 @@ def predicted_curves(shape: FourierPrimitive, vehicle: Any, omegas: Any,
     vehicle = as_vehicle(vehicle)
     w = np.asarray(omegas, dtype=float)
     dense = np.linspace(w.min(), w.max(), CURVE_POINTS) if w.size > 1 else w
-    paper = trace_boundary(shape, paper_model(vehicle), dense, progress=progress, margin=margin).motor_limit
+    paper = trace_boundary(shape, vehicle.paper_model(), dense, progress=progress, margin=margin).motor_limit
     lag = trace_boundary(shape, vehicle, dense, progress=progress, margin=margin).motor_limit \
-        if vehicle.tau else paper
+        if not vehicle.is_paper_model else paper
     return dense, paper, lag

@@ -356,6 +356,39 @@ class Vehicle:
     def replace(self, **changes: Any) -> "Vehicle":
         return dataclasses.replace(self, **changes)
 
+    @property
+    def is_paper_model(self) -> bool:
+        """True when the physics is the paper's rigid body: no motor lag and no rotor drag."""
+        return not self.has_lag and not self.has_drag
+
+    def paper_model(self) -> "Vehicle":
+        """The same vehicle as the paper models it (ACC 2011, eqs. 7-13): instant motors
+        (``tau = 0``) and no rotor drag (``rotor_drag = False``).
+
+        Everything else is kept: mass, arm, inertia, k, the rotor band (with any margin already
+        applied), the coefficients k_eta, k_d, k_z (unused without drag) and the name.
+
+        Notes
+        -----
+        The yaw convention is kept too, although the paper's attitude is Z-Y-X Euler (eq. 3): a
+        curve of this model beside the vehicle's own then differs only by what the actuators
+        (the lag) and the air (the drag) add, not by how the flight stack builds its attitude
+        from the yaw (a separate 4-9 % on the Crazyflie's circle, ``docs/flyable.md``). The
+        vehicle itself when it already is the paper's model (:attr:`is_paper_model`).
+        """
+        if self.is_paper_model:
+            return self
+        return dataclasses.replace(self, tau=0.0, rotor_drag=False)
+
+    def beyond_paper(self, values: bool = False) -> tuple[str, ...]:
+        """The terms of this vehicle's physics that the paper's model (:meth:`paper_model`) leaves
+        out, for legends and reports: ``("motor lag", "rotor drag")``, either or none.
+
+        ``values``: with the motor time constant, ``"motor lag tau = 72 ms"``.
+        """
+        lag = f"motor lag tau = {self.tau * 1e3:g} ms" if values else "motor lag"
+        return tuple(t for t, on in ((lag, self.has_lag), ("rotor drag", self.has_drag)) if on)
+
     @classmethod
     def preset(cls, name: str) -> "Vehicle":
         """A named vehicle: ``"fma2011"`` (Table I), ``"crazyflie2"`` (Crazyflie 2.x)."""

@@ -28,6 +28,7 @@ from quadopt.plot.style import (
     REPAIR_COLOR,
     ROTOR_COLORS,
     THRUST_COLOR,
+    motor_limit_labels,
     style_context,
 )
 
@@ -247,7 +248,7 @@ def plot_check(trajectory: Any, vehicle: Vehicle, yaw: Any = 0.0,
 
 
 def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None, paper_boundary: Any = None,
-                  amplitude_max: float | None = None):
+                  amplitude_max: float | None = None, vehicle: Vehicle | None = None):
     """The largest feasible amplitude against frequency: collective thrust and single rotors.
 
     Parameters
@@ -255,8 +256,11 @@ def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None, pa
     boundary : quadopt.boundary.Boundary
         ``omegas`` (rad/s), ``thrust_limit`` and ``motor_limit`` (m).
     paper_boundary : quadopt.boundary.Boundary, optional
-        For a vehicle with motor lag, the paper's model of it (tau = 0): its single-rotor curve is
-        drawn dotted beside the flight-realistic one.
+        For a vehicle with motor lag or rotor drag, the boundary of its paper's model
+        (:meth:`quadopt.Vehicle.paper_model`: neither term, the yaw convention kept): its
+        single-rotor curve is drawn dotted beside the flight-realistic one.
+    vehicle : quadopt.Vehicle, optional
+        The boundary's vehicle: the legend says what its curve includes and the paper's removes.
 
     Notes
     -----
@@ -277,11 +281,14 @@ def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None, pa
         ax.fill_between(w, np.minimum(motor, top), np.minimum(thrust, top), color=INFEASIBLE_MOTOR_GRAY,
                         lw=0, label="infeasible: single rotors")
         ax.plot(w, np.minimum(thrust, top), color="black", lw=1.2)
-        ax.plot(w, np.minimum(motor, top), color="black", lw=1.2, ls="--")
+        own_label, paper_label = (None, "single-rotor limit, paper's model")
+        if vehicle is not None and not vehicle.is_paper_model:
+            own_label, paper_label = motor_limit_labels(vehicle)
+        ax.plot(w, np.minimum(motor, top), color="black", lw=1.2, ls="--", label=own_label)
         if paper_boundary is not None:
             ax.plot(np.asarray(paper_boundary.omegas, dtype=float),
                     np.minimum(np.asarray(paper_boundary.motor_limit, dtype=float), top), color="black",
-                    lw=1.0, ls=":", label="single rotors, paper's model (no motor lag)")
+                    lw=1.0, ls=":", label=paper_label)
         ax.set_xlim(w[0], w[-1])
         ax.set_ylim(0, top)
         ax.set_xlabel(r"frequency $\Omega$ [rad/s]")

@@ -7,7 +7,13 @@ from typing import Any
 import numpy as np
 
 from quadopt.errors import InvalidInput
-from quadopt.plot.style import FEASIBLE_COLOR, INFEASIBLE_MOTOR_GRAY, INFEASIBLE_THRUST_GRAY, style_context
+from quadopt.plot.style import (
+    FEASIBLE_COLOR,
+    INFEASIBLE_MOTOR_GRAY,
+    INFEASIBLE_THRUST_GRAY,
+    motor_limit_labels,
+    style_context,
+)
 
 __all__ = ["plot_feasibility_map"]
 
@@ -22,7 +28,7 @@ def _edges(x: np.ndarray) -> np.ndarray:
 
 
 def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any = None, ax: Any = None,
-                         title: str | None = None, paper_boundary: Any = None, tau: float = 0.0):
+                         title: str | None = None, paper_boundary: Any = None, vehicle: Any = None):
     """Draw a map from :func:`quadopt.feasibility_map`: white feasible, light gray infeasible by single
     rotors (eq. 12), dark gray infeasible by collective thrust (eq. 18).
 
@@ -38,10 +44,11 @@ def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any 
         A new figure (outside pyplot) when omitted.
     title : str, optional
     paper_boundary : quadopt.Boundary, optional
-        For a vehicle with motor lag: the boundary of the paper's model (the same vehicle with
-        tau = 0), drawn dotted beside the flight-realistic one of ``boundary``.
-    tau : float
-        The motor time constant of the map's vehicle, s (for the legend).
+        For a vehicle with motor lag or rotor drag: the boundary of its paper's model
+        (:meth:`quadopt.Vehicle.paper_model`: neither term, the yaw convention kept), drawn dotted
+        beside the flight-realistic one of ``boundary``.
+    vehicle : quadopt.Vehicle, optional
+        The map's vehicle: the legend says what its curve includes and the paper's removes.
 
     Returns
     -------
@@ -62,6 +69,9 @@ def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any 
         from quadopt.plot.figures import new_figure
 
         ax = new_figure((6.0, 4.0)).add_subplot()
+    own_label, paper_label = ("single-rotor limit (eq. 12)", "single-rotor limit, paper's model")
+    if vehicle is not None:
+        own_label, paper_label = motor_limit_labels(vehicle)
     cmap = ListedColormap([FEASIBLE_COLOR, INFEASIBLE_MOTOR_GRAY, INFEASIBLE_THRUST_GRAY])
     norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N)
     with style_context():
@@ -72,14 +82,11 @@ def plot_feasibility_map(amplitudes: Any, omegas: Any, fmap: Any, boundary: Any 
         if boundary is not None:
             bw = np.asarray(boundary.omegas, dtype=float)
             (lt,) = ax.plot(bw, boundary.thrust_limit, color="black", lw=1.2, label="thrust limit (eq. 18)")
-            label = ("single-rotor limit (eq. 12)" if paper_boundary is None else
-                     f"single-rotor limit, motor lag tau = {tau * 1e3:g} ms")
-            (lm,) = ax.plot(bw, boundary.motor_limit, color="black", lw=1.2, ls="--", label=label)
+            (lm,) = ax.plot(bw, boundary.motor_limit, color="black", lw=1.2, ls="--", label=own_label)
             handles += [lt, lm]
         if paper_boundary is not None:
             (lp,) = ax.plot(np.asarray(paper_boundary.omegas, dtype=float), paper_boundary.motor_limit,
-                            color="black", lw=1.0, ls=":",
-                            label="single-rotor limit, paper's model (tau = 0)")
+                            color="black", lw=1.0, ls=":", label=paper_label)
             handles.append(lp)
         ax.set_xlim(_edges(w)[0], _edges(w)[-1])
         ax.set_ylim(max(0.0, _edges(amps)[0]), _edges(amps)[-1])

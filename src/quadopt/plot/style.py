@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
+from typing import Any
 
 __all__ = [
     "FEASIBLE_COLOR", "INFEASIBLE_MOTOR_GRAY", "INFEASIBLE_THRUST_GRAY", "INTENT_COLOR", "LIMIT_COLOR",
-    "REPAIR_COLOR", "ROTOR_COLORS", "THRUST_COLOR", "BINDING_COLOR", "style_context",
+    "REPAIR_COLOR", "ROTOR_COLORS", "THRUST_COLOR", "BINDING_COLOR", "motor_limit_labels", "style_context",
 ]
 
 #: Rotor forces f1..f4 (paper numbering), colour-blind-safe (Okabe-Ito).
@@ -52,3 +53,14 @@ def style_context() -> Iterator[None]:
 
     with mpl.rc_context(_RC):
         yield
+
+
+def motor_limit_labels(vehicle: Any) -> tuple[str, str]:
+    """Legend labels of a boundary's single-rotor curve and of its paper's model's, for a vehicle
+    whose physics goes beyond the paper's (:meth:`quadopt.Vehicle.paper_model`): what the first
+    includes, what the second removes, and that both keep the vehicle's yaw convention."""
+    terms = vehicle.beyond_paper(values=True)
+    removed = "".join("no " + t + ", " for t in vehicle.beyond_paper()).removesuffix(", ")
+    own = "single-rotor limit, " + " + ".join(terms) if terms else "single-rotor limit (eq. 12)"
+    kept = f"{vehicle.yaw_convention} yaw"
+    return own, f"single-rotor limit, paper's model ({removed + '; ' if removed else ''}{kept})"

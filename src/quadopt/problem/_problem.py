@@ -14,7 +14,7 @@ import numpy as np
 
 from quadopt.checking._feasibility import BASE_SAMPLES_PER_FEATURE
 from quadopt.errors import InvalidInput, ProblemFileError
-from quadopt.physics.vehicle import G, Vehicle
+from quadopt.physics.vehicle import PRESETS, G, Vehicle
 from quadopt.problem._parts import (
     MAX_GRID,
     REPAIR_FIXABLE,
@@ -156,8 +156,10 @@ _TOP_KEYS = (("task", "title", "description", "vehicle", "margin", "primitive", 
              + ("drones", "fleet", "envelope"))
 
 
-def parse_problem(data: Mapping[str, Any], source: str = "<string>") -> Problem:
+def parse_problem(data: Mapping[str, Any], source: str = "<string>", vehicle: str | None = None) -> Problem:
     """Validate a parsed TOML document (a dict) as a problem; see :func:`load_problem`."""
+    if vehicle is not None:
+        data = _with_preset(data, vehicle, source)
     top = _Table(data, source, "")
     task = top.string("task", choices=TASKS)
     title = top.string("title", "")
@@ -300,7 +302,18 @@ def _decode(raw: bytes, source: str) -> str:
                                            f"cannot be decoded); save it as UTF-8") from e
 
 
-def _parse_text(text: str, source: str) -> Problem:
+def _with_preset(data: Mapping[str, Any], vehicle: str, source: str) -> dict[str, Any]:
+    """The document with its ``[vehicle]`` table replaced by ``preset = vehicle`` (the file's
+    ``margin`` and everything else kept): the command line's ``--vehicle``."""
+    if not isinstance(vehicle, str) or vehicle not in PRESETS:
+        raise InvalidInput("--vehicle", vehicle, "a preset name, one of " + ", ".join(map(repr, PRESETS)))
+    if data.get("task") == "show" or "drones" in data:
+        raise ProblemFileError(source, "vehicle", "--vehicle replaces the vehicle of a check, boundary, map "
+                                                  "or repair file; a show's drones keep their own")
+    return {**data, "vehicle": {"preset": vehicle}}
+
+
+def _parse_text(text: str, source: str, vehicle: str | None = None) -> Problem:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -309,14 +322,18 @@ def _parse_text(text: str, source: str) -> Problem:
         raise ProblemFileError(source, "", "not valid TOML here: arrays or tables nested too deeply "
                                            "(a problem file needs at most three levels)") from e
     try:
-        return parse_problem(data, source)
+        return parse_problem(data, source, vehicle)
     except RecursionError as e:
         raise ProblemFileError(source, "", "arrays or tables nested too deeply (a problem file "
                                            "needs at most three levels)") from e
 
 
-def load_problem(path: str | Path) -> Problem:
+def load_problem(path: str | Path, vehicle: str | None = None) -> Problem:
     """Read and validate a problem file (UTF-8 TOML, at most :data:`MAX_FILE_BYTES`).
+
+    ``vehicle``: a preset name (:data:`quadopt.physics.vehicle.PRESETS`) replacing the file's
+    ``[vehicle]`` table, as the command line's ``--vehicle`` does; the file's ``margin`` then
+    narrows the preset's band.
 
     Raises
     ------
@@ -344,7 +361,7 @@ def load_problem(path: str | Path) -> Problem:
             raw = fh.read(MAX_FILE_BYTES + 1)
     except OSError as e:
         raise ProblemFileError(path, "", f"cannot read the file ({e.strerror or e})") from e
-    return _parse_text(_decode(raw, str(path)), str(path))
+    return _parse_text(_decode(raw, str(path)), str(path), vehicle)
 
 
 def loads_problem(text: str, source: str = "<string>") -> Problem:
