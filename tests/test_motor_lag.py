@@ -234,6 +234,47 @@ def test_lag_violation_between_samples_is_found():
     assert "motor lag" in str(rep) and "rad/s" in str(rep)
 
 
+#: Samples a check of one period of a side-to-side motion takes on the Crazyflie (a few hundred):
+#: a grid that splits to the sample limit (Limits.check_samples = 200000) is far above it.
+GRID_BUDGET = 2_000
+#: Dense brute force of the rotor forces (nominal_inputs on BRUTE_SAMPLES samples, f'' ~ 2e3 m/s^4
+#: at 19 rad/s): its minimum overestimates the true one by at most f'' h^2 / 8 ~ 1e-9 m/s^2.
+ATOL_FORCE_BRUTE = 1e-6
+
+
+@pytest.mark.parametrize("vehicle", [CF2, Vehicle.preset("crazyflie2")], ids=["no drag", "drag"])
+def test_a_rotor_pushed_below_zero_gets_a_verdict_not_an_exhausted_grid(vehicle):
+    """Far above the lag-aware boundary (what a boundary search probes) rotors 1 and 3 are asked for
+    negative forces. There the command rows hold sqrt(f_i), whose derivative has no bound as
+    f_i -> 0: the grid used to split to its sample limit and report "not certified" (107001
+    samples, 3 s a check). The path is infeasible by eq. (12) wherever that happens, so the
+    command rows need no refinement there: an infeasible verdict with its true force minimum."""
+    p = side_to_side(0.04536021, 19.052631578947366)
+    rep = check(p, vehicle)
+    assert not rep.feasible and rep.singular is None, str(rep)
+    assert rep.effort.samples < GRID_BUDGET
+    t = np.linspace(p.t0, p.t0 + p.duration, BRUTE_SAMPLES)
+    f_low = nominal_inputs(p, vehicle, t).motor_forces.min()
+    assert f_low < vehicle.f_min
+    rotor_min = min(b.margin for b in rep.bounds if b.kind == "force" and b.bound == "min")
+    assert rotor_min == pytest.approx(f_low - vehicle.f_min, abs=ATOL_FORCE_BRUTE)
+
+
+def test_feasible_paths_keep_their_grid_to_the_bit(monkeypatch):
+    """The command rows are exempt from refinement only in cells that already violate eq. (12):
+    a feasible check never meets one, so its report is the one without the exemption."""
+    from quadopt.checking import _grid
+
+    shape = side_to_side(1.0, 10.0)
+    p = shape.scaled(max_amplitude(shape, CF2))
+    with_rule = check(p, CF2)
+    monkeypatch.setattr(_grid, "_drop_undefined_commands", lambda *a: None)
+    without = check(p, CF2)
+    assert with_rule.feasible and without.feasible
+    assert [(b.margin, b.time) for b in with_rule.bounds] == [(b.margin, b.time) for b in without.bounds]
+    assert with_rule.effort == without.effort
+
+
 def test_vertical_bounce_lower_command_limit_closed_form():
     """z = A cos(W t): every rotor at f = (g - A W^2 cos)/4 with f' = A W^3 sin / 4, so
     u = f + (tau/2) f' has its minimum (g - A W^2 sqrt(1 + (tau W / 2)^2)) / 4: with f_min = 0 the

@@ -43,6 +43,9 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     max_samples = get_limits().check_samples
     cells = min(cells, max_samples // 2)
     resolved = True
+    # every signals function of the checker starts with margin_signals' rows (MarginRows; an
+    # envelope's rows come below them), so rows 10..17 are the lag's command rows
+    lag_rows = vehicle.has_lag
     signals = signals or margin_signals
     t, times = grid_times(t0, t1, cells, max_samples)
     first = signals(trajectory, vehicle, times, yaw, order=GRID_ORDER)
@@ -68,7 +71,10 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         cs.append(cm)
         h = hi - lo
         predicted = 0.5 * (p0 + p1) + (d0 - d1) * (h / 8.0)
-        bad = np.any(np.abs(predicted - pm) > HERMITE_ATOL + HERMITE_RTOL * np.abs(pm), axis=0)
+        miss = np.abs(predicted - pm) > HERMITE_ATOL + HERMITE_RTOL * np.abs(pm)
+        if lag_rows:
+            _drop_undefined_commands(miss, p0, p1, pm)
+        bad = np.any(miss, axis=0)
         if not np.any(bad):
             break
         lo = np.concatenate([lo[bad], mid[bad]])
@@ -81,6 +87,21 @@ def _adaptive_grid(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     order = np.argsort(t, kind="stable")
     sig = [np.concatenate(x, axis=1)[:, order] for x in (ps, ds, cs)]
     return t[order], sig, resolved
+
+
+def _drop_undefined_commands(miss: np.ndarray, p0: np.ndarray, p1: np.ndarray, pm: np.ndarray) -> None:
+    """No split for the command rows of a rotor in a cell where its force is below f_min.
+
+    The command rows hold ``r_i = sqrt(f_i)`` (:func:`quadopt.physics.command_jets`), whose
+    derivative grows without bound as f_i falls to 0 and which the guard holds constant below it:
+    no interpolant agrees there, and the grid would split to its sample limit and leave the piece
+    unresolved. A sample below f_min at an end or at the midpoint of the cell is already a
+    violation of eq. (12), so the path is infeasible whatever the command rows do there: nothing
+    certified rests on those cells (every sample is still evaluated and reported)."""
+    for rotor in range(4):
+        low = (p0[3 + 2 * rotor] < 0) | (p1[3 + 2 * rotor] < 0) | (pm[3 + 2 * rotor] < 0)
+        if np.any(low):
+            miss[10 + 2 * rotor:12 + 2 * rotor, low] = False
 
 
 def grid_times(t0: float, t1: float, cells: int, max_samples: int) -> tuple[np.ndarray, np.ndarray]:
