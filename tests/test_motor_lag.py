@@ -247,8 +247,9 @@ def test_a_rotor_pushed_below_zero_gets_a_verdict_not_an_exhausted_grid(vehicle)
     """Far above the lag-aware boundary (what a boundary search probes) rotors 1 and 3 are asked for
     negative forces. There the command rows hold sqrt(f_i), whose derivative has no bound as
     f_i -> 0: the grid used to split to its sample limit and report "not certified" (107001
-    samples, 3 s a check). The path is infeasible by eq. (12) wherever that happens, so the
-    command rows need no refinement there: an infeasible verdict with its true force minimum."""
+    samples, 3 s a check), and the proof could not close on those rows either. The path is
+    infeasible by eq. (12) wherever that happens, so the command rows need no refinement there: an
+    infeasible verdict with its true force minimum, every other row proven."""
     p = side_to_side(0.04536021, 19.052631578947366)
     rep = check(p, vehicle)
     assert not rep.feasible and rep.singular is None, str(rep)
@@ -258,17 +259,23 @@ def test_a_rotor_pushed_below_zero_gets_a_verdict_not_an_exhausted_grid(vehicle)
     assert f_low < vehicle.f_min
     rotor_min = min(b.margin for b in rep.bounds if b.kind == "force" and b.bound == "min")
     assert rotor_min == pytest.approx(f_low - vehicle.f_min, abs=ATOL_FORCE_BRUTE)
+    # the thrust and force rows keep proven lower bounds at their margins (CERT_TOL)
+    for b in rep.bounds:
+        if b.kind != "command":
+            assert b.margin - ATOL_FORCE_BRUTE <= b.lower <= b.margin
 
 
 def test_feasible_paths_keep_their_grid_to_the_bit(monkeypatch):
-    """The command rows are exempt from refinement only in cells that already violate eq. (12):
-    a feasible check never meets one, so its report is the one without the exemption."""
-    from quadopt.checking import _grid
+    """The command rows are exempt from the grid's refinement and the proof's tightening only where
+    a rotor already violates eq. (12): a feasible check never meets one, so its report is the one
+    without the exemptions."""
+    from quadopt.checking import _extrema, _grid
 
     shape = side_to_side(1.0, 10.0)
     p = shape.scaled(max_amplitude(shape, CF2))
     with_rule = check(p, CF2)
     monkeypatch.setattr(_grid, "_drop_undefined_commands", lambda *a: None)
+    monkeypatch.setattr(_extrema, "_exempt_undefined_commands", lambda *a: None)
     without = check(p, CF2)
     assert with_rule.feasible and without.feasible
     assert [(b.margin, b.time) for b in with_rule.bounds] == [(b.margin, b.time) for b in without.bounds]

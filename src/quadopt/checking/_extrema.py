@@ -31,6 +31,8 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     floors = proof_floors(margin_rows(vehicle), rows)
     if n_proven is not None:
         floors[n_proven:] = -np.inf  # every cell of these rows is closed as it comes
+    if vehicle.has_lag:
+        _exempt_undefined_commands(floors, sig[0])
     if not resolved:
         # not certifiable whatever the proof finds (too fast, or the attitude undefined at a
         # sample): report the samples, prove nothing
@@ -68,6 +70,20 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)
     return best_v, best_t, lower, resolved, effort
+
+
+def _exempt_undefined_commands(floors: np.ndarray, values: np.ndarray) -> None:
+    """No tightening of the command rows of a rotor whose force the grid finds below f_min.
+
+    The command rows hold ``r_i = sqrt(f_i)`` (:func:`quadopt.physics.command_jets`), whose
+    derivatives have no bound as f_i falls to 0 (and which the guard holds constant below): their
+    enclosures there never close, and the proof would refine to its budget and leave an infeasible
+    path "not certified". A sample below f_min already proves the path infeasible (eq. 12), so those
+    rows' proven lower bounds are left as loose as their first enclosure gives (still rigorous);
+    every other row is proven as before. Rows 10..17 are the lag's (MarginRows)."""
+    for rotor in range(4):
+        if np.min(values[3 + 2 * rotor]) < 0:
+            floors[10 + 2 * rotor:12 + 2 * rotor] = -np.inf
 
 
 def _joint_period(trajectory: Any, yaw: Any) -> float | None:
