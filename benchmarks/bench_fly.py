@@ -102,7 +102,7 @@ def main() -> None:
                 f"{t_old:.1f} s |")
     rows += ["", "Onsets (1 % of the time saturated) beside the certified single-rotor boundaries; the last "
              "column is the previous release (rotor drag neither in the boundary nor fed forward):", "",
-             "| omega (rad/s) | onset (m) | lag-aware bound (m) | onset / bound | paper's bound (m) | "
+             "| omega (rad/s) | onset (m) | lag-aware bound (m) | onset / bound | paper's-model bound (m) | "
              "onset / paper | without drag: onset / bound |", "|---:|---:|---:|---:|---:|---:|---:|"]
     for x, lag, paper, o, ob in zip(doc["tempos"], doc["lag_boundary_m"], doc["paper_boundary_m"],
                                     old.onset, old.lag_boundary):

@@ -1,11 +1,13 @@
 """Benchmark: the cost of motor lag (issue 10), and what it changes, in one run.
 
 Costs: :func:`quadopt.check` and a 200-point :func:`quadopt.trace_boundary` for vehicles with
-motor lag (the command limits, order 5 of the path) beside the same vehicles with tau = 0 (the
-paper's model), measured alternately in this process (paired medians; the compiled kernels built
-first). Effects: the lag-aware single-rotor boundary over the paper's, per tempo, for the
-Crazyflie (rotorpy's tau = 72 ms, heading yaw) and Table I's vehicle given a 50 ms motor, and
-heading vs Z-Y-X Euler yaw on the Crazyflie's circle. Writes ``benchmarks/results/lag.md``.
+motor lag (the command limits, order 5 of the path) beside the same vehicles without it (tau = 0,
+rotor drag as the vehicle has it: the lag term alone) and beside their paper's model
+(:meth:`quadopt.Vehicle.paper_model`: no lag, no rotor drag), measured in turn in this process
+(paired medians; the compiled kernels built first). Effects: the lag-aware single-rotor boundary
+over the one without lag, per tempo, for the Crazyflie (rotorpy's tau = 72 ms, heading yaw, rotor
+drag) and Table I's vehicle given a 50 ms motor, and heading vs Z-Y-X Euler yaw on the Crazyflie's
+circle. Writes ``benchmarks/results/lag.md``.
 Run: ``.venv/bin/python benchmarks/bench_lag.py``.
 """
 
@@ -34,35 +36,49 @@ CASES = {
 }
 
 
-def paired_medians(fn_a, fn_b, repeats):
-    """Median times of two functions measured alternately, so that a shared machine's load falls
-    on both alike."""
-    ta, tb = [], []
+def paired_medians(fns, repeats):
+    """Median times of functions measured in turn, so that a shared machine's load falls on all
+    alike."""
+    times = [[] for _ in fns]
     for _ in range(repeats):
-        for fn, out in ((fn_a, ta), (fn_b, tb)):
+        for fn, out in zip(fns, times):
             t = time.perf_counter()
             fn()
             out.append(time.perf_counter() - t)
-    return statistics.median(ta), statistics.median(tb)
+    return [statistics.median(t) for t in times]
+
+
+def _row(what, times, unit, scale):
+    """A table row: with lag, tau = 0, the paper's model ("the same" when it is tau = 0), ratios."""
+    t_lag, t_nolag = times[:2]
+    t_paper = times[2] if len(times) > 2 else t_nolag
+    paper = f"{t_paper * scale:.2f} {unit}" if len(times) > 2 else "(= tau = 0)"
+    return (f"| {what} | {t_lag * scale:.2f} {unit} | {t_nolag * scale:.2f} {unit} | {paper} | "
+            f"{t_lag / t_nolag:.2f}x | {t_lag / t_paper:.2f}x |")
 
 
 def main() -> None:
     rows = [f"machine: {machine()}", "",
-            "| what | with lag | paper's model (tau = 0) | ratio |", "|---|---|---|---|"]
+            "Each vehicle as it is, without its lag (tau = 0, rotor drag kept: the lag term alone) and its "
+            "paper's model (`Vehicle.paper_model()`: no lag, no rotor drag), timed in turn in one process, "
+            f"medians of {CHECK_REPEATS} (check) and {REPEATS} (boundary) rounds:", "",
+            "| what | with lag | tau = 0 | paper's model | lag / tau = 0 | lag / paper's model |",
+            "|---|---:|---:|---:|---:|---:|"]
     for name, (shape, veh) in CASES.items():
-        paper = veh.replace(tau=0.0)
+        variants = [veh, veh.replace(tau=0.0)]
+        if veh.paper_model() != variants[1]:
+            variants.append(veh.paper_model())
         prim = shape.with_omega(8.0).scaled(0.5 * q.max_amplitude(shape.with_omega(8.0), veh))
-        q.check(prim, veh), q.check(prim, paper)  # kernels built, caches warm
-        t_lag, t_paper = paired_medians(lambda: q.check(prim, veh), lambda: q.check(prim, paper),
-                                        CHECK_REPEATS)
-        rows.append(f"| check, {name} at 8 rad/s | {t_lag * 1e3:.2f} ms | {t_paper * 1e3:.2f} ms | "
-                    f"{t_lag / t_paper:.2f}x |")
-        q.trace_boundary(shape, veh, OMEGAS[:3]), q.trace_boundary(shape, paper, OMEGAS[:3])
-        t_lag, t_paper = paired_medians(lambda: q.trace_boundary(shape, veh, OMEGAS),
-                                        lambda: q.trace_boundary(shape, paper, OMEGAS), REPEATS)
-        rows.append(f"| 200-point boundary, {name} | {t_lag:.2f} s | {t_paper:.2f} s | "
-                    f"{t_lag / t_paper:.2f}x |")
-    rows += ["", "Single-rotor boundary with motor lag over the paper's model's (certified amplitudes):", "",
+        for v in variants:
+            q.check(prim, v)  # kernels built, caches warm
+        t = paired_medians([lambda v=v: q.check(prim, v) for v in variants], CHECK_REPEATS)
+        rows.append(_row(f"check, {name} at 8 rad/s", t, "ms", 1e3))
+        for v in variants:
+            q.trace_boundary(shape, v, OMEGAS[:3])
+        t = paired_medians([lambda v=v: q.trace_boundary(shape, v, OMEGAS) for v in variants], REPEATS)
+        rows.append(_row(f"200-point boundary, {name}", t, "s", 1.0))
+    rows += ["", "Single-rotor boundary with motor lag over the same vehicle's without "
+             "(tau = 0, all else kept; certified amplitudes):", "",
              "| omega [rad/s] | " + " | ".join(CASES) + " |", "|---|" + "---|" * len(CASES)]
     ratios = {}
     for name, (shape, veh) in CASES.items():

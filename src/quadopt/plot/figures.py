@@ -293,7 +293,7 @@ def plot_boundary(boundary: Any, ax: Any = None, *, title: str | None = None, pa
         ax.set_ylim(0, top)
         ax.set_xlabel(r"frequency $\Omega$ [rad/s]")
         ax.set_ylabel("amplitude $A$ [m]")
-        ax.legend(loc="upper right")
+        ax.legend(loc="upper right", frameon=True, framealpha=0.9)  # readable over the dark gray
         ax.grid(False)
         if title:
             ax.set_title(title)
