@@ -4,6 +4,7 @@ repair round trip, the demo, and the console script itself."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -280,7 +281,8 @@ def test_show_honours_the_files_top_level_yaw(capsys, tmp_path):
 
 
 def test_tempo_answers_what_may_i_do_at_120_bpm(capsys):
-    code, text, _ = run(capsys, "tempo", "120", "--json")
+    # --envelope none: the paper's answer, the rotor limits alone (the default is the show envelope)
+    code, text, _ = run(capsys, "tempo", "120", "--json", "--envelope", "none")
     assert code == 0
     doc = json.loads(text)
     assert doc["bpm"] == 120 and {a["name"] for a in doc["answers"]} >= {"side_to_side", "circle"}
@@ -289,10 +291,51 @@ def test_tempo_answers_what_may_i_do_at_120_bpm(capsys):
     assert side["omega_rad_s"] == pytest.approx(math.pi)
     assert q.check(q.side_to_side(side["max_size_m"] * (1 - 1e-6), math.pi), "fma2011").feasible
     assert not q.check(q.side_to_side(side["max_size_m"] * (1 + 1e-4), math.pi), "fma2011").feasible
-    code, text, _ = run(capsys, "tempo", "120")
+    code, text, _ = run(capsys, "tempo", "120", "--envelope", "none")
     assert code == 0 and "side_to_side" in text and "certified" in text
     code, _, err = run(capsys, "tempo", "120", "--vehicle", "nope")
     assert code == 2 and "--vehicle" in err
+
+
+#: max_size_at_tempo's certificate: the checker accepts the answer and rejects it times (1 + 1e-6)
+#: (BoundarySettings.rtol_certify), so the answer lies within this below the true largest size.
+RTOL_TEMPO_CERTIFY = 1e-6
+#: A W^2 evaluated in floating point: a few ulps.
+RTOL_ROUNDOFF = 1e-12
+
+
+def test_tempo_defaults_to_the_show_envelope(capsys):
+    """`quadopt tempo 120` on the Crazyflie is a show designer's question: its default envelope is
+    the preset's and Skybrush's show limits, so the side-to-side sway is bound by the 4 m/s^2
+    acceleration limit, not by the rotors (1.66 m at 5.2 m/s, 16 m/s^2 and 59 deg of tilt before).
+
+    Closed form: x = A cos(W t) has |x''| <= A W^2, reached at the turning points; 120 bpm at 4
+    beats per period is a 2 s period, W = pi rad/s, so A W^2 = 4 m/s^2 gives A = 4 / pi^2 m. Its
+    peak speed A W = 4 / pi = 1.27 m/s is under 8 m/s, its tilt atan(4 / g) = 22 deg, and its body
+    rates are far below the gyro's 2000 deg/s: the acceleration binds alone."""
+    code, text, _ = run(capsys, "tempo", "120", "--vehicle", "crazyflie2", "--json")
+    assert code == 0
+    doc = json.loads(text)
+    env = q.Envelope.preset("crazyflie2").merged(q.Envelope.show_defaults()).motion()
+    assert doc["envelope"] == dataclasses.asdict(env)
+    side = next(a for a in doc["answers"] if a["name"] == "side_to_side")
+    exact = 4.0 / math.pi**2
+    assert side["omega_rad_s"] == pytest.approx(math.pi)
+    assert exact * (1 - RTOL_TEMPO_CERTIFY) <= side["max_size_m"] <= exact
+    assert side["binding"] == "envelope: acceleration max 4"
+    # independent of the checker's rows: the sampled acceleration of the answer, at its peak t = 0
+    t = np.linspace(0.0, 2.0, 20001)
+    accel = q.side_to_side(side["max_size_m"], math.pi).derivatives(t, 2)[2, :, 0]
+    assert np.abs(accel).max() <= 4.0 * (1 + RTOL_ROUNDOFF)
+    assert not q.check(q.side_to_side(exact * (1 + 1e-4), math.pi), "crazyflie2", envelope=env).feasible
+    # the paper's envelope-free answer is far larger (the rotors bind), and says so
+    code, text, _ = run(capsys, "tempo", "120", "--vehicle", "crazyflie2", "--json", "--envelope", "none")
+    free = next(a for a in json.loads(text)["answers"] if a["name"] == "side_to_side")
+    # 1.62 m with rotor drag in the physics (A W^2 = 16 m/s^2): the rotors bind there, not 4 m/s^2
+    assert json.loads(text)["envelope"] is None and free["max_size_m"] > 3 * exact
+    assert not free["binding"].startswith("envelope")
+    code, text, _ = run(capsys, "tempo", "120", "--vehicle", "crazyflie2")
+    assert code == 0 and "acceleration max 4" in text
 
 
 # -- issue 10: a reserve on every command, and both boundaries for a lagging vehicle -------------------

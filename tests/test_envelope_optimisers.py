@@ -206,7 +206,7 @@ def test_tempo_with_the_show_envelope_offers_what_it_allows_and_names_the_limit(
         env = q.Envelope.preset("crazyflie2").merged(q.Envelope.show_defaults()).motion()
         prim = q.library.build(a["name"], **{a["size_parameter"]: a["max_size_m"]}, omega=a["omega_rad_s"])
         assert check(prim, "crazyflie2", envelope=env).feasible
-    assert main(["tempo", "120", "--vehicle", "crazyflie2"]) == 0
+    assert main(["tempo", "120", "--vehicle", "crazyflie2", "--envelope", "none"]) == 0
     out = capsys.readouterr().out
     assert "motor command" in out and "rotor limits only" in out
 

@@ -215,7 +215,7 @@ def test_tempo_of_a_song_answers_per_section(tmp_path, capsys):
     beats = np.concatenate([first, first[-1] + 0.6 + 0.5 * np.arange(12)])
     s = synth.click_track(beats, beats[-1] + 0.8, seed=9)
     path = synth.write_wav(tmp_path / "change.wav", s.samples, s.sample_rate)
-    code = main(["tempo", str(path), "--json"])
+    code = main(["tempo", str(path), "--json", "--envelope", "none"])  # the paper's answer
     out, _ = capsys.readouterr()
     doc = json.loads(out)
     assert code == 0 and len(doc["sections"]) >= 2
@@ -233,7 +233,7 @@ def test_tempo_of_a_song_answers_per_section(tmp_path, capsys):
     for a in side:
         assert a["max_size_m"] * a["omega_rad_s"] ** 2 <= math.sqrt(24.0**2 - 9.81**2) * (1 + 1e-9)
     assert side[1]["max_size_m"] < side[0]["max_size_m"]
-    code = main(["tempo", str(path)])
+    code = main(["tempo", str(path), "--envelope", "none"])
     out, _ = capsys.readouterr()
     assert code == 0 and "section 0" in out and "side_to_side" in out and "certified" in out
 

@@ -372,12 +372,16 @@ def test_item7_quadopt_library_at_a_tempo_gives_certified_sizes(capsys):
     assert main(["library", "--bpm", "120", "--vehicle", "crazyflie2", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     cf = q.Vehicle.preset("crazyflie2")
+    env = q.Envelope.preset("crazyflie2").merged(q.Envelope.show_defaults()).motion()
+    assert doc["envelope"]["acceleration"] == 4.0
     sized = [p for p in doc["primitives"] if p["size"] is not None]
     assert sized and all("max_size" in p for p in sized)
     for p in sized:
         at = library.build(p["name"], **{p["size"]: p["max_size"]}, bpm=120, beats_per_period=4)
         assert at.omega == pytest.approx(p["omega_rad_s"]) == pytest.approx(math.pi)
         assert q.check(at, cf).feasible  # the size it lists is certified at that tempo
+        # and inside the show envelope, the default of `library --bpm` as of `tempo`
+        assert q.check(at, cf, envelope=env).feasible
 
 
 def test_item7_library_needs_no_dummy_omega_in_a_segment():

@@ -153,7 +153,7 @@ def envelope_json(envelope: Any) -> Any:
 def envelope_words(envelope: Any) -> str:
     """Which limits an answer respects, in words."""
     if envelope is None or envelope.empty:
-        return "rotor limits only (--envelope show adds Skybrush's show limits)"
+        return "rotor limits only (the paper's answer; without --envelope none, Skybrush's show limits too)"
     return "rotor limits and the envelope: " + ", ".join(
         f"{q} {b} {lim:.4g}" for q, b, lim in envelope.limits())
 

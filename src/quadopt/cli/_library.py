@@ -6,7 +6,8 @@ import argparse
 
 import numpy as np
 
-from quadopt.cli._common import EXIT_OK, optional_module, print_json
+from quadopt.cli._common import EXIT_OK, envelope_json, envelope_words, optional_module, print_json
+from quadopt.cli._tempo import tempo_envelope
 
 
 def cmd_library(args: argparse.Namespace) -> int:
@@ -16,10 +17,12 @@ def cmd_library(args: argparse.Namespace) -> int:
 
     library = optional_module("shows.library")
     answers = {}
-    vehicle = None
+    vehicle = envelope = None
     if args.bpm is not None:
         vehicle = as_vehicle(args.vehicle, "--vehicle")
-        answers = {a.name: a for a in library.what_at_tempo(vehicle, args.bpm, args.beats_per_period)}
+        envelope = tempo_envelope(args.envelope, vehicle)  # the same question as `quadopt tempo`
+        answers = {a.name: a for a in library.what_at_tempo(vehicle, args.bpm, args.beats_per_period,
+                                                             envelope=envelope)}
     entries = []
     for name, b in BUILDERS.items():
         params = [{"name": p, "unit": UNITS.get(p, ""), "required": p not in b.defaults,
@@ -33,7 +36,8 @@ def cmd_library(args: argparse.Namespace) -> int:
         entries.append(entry)
     if args.json:
         print_json({"command": "library", "bpm": args.bpm, "beats_per_period": args.beats_per_period,
-                     "vehicle": None if vehicle is None else vehicle.name, "primitives": entries})
+                     "vehicle": None if vehicle is None else vehicle.name,
+                     "envelope": envelope_json(envelope), "primitives": entries})
         return EXIT_OK
     print("named primitives (problem files: builder = NAME or library = NAME; Python: "
           "quadopt.library.build(NAME, ...))")
@@ -47,7 +51,9 @@ def cmd_library(args: argparse.Namespace) -> int:
             print(f"    at {args.bpm:g} bpm, {args.beats_per_period:g} beats per period (omega = "
                   f"{e['omega_rad_s']:.4g} rad/s) on {vehicle.name}: {e['size']} <= {e['max_size']:.4g} "
                   "(certified by the checker)")
-    if args.bpm is None:
+    if args.bpm is not None:
+        print(f"\n(the sizes keep the {envelope_words(envelope)})")
+    else:
         print("\n(add --bpm BPM for the largest size of each at that tempo, certified)")
     return EXIT_OK
 

@@ -43,7 +43,8 @@ _EPILOG = {
   quadopt library                       # every named primitive, its parameters and units
   quadopt library --bpm 120 --vehicle crazyflie2 --json""",
     "tempo": """example:
-  quadopt tempo 120                     # what may I do at 120 bpm on the Table I vehicle?
+  quadopt tempo 120                     # what may I do at 120 bpm on the Table I vehicle, in a show?
+  quadopt tempo 120 --envelope none     # the paper's answer: the rotor limits alone
   quadopt tempo 96 --vehicle crazyflie2 --beats-per-period 2 --json
   quadopt tempo problems/drum_loop_ramp.wav   # per tempo section of a song (quadopt[music])""",
     "beats": """example:
@@ -175,6 +176,16 @@ def _add_show(sub: Any) -> None:
                    help="check a fleet's drones on N local processes (default: here, serially)")
 
 
+def _add_tempo_envelope(p: Any) -> None:
+    """``--envelope`` of ``tempo`` and ``library --bpm``: a show designer's question, so the show
+    limits by default; ``none`` is the paper's answer (the rotor limits alone)."""
+    p.add_argument("--envelope", choices=("show", "vehicle", "none"), default="show",
+                   help="which motion limits a size must also keep: 'show' (the default) the "
+                        "vehicle preset's cited limits (Crazyflie: the gyro's range) and Skybrush's "
+                        "show defaults (8 m/s horizontal, 3 m/s vertical, 4 m/s^2); 'vehicle' the "
+                        "preset's alone; 'none' the rotor limits alone, the paper's answer")
+
+
 def _add_library(sub: Any) -> None:
     """``library`` and ``tempo``: the named primitives and their largest sizes at a tempo."""
     p = _command(sub, "library",
@@ -184,6 +195,7 @@ def _add_library(sub: Any) -> None:
     p.add_argument("--beats-per-period", type=float, default=4.0,
                    help="beats in one period of each primitive (default 4)")
     p.add_argument("--vehicle", default="fma2011", help="vehicle preset (default fma2011)")
+    _add_tempo_envelope(p)
     p.add_argument("--json", action="store_true", help="print the list as JSON")
 
     p = _command(sub, "tempo",
@@ -194,10 +206,7 @@ def _add_library(sub: Any) -> None:
     p.add_argument("--beats-per-period", type=float, default=4.0,
                    help="beats in one period of each primitive (default 4)")
     p.add_argument("--vehicle", default="fma2011", help="vehicle preset (default fma2011)")
-    p.add_argument("--envelope", choices=("none", "vehicle", "show"), default="none",
-                   help="limit the motion too: 'vehicle' the preset's cited limits (Crazyflie: the "
-                        "gyro's range), 'show' those and Skybrush's show defaults (8 m/s horizontal, "
-                        "3 m/s vertical, 4 m/s^2); default none, the rotor limits alone")
+    _add_tempo_envelope(p)
     p.add_argument("--json", action="store_true", help="print the answers as JSON")
 
 

@@ -49,9 +49,15 @@ def _print_answers(answers: Any) -> None:
         print(f"  {a.name:<16} {a.size_parameter:<10} {a.max_size:>10.4f} {unit}  {a.binding}")
 
 
-def _tempo_envelope(name: str, vehicle: Any) -> Any:
-    """The envelope of `quadopt tempo --envelope NAME`: none, the vehicle preset's cited limits, or
-    those and Skybrush's show defaults (the motion limits; a show certifies the placement)."""
+def tempo_envelope(name: str, vehicle: Any) -> Any:
+    """The envelope of ``quadopt tempo --envelope NAME`` (and ``library --bpm``): ``"show"`` (the
+    default: "what may I do at this tempo?" is a show designer's question) the vehicle preset's
+    cited limits and Skybrush's show defaults, ``"vehicle"`` the preset's alone, ``"none"`` no
+    envelope (the paper's answer, the rotor limits alone). The motion limits only: the library's
+    primitives are centred at the origin, and a show certifies where they fly.
+
+    The Python API (:func:`quadopt.shows.library.what_at_tempo`) keeps ``envelope=None`` as its
+    default, the paper's library; there is no problem-file tempo task to keep in step."""
     if name == "none":
         return None
     from quadopt.physics.envelope import Envelope
@@ -70,7 +76,7 @@ def cmd_tempo(args: argparse.Namespace) -> int:
     if bpm is None:
         return _tempo_of_song(args, library, vehicle)
     _tempo_in_range(library, bpm, args.beats_per_period)
-    envelope = _tempo_envelope(args.envelope, vehicle)
+    envelope = tempo_envelope(args.envelope, vehicle)
     answers = library.what_at_tempo(vehicle, bpm, args.beats_per_period, envelope=envelope)
     if args.json:
         print_json({"command": "tempo", "bpm": bpm, "beats_per_period": args.beats_per_period,
@@ -88,7 +94,7 @@ def cmd_tempo(args: argparse.Namespace) -> int:
 def _tempo_of_song(args: argparse.Namespace, library: Any, vehicle: Any) -> int:
     """`quadopt tempo SONG`: the answers at the fastest tempo of each of the song's tempo sections."""
     song = optional_module("music").analyse(args.tempo)
-    envelope = _tempo_envelope(args.envelope, vehicle)
+    envelope = tempo_envelope(args.envelope, vehicle)
     per_section = [library.what_at_tempo(vehicle, s.bpm_max, args.beats_per_period, envelope=envelope)
                    for s in song.sections]
     if args.json:
