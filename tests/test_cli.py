@@ -443,3 +443,20 @@ def test_the_paper_curve_is_the_paper_model_without_lag_and_drag(capsys):
     assert np.all(np.abs(drag_kept / bare - 1.0) > RTOL_DRAG_VISIBLE)
     code, out, _ = run(capsys, "boundary", ROOT / "problems" / "crazyflie_circle_lag.toml")
     assert "paper's model of the vehicle (no motor lag, no rotor drag; heading yaw kept)" in out
+
+
+# -- issue 15: --tolerance is named as the flag, with its range --------------------------------------
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "inf", "1e9", "1e-7"])
+@pytest.mark.parametrize("extra", [("--repair",), ("-o", "out.csv"), ("--repair", "-o", "out.csv")])
+def test_a_bad_tolerance_names_the_flag_and_its_range(capsys, tmp_path, value, extra):
+    # an infeasible show, so that --repair would reach the repair's own fit_tolerance check
+    src = (ROOT / "problems" / "show_three_primitives.toml").read_text()
+    f = tmp_path / "wide.toml"
+    f.write_text(src.replace("amplitude = 0.8", "amplitude = 3.0"))
+    argv = [a if a != "out.csv" else str(tmp_path / a) for a in extra]
+    code, out, err = run(capsys, "show", f, "--tolerance", value, *argv)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(f"quadopt: error: --tolerance {float(value):g}: ")
+    assert "fit_tolerance" not in err and "[1e-06, 0.1] m" in err
+    assert not (tmp_path / "out.csv").exists()

@@ -168,7 +168,8 @@ def _add_show(sub: Any) -> None:
                                                           "for a fleet ([[drones]]) a folder: one "
                                                           "file per drone and manifest.json")
     p.add_argument("--tolerance", type=float, default=1e-3, metavar="M",
-                   help="largest position error of the Crazyflie fit, m (default 0.001)")
+                   help="largest position error of the Crazyflie fit, m, in [1e-06, 0.1] "
+                        "(default 0.001)")
     p.add_argument("--split", action="store_true",
                    help="a show longer than one upload (31 pieces): write it as parts of 15 pieces "
                         "with a plan (start times, upload order); without it such a show is refused")

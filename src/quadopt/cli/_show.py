@@ -20,7 +20,20 @@ from quadopt.cli._common import (
 )
 
 
+def _check_tolerance(value: float) -> None:
+    """``--tolerance`` in its range, before any work (the library would name its own parameter)."""
+    import math
+
+    from quadopt.shows.export import TOLERANCE_RANGE
+
+    lo, hi = TOLERANCE_RANGE
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise Fail(f"--tolerance {value:g}: expected the Crazyflie fit's largest position error in "
+                   f"[{lo:g}, {hi:g}] m (default 0.001)")
+
+
 def cmd_show(args: argparse.Namespace) -> int:
+    _check_tolerance(args.tolerance)
     problem = load(args.file, ("show",), "show")  # run_show applies --margin itself
     several = getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None
     # -o is a Crazyflie file (or the stem of its parts) or, for a fleet, a folder: checked before any work

@@ -48,7 +48,7 @@ from quadopt.trajectories.protocols import Trajectory
 
 __all__ = [
     "CRAZYFLIE_DEGREE", "CRAZYFLIE_MAX_PIECES", "CrazyflieFit", "CrazyflieExport", "SAMPLE_COLUMNS",
-    "SAMPLE_HEADER", "SAMPLE_UNITS",
+    "SAMPLE_HEADER", "SAMPLE_UNITS", "TOLERANCE_RANGE",
     "fit_crazyflie", "write_crazyflie_csv", "read_crazyflie_csv", "flown_yaw", "fit_as_flown",
     "export_crazyflie",
     "sample_show", "write_samples_csv",
@@ -63,6 +63,12 @@ CRAZYFLIE_MAX_PIECES = 31
 #: Default position tolerance of the fit, m: 1 mm, well below a motion-capture arena's tracking
 #: error and the Crazyflie's hover wobble.
 DEFAULT_TOLERANCE = 1e-3
+#: Position tolerances ``quadopt show --tolerance`` accepts, m. Below 1 um the fit would promise
+#: more than the firmware holds: it stores and evaluates the coefficients in float32 (relative
+#: 6e-8, ~1e-7 m on metre-sized positions before the cancellation of eight terms). Above 10 cm
+#: the flown path is no longer the certified show beside it: Crazyswarm's downwash radii are
+#: 0.12 m, and the separation, floor and arena are certified on the show as planned. A judgement.
+TOLERANCE_RANGE = (1e-6, 0.1)
 #: Default yaw tolerance of the fit, rad: 1 mrad (0.06 degrees). A judgement, not a measured
 #: figure: it is meant to sit well below the yaw a motion-capture system resolves on a Crazyflie
 #: and the yaw wobble of the attitude controller (both of the order of a few mrad; a guess).
