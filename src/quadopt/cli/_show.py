@@ -35,22 +35,24 @@ def _check_tolerance(value: float) -> None:
 def cmd_show(args: argparse.Namespace) -> int:
     _check_tolerance(args.tolerance)
     problem = load(args.file, ("show",), "show")  # run_show applies --margin itself
-    several = getattr(problem, "fleet", None) is not None or getattr(problem, "envelope", None) is not None
+    several = getattr(problem, "fleet", None) is not None
     # -o is a Crazyflie file (or the stem of its parts) or, for a fleet, a folder: checked before any work
     args.output = args.out.path("-o", args.output, "folder" if several else "csv")
     if several:
-        return _cmd_fleet(args, problem)  # a show with an envelope: a fleet of one
+        return _cmd_fleet(args, problem)
     chor = optional_module("shows")
+    # a show is certified (and repaired, and exported) within its [envelope] and always the floor
+    envelope = getattr(problem, "envelope", None)
     # --margin replaces the file's top-level margin, as for every other command
     vehicle = problem.vehicle if not args.margin or problem.margin is None else load_problem_vehicle(problem)
     # the problem, not only its [show] table: a top-level yaw in the file belongs to the show
     report = chor.run_show(problem, vehicle, repair=args.repair or args.free_repair,
                            margin=args.margin, mode="free" if args.free_repair else "shape",
                            max_beats=args.max_beats, keep_timing=not args.shift_later,
-                           lengthen=args.lengthen_transitions,
+                           lengthen=args.lengthen_transitions, envelope=envelope,
                            # a repair keeps room for the export at the fit's tolerance
                            fit_tolerance=args.tolerance)
-    flown, refused = _export(args, problem, report)
+    flown, refused = _export(args, problem, report, chor.show_envelope(envelope))
     first = report.choreography.items()[0]
     start = first.trajectory.derivatives(first.t0, 0)[0, 0]
     start_yaw = float(first.yaw.derivatives(first.t0, 0)[0, 0])
@@ -132,9 +134,10 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
 
 
 
-def _export(args: argparse.Namespace, problem: Any, report: Any) -> tuple[Any, str | None]:
+def _export(args: argparse.Namespace, problem: Any, report: Any, envelope: Any) -> tuple[Any, str | None]:
     """``--csv`` and ``-o`` of one show, staged (they appear only when the command succeeds): what
-    was exported (a Crazyflie export or an upload plan, or None) and why ``-o`` was refused."""
+    was exported (a Crazyflie export or an upload plan, or None, each certified as flown within
+    ``envelope``) and why ``-o`` was refused."""
     if not (args.csv or args.output):
         return None, None
     export = optional_module("shows.export")
@@ -158,14 +161,14 @@ def _export(args: argparse.Namespace, problem: Any, report: Any) -> tuple[Any, s
     if too_long:  # the parts and the plan, staged in a folder beside them
         plan = args.out.write_folder(out.parent, lambda d: uploads.export_uploads(
             report.choreography, d / out.name, report.vehicle, tolerance=args.tolerance,
-            uncertified=why), None)
+            uncertified=why, envelope=envelope), None)
         if plan.uncertified is not None and not args.force:
             args.out.drop(out.parent)  # uncertified as flown: written only with --force
             return _moved_plan(plan, out.parent), plan.uncertified
         return _moved_plan(plan, out.parent), None
     flown = args.out.write(out, lambda p: export.export_crazyflie(
         report.choreography, p, report.vehicle, tolerance=args.tolerance, force=args.force,
-        uncertified=why), None)
+        uncertified=why, envelope=envelope), None)
     if not flown.written:
         args.out.drop(out)
     return dataclasses.replace(flown, path=out), None

@@ -8,12 +8,13 @@ file is read by the front, :func:`quadopt.problem.load_show`.
 
 from quadopt.shows._character import MotionCharacter, character, character_change
 from quadopt.shows._model import Choreography, Segment, ShowItem, ShowItemKind
-from quadopt.shows._operations import lengthen_transitions, repair_segments, run_show
+from quadopt.shows._operations import lengthen_transitions, repair_segments, run_show, show_envelope
 from quadopt.shows._report import ItemChange, ItemReport, RepairMode, SegmentRepair, ShowReport
-from quadopt.shows._show_repair import lengthen_items, repair_show
+from quadopt.shows._show_repair import lengthen_items, repair_show, reserved_envelope
 from quadopt.trajectories.piecewise import PiecewiseTrajectory, PiecewiseYaw, PolynomialPiece
 
 __all__ = ["Choreography", "ItemChange", "ItemReport", "MotionCharacter", "PiecewiseTrajectory",
            "PiecewiseYaw", "PolynomialPiece", "RepairMode", "Segment", "SegmentRepair", "ShowItem",
            "ShowItemKind", "ShowReport", "character", "character_change", "lengthen_items",
-           "lengthen_transitions", "repair_segments", "repair_show", "run_show"]
+           "lengthen_transitions", "repair_segments", "repair_show", "reserved_envelope", "run_show",
+           "show_envelope"]

@@ -16,7 +16,7 @@ from quadopt.shows._report import ItemReport, RepairMode, SegmentRepair, ShowRep
 from quadopt.shows._show_repair import _intent, _placed, _repair_segment, lengthen_items, repair_show
 from quadopt.shows.export import DEFAULT_TOLERANCE, DEFAULT_YAW_TOLERANCE
 
-__all__ = ["lengthen_transitions", "repair_segments", "run_show"]
+__all__ = ["lengthen_transitions", "repair_segments", "run_show", "show_envelope"]
 
 
 def repair_segments(choreography: Choreography, vehicle: Vehicle, *, margin: float = 0.0,
@@ -123,7 +123,9 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
         Speed, acceleration, tilt, rate, altitude and arena limits
         (:class:`~quadopt.checking.Envelope`) of every verdict. In a show the floor is always one:
         the path stays ``FLOOR_CLEARANCE`` above z = 0 whatever is given (a tighter floor is
-        kept). The repairs work on the rotor limits; their results are re-checked against these.
+        kept). Given an envelope, a repair works inside it (and the floor): every item, the whole
+        show and its export as flown are certified within it. Without one the repairs work on the
+        rotor limits alone (as before the envelope), and their result is re-checked with the floor.
 
     Returns
     -------
@@ -140,7 +142,8 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     checker = vehicle.shrunk(margin) if margin else vehicle
     if envelope is not None and not isinstance(envelope, Envelope):
         raise InvalidInput("run_show.envelope", envelope, "a quadopt.checking.Envelope or None")
-    envelope = Envelope(floor=FLOOR_CLEARANCE).merged(envelope)
+    given = envelope is not None
+    envelope = show_envelope(envelope)
     items = check_items(chor, checker, envelope)
     report = ShowReport(chor, checker, items, check(chor.trajectory(), checker, chor.yaw_trajectory(),
                                                     envelope=envelope))
@@ -148,7 +151,8 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
         return report
     if not repair:
         longer, changes, failures = lengthen_items(chor, checker, max_beats=max_beats,
-                                                   keep_timing=keep_timing)
+                                                   keep_timing=keep_timing,
+                                                   envelope=envelope if given else None)
         items2 = check_items(longer, checker, envelope)
         whole = check(longer.trajectory(), checker, longer.yaw_trajectory(), envelope=envelope)
         still = tuple(f"{r.item.name}: {r.report.singular or r.report.binding.describe()}"
@@ -158,12 +162,19 @@ def run_show(problem_or_choreography: Any, vehicle: Vehicle | None = None, *, re
     fixed, repairs, changes, impossible = repair_show(
         chor, vehicle, margin=margin, mode=mode, compare=compare, max_beats=max_beats,
         keep_timing=keep_timing, fit_tolerance=fit_tolerance, fit_yaw_tolerance=fit_yaw_tolerance,
-        # the repairs work on the rotor limits: their verdicts, not the envelope's
-        item_reports=items if envelope.empty else check_items(chor, checker))
+        # inside the envelope when one is given; else on the rotor limits alone, as before it
+        envelope=envelope if given else None,
+        item_reports=items if given else check_items(chor, checker))
     items2 = check_items(fixed, checker, envelope)
     return ShowReport(fixed, checker, items2, check(fixed.trajectory(), checker, fixed.yaw_trajectory(),
                                                     envelope=envelope),
                       repairs=repairs, original=report, lengthened=changes, impossible=impossible)
+
+
+def show_envelope(envelope: Envelope | None) -> Envelope:
+    """The limits a show is certified against: ``envelope`` and always the floor,
+    ``FLOOR_CLEARANCE`` above z = 0 (a tighter floor given is kept)."""
+    return Envelope(floor=FLOOR_CLEARANCE).merged(envelope)
 
 
 def _choreography_of(obj: Any) -> Choreography:

@@ -10,7 +10,19 @@ from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.physics.vehicle import Vehicle
 from quadopt.shows._model import Choreography, ShowItem, ShowItemKind
 
-__all__ = ["ItemChange", "ItemReport", "RepairMode", "SegmentRepair", "ShowReport", "check_items"]
+__all__ = ["ItemChange", "ItemReport", "RepairMode", "SegmentRepair", "ShowReport", "check_items",
+           "why_infeasible"]
+
+
+def why_infeasible(report: FeasibilityReport) -> str:
+    """What fails in a verdict, in words: the singularity, else the worst violated envelope limit
+    when the rotors hold, else the binding rotor bound."""
+    if report.singular:
+        return report.singular
+    bad = [m for m in report.envelope if not m.ok]
+    if bad and report.thrust_feasible and report.motors_feasible:
+        return min(bad, key=lambda m: m.relative).describe()
+    return report.binding.describe()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,6 +102,8 @@ class SegmentRepair:
         primitive in RMS.
     reserve : float, m/s^2
         Slack beyond the caller's margin that this repair kept, to give its transitions room.
+        Within a safety envelope each motion limit was narrowed by the same fraction of itself,
+        ``reserve / (f_max - f_min)`` (:func:`quadopt.shows.reserved_envelope`).
     character_change : str or None
         What the applied repair changed in the figure (:func:`quadopt.shows.character_change`),
         None if it is the same move.

@@ -19,6 +19,11 @@ room: the transitions beside it start at a state on the limit and fail. So the r
    before, from ``RESERVE_STEPS``, and the round repeats. (The first round already keeps
    ``EXPORT_RESERVE``: a segment repaired to the very edge would fail again once fitted for export.)
 
+With a safety envelope every verdict above is against it too, and the segments are repaired inside
+it (:func:`quadopt.repair` with ``envelope=``), each motion limit narrowed by the same fraction as
+the rotor band and the floor, ceiling and arena by the fit's position tolerance
+(:func:`reserved_envelope`): the fit moves the speeds and the acceleration as it moves the forces.
+
 It stops when the checker accepts every item, the whole show and its export as flown, or when the
 reserves are used up; then each item that still fails comes with the reason.
 """
@@ -30,16 +35,25 @@ import math
 from typing import Any
 
 from quadopt._validate import finite_float
+from quadopt.checking._envelope import Envelope
 from quadopt.checking._feasibility import check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
 from quadopt.shows._character import character_change
 from quadopt.shows._model import Choreography, Segment, ShowItem, ShowItemKind
-from quadopt.shows._report import ItemChange, ItemReport, RepairMode, SegmentRepair, check_items
+from quadopt.shows._report import (
+    ItemChange,
+    ItemReport,
+    RepairMode,
+    SegmentRepair,
+    check_items,
+    why_infeasible,
+)
 from quadopt.shows.export import DEFAULT_TOLERANCE, DEFAULT_YAW_TOLERANCE, fit_as_flown
 from quadopt.trajectories.fourier import FourierPrimitive
 
-__all__ = ["EXPORT_RESERVE", "RESERVE_STEPS", "ItemChange", "RepairMode", "lengthen_items", "repair_show"]
+__all__ = ["EXPORT_RESERVE", "RESERVE_STEPS", "ItemChange", "RepairMode", "lengthen_items", "repair_show",
+           "reserved_envelope"]
 
 #: Slack beyond the caller's margin, as a fraction of the rotor band f_max - f_min, that a repaired
 #: segment keeps in the first round: room for the Crazyflie export, whose 1 mm polynomial fit moves
@@ -57,6 +71,32 @@ EXPORT_RESERVE = 0.01
 RESERVE_STEPS = (0.02, 0.05, 0.1, 0.16)
 #: The repair must keep the tempo to this (it is fixed; a looser value would be a different beat).
 TEMPO_RTOL = 1e-12
+
+
+#: The motion limits of an envelope (the rest place the path: floor, ceiling, arena).
+_MOTION_LIMITS = ("horizontal_speed", "climb_speed", "descent_speed", "acceleration", "tilt",
+                  "body_rate", "yaw_rate")
+
+
+def reserved_envelope(envelope: Envelope | None, fraction: float, position: float = 0.0,
+                      ) -> Envelope | None:
+    """``envelope`` narrowed for a repair: every motion limit (speeds, acceleration, tilt, rates)
+    by ``fraction`` of itself, the floor raised, the ceiling lowered and the arena shrunk by
+    ``position`` m (the Crazyflie fit's position tolerance: the fitted path stays within it). A
+    narrowing that would empty a position limit leaves that limit as given."""
+    if envelope is None:
+        return None
+    kw = {f: getattr(envelope, f) * (1.0 - fraction) for f in _MOTION_LIMITS
+          if getattr(envelope, f) is not None}
+    lo, hi = envelope.floor, envelope.ceiling
+    if lo is not None and (hi is None or lo + position < hi - position):
+        kw["floor"] = lo + position
+    if hi is not None and (lo is None or lo + position < hi - position):
+        kw["ceiling"] = hi - position
+    a = envelope.arena
+    if a is not None and a[0] + position < a[1] - position and a[2] + position < a[3] - position:
+        kw["arena"] = (a[0] + position, a[1] - position, a[2] + position, a[3] - position)
+    return dataclasses.replace(envelope, **kw)
 
 
 def _item_of(chor: Choreography, kind: ShowItemKind, index: int) -> ShowItem:
@@ -87,22 +127,23 @@ def _longer(chor: Choreography, it: ShowItem, extra: int, keep_timing: bool) -> 
     return dataclasses.replace(chor, segments=tuple(segments), transition_beats=tuple(beats))
 
 
-def _item_verdict(it: ShowItem, vehicle: Vehicle, fit: tuple[float, float] | None) -> Any:
+def _item_verdict(it: ShowItem, vehicle: Vehicle, fit: tuple[float, float] | None,
+                  envelope: Envelope | None = None) -> Any:
     """The checker's verdict on one item as planned, and (with ``fit`` = (position tolerance m,
-    yaw tolerance rad)) as the Crazyflie export flies it, the first that fails (else the plan's).
-    An item is one smooth piece of the show, and the export fits each smooth piece on its own, so
-    this is the verdict on the item's pieces of the show's export."""
-    rep = check(it.trajectory, vehicle, it.yaw)
+    yaw tolerance rad)) as the Crazyflie export flies it, the first that fails (else the plan's),
+    both within ``envelope``. An item is one smooth piece of the show, and the export fits each
+    smooth piece on its own, so this is the verdict on the item's pieces of the show's export."""
+    rep = check(it.trajectory, vehicle, it.yaw, envelope=envelope)
     if not rep.feasible or fit is None:
         return rep
     _, flown, fyaw = fit_as_flown(it.trajectory, it.yaw, *fit)
-    as_flown = check(flown, vehicle, fyaw)
+    as_flown = check(flown, vehicle, fyaw, envelope=envelope)
     return rep if as_flown.feasible else as_flown
 
 
 def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: int = 16,
                    keep_timing: bool = True, kinds: tuple[ShowItemKind, ...] | None = None,
-                   fit: tuple[float, float] | None = None,
+                   fit: tuple[float, float] | None = None, envelope: Envelope | None = None,
                    ) -> tuple[Choreography, tuple[ItemChange, ...], tuple[str, ...]]:
     """Lengthen every infeasible transition (and lead-in, lead-out) until the checker accepts it.
 
@@ -121,6 +162,8 @@ def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: i
     fit : (float, float), optional
         Position (m) and yaw (rad) tolerances of the Crazyflie export: an item counts as certified
         only when its degree-7 fit, as flown, is certified too (default: the item as planned).
+    envelope : Envelope, optional
+        Every verdict is within it too (:class:`~quadopt.checking.Envelope`).
 
     Returns
     -------
@@ -138,7 +181,7 @@ def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: i
         if it0.kind not in kinds:
             continue
         it = _item_of(chor, it0.kind, it0.index)
-        if _item_verdict(it, vehicle, fit).feasible:
+        if _item_verdict(it, vehicle, fit, envelope).feasible:
             continue
         why = f"no length up to {max_beats} beats is certified"
         for n in range(it.beats + 1, int(max_beats) + 1):
@@ -147,14 +190,14 @@ def lengthen_items(choreography: Choreography, vehicle: Vehicle, *, max_beats: i
                 why = trial
                 break
             new = _item_of(trial, it.kind, it.index)
-            rep = _item_verdict(new, vehicle, fit)
+            rep = _item_verdict(new, vehicle, fit, envelope)
             if rep.feasible:
                 taken = it.index if keep_timing and it.kind == ShowItemKind.TRANSITION else None
                 changes.append(ItemChange(it.kind, it.index, it.beats, n, taken))
                 chor = trial
                 break
             why = (f"no length up to {max_beats} beats is certified (at {n} beats: "
-                   f"{rep.singular or rep.binding.describe()})")
+                   f"{why_infeasible(rep)})")
         else:
             failures.append(f"{it.name}: {why}")
             continue
@@ -176,12 +219,13 @@ def _intent(seg: Segment, bpm: float, yaw: float, tempo: tuple[float, float] | N
 
 
 def _repair_segment(seg: Segment, bpm: float, yaw: float, vehicle: Vehicle, margin: float,
-                    mode: RepairMode, tempo: tuple[float, float] | None = None) -> Any:
+                    mode: RepairMode, tempo: tuple[float, float] | None = None,
+                    envelope: Envelope | None = None) -> Any:
     from quadopt.optimisation._repair import repair  # CasADi: import on first use
 
     fixed = ("omega", "shape") if mode == RepairMode.SHAPE else ("omega",)
     intent, seg_yaw = _intent(seg, bpm, yaw, tempo)
-    result = repair(intent, vehicle, fixed=fixed, margin=margin, yaw=seg_yaw)
+    result = repair(intent, vehicle, fixed=fixed, margin=margin, yaw=seg_yaw, envelope=envelope)
     if result.feasible and not math.isclose(result.primitive.omega, intent.omega, rel_tol=TEMPO_RTOL):
         raise InvalidInput("repair(...).primitive.omega", result.primitive.omega,
                            f"the show's tempo, omega = {intent.omega:.12g} rad/s")
@@ -194,14 +238,14 @@ def _placed(seg: Segment, primitive: FourierPrimitive) -> Segment:
 
 
 def _flown_failures(chor: Choreography, vehicle: Vehicle, tolerance: float, yaw_tolerance: float,
-                    ) -> list[ItemReport]:
+                    envelope: Envelope | None = None) -> list[ItemReport]:
     """The items whose pieces of the Crazyflie export, as flown, the checker rejects (empty when
     it accepts the whole flown show, the verdict :func:`quadopt.shows.export.export_crazyflie`
     gives)."""
     from quadopt.trajectories.piecewise import PiecewiseTrajectory, PiecewiseYaw
 
     _, flown, fyaw = fit_as_flown(chor, None, tolerance, yaw_tolerance)
-    if check(flown, vehicle, fyaw).feasible:
+    if check(flown, vehicle, fyaw, envelope=envelope).feasible:
         return []
     pairs = list(zip(flown.pieces(), fyaw.pieces()))
     out = []
@@ -211,7 +255,7 @@ def _flown_failures(chor: Choreography, vehicle: Vehicle, tolerance: float, yaw_
         if not mine:
             continue
         rep = check(PiecewiseTrajectory(tuple(p for p, _ in mine)), vehicle,
-                    PiecewiseYaw(tuple(y for _, y in mine)))
+                    PiecewiseYaw(tuple(y for _, y in mine)), envelope=envelope)
         if not rep.feasible:
             out.append(ItemReport(it, rep))
     return out
@@ -232,7 +276,7 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
                 mode: RepairMode | str = RepairMode.SHAPE, compare: bool = True, max_beats: int = 16,
                 keep_timing: bool = True, item_reports: tuple[ItemReport, ...] | None = None,
                 fit_tolerance: float | None = DEFAULT_TOLERANCE,
-                fit_yaw_tolerance: float = DEFAULT_YAW_TOLERANCE,
+                fit_yaw_tolerance: float = DEFAULT_YAW_TOLERANCE, envelope: Envelope | None = None,
                 ) -> tuple[Choreography, tuple[SegmentRepair, ...], tuple[ItemChange, ...], tuple[str, ...]]:
     """Repair a whole show until every item is certified, or say what is impossible and why.
 
@@ -265,6 +309,9 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
         ``force``. None: certify the show itself only.
     fit_yaw_tolerance : float
         Yaw tolerance of that fit, rad.
+    envelope : Envelope, optional
+        Limits every verdict (as planned, as flown) keeps, the floor included (``run_show`` adds
+        it); segments are repaired inside it, narrowed by each round's reserve (:func:`reserved_envelope`).
 
     Returns
     -------
@@ -280,34 +327,47 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     fit_yaw_tolerance = finite_float("fit_yaw_tolerance", fit_yaw_tolerance, positive=True)
     # every item is certified against the limits narrowed by the margin, as the repairs are
     checker = vehicle.shrunk(margin) if margin else vehicle
-    reports = item_reports if item_reports is not None else check_items(choreography, checker)
+    if envelope is not None and not isinstance(envelope, Envelope):
+        raise InvalidInput("repair_show.envelope", envelope, "a quadopt.checking.Envelope or None")
+    reports = item_reports if item_reports is not None else check_items(choreography, checker, envelope)
     band = vehicle.f_max - vehicle.f_min
     intents = choreography.segments
     tempos = {it.index: it.tempo for it in choreography.items() if it.kind == ShowItemKind.SEGMENT}
     repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
     need = {r.item.index for r in reports if r.item.kind == ShowItemKind.SEGMENT and not r.feasible}
-    chor, changes, failures = choreography, (), ()
-    flown_bad: list[ItemReport] = []
+    fit = None if fit_tolerance is None else (fit_tolerance, fit_yaw_tolerance)
     for reserve in (EXPORT_RESERVE,) + tuple(RESERVE_STEPS):
+        inside = reserved_envelope(envelope, reserve, fit_tolerance or 0.0)
         segments = _repair_round(choreography, vehicle, repaired, need, margin, reserve * band,
-                                 mode, tempos)
+                                 mode, tempos, inside)
         base = dataclasses.replace(choreography, segments=tuple(segments))
-        chor, changes, failures = lengthen_items(
-            base, checker, max_beats=max_beats, keep_timing=keep_timing,
-            fit=None if fit_tolerance is None else (fit_tolerance, fit_yaw_tolerance))
-        bad = [r for r in check_items(chor, checker) if not r.feasible]
-        flown_bad = []
-        if not bad and check(chor.trajectory(), checker, chor.yaw_trajectory()).feasible:
-            flown_bad = ([] if fit_tolerance is None
-                         else _flown_failures(chor, checker, fit_tolerance, fit_yaw_tolerance))
-            if not flown_bad:
-                break
+        chor, changes, failures, bad, flown_bad, done = _round_verdict(
+            base, checker, envelope, fit, max_beats, keep_timing)
+        if done:
+            break
         # give the neighbours of what still fails (as planned or as flown) more room, from their intents
         need = {i for r in bad + flown_bad for i in _neighbours(r.item, len(intents))}
-    reasons = _reasons(chor, checker, bad, repaired, failures, max_beats)
+    reasons = _reasons(chor, checker, bad, repaired, failures, max_beats, envelope)
     reasons += _flown_reasons(flown_bad, fit_tolerance)
-    out = _segment_repairs(choreography, vehicle, repaired, margin, mode, compare, tempos)
+    out = _segment_repairs(choreography, vehicle, repaired, margin, mode, compare, tempos, envelope,
+                           fit_tolerance or 0.0)
     return chor, out, changes, reasons
+
+
+def _round_verdict(base: Choreography, checker: Vehicle, envelope: Envelope | None,
+                   fit: tuple[float, float] | None, max_beats: int, keep_timing: bool) -> tuple:
+    """A round's show with its failing transitions and leads lengthened, and its verdicts:
+    ``(show, changes, failures, items that fail, items that fail as flown, done)``; done when the
+    checker accepts every item, the whole show and (with ``fit``) its export as flown."""
+    chor, changes, failures = lengthen_items(base, checker, max_beats=max_beats,
+                                             keep_timing=keep_timing, fit=fit, envelope=envelope)
+    bad = [r for r in check_items(chor, checker, envelope) if not r.feasible]
+    flown_bad: list[ItemReport] = []
+    if bad or not check(chor.trajectory(), checker, chor.yaw_trajectory(), envelope=envelope).feasible:
+        return chor, changes, failures, bad, flown_bad, False
+    if fit is not None:
+        flown_bad = _flown_failures(chor, checker, *fit, envelope)
+    return chor, changes, failures, bad, flown_bad, not flown_bad
 
 
 def _flown_reasons(flown_bad: list[ItemReport], fit_tolerance: float | None) -> tuple[str, ...]:
@@ -315,22 +375,24 @@ def _flown_reasons(flown_bad: list[ItemReport], fit_tolerance: float | None) -> 
     return tuple(f"{r.item.name}: as the Crazyflie export flies it (degree-7 fit within "
                  f"{fit_tolerance * 1e3:g} mm), after every reserve "
                  f"({', '.join(f'{s:g}' for s in RESERVE_STEPS)} of the rotor band): "
-                 f"{r.report.singular or r.report.binding.describe()}" for r in flown_bad)
+                 f"{why_infeasible(r.report)}" for r in flown_bad)
 
 
 def _repair_round(choreography: Choreography, vehicle: Vehicle, repaired: dict[int, tuple[Any, float]],
                   need: set[int], margin: float, reserve: float, mode: RepairMode,
-                  tempos: dict[int, Any]) -> list[Any]:
+                  tempos: dict[int, Any], envelope: Envelope | None = None) -> list[Any]:
     """One round of :func:`repair_show`: the segments in ``need`` repaired from their intents
-    with ``reserve`` (m/s^2) kept beyond ``margin``, recorded in ``repaired``; the others as
-    repaired before, or as written. Returns the show's segments."""
+    with ``reserve`` (m/s^2) kept beyond ``margin`` and inside ``envelope`` (already narrowed by
+    the round's reserve), recorded in ``repaired``; the others as repaired before, or as written.
+    Returns the show's segments."""
     intents, bpm, yaw0 = choreography.segments, choreography.bpm, choreography.yaw
     segments = list(intents)
     for i, (res, _) in repaired.items():
         if res.feasible:
             segments[i] = _placed(intents[i], res.primitive)
     for i in sorted(need):
-        res = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve, mode, tempos.get(i))
+        res = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve, mode, tempos.get(i),
+                              envelope)
         repaired[i] = (res, reserve)
         segments[i] = _placed(intents[i], res.primitive) if res.feasible else intents[i]
     return segments
@@ -338,17 +400,21 @@ def _repair_round(choreography: Choreography, vehicle: Vehicle, repaired: dict[i
 
 def _segment_repairs(choreography: Choreography, vehicle: Vehicle,
                      repaired: dict[int, tuple[Any, float]], margin: float, mode: RepairMode,
-                     compare: bool, tempos: dict[int, Any]) -> tuple[SegmentRepair, ...]:
+                     compare: bool, tempos: dict[int, Any], envelope: Envelope | None = None,
+                     position: float = 0.0) -> tuple[SegmentRepair, ...]:
     """The last repair of each repaired segment, with what it did to the figure and, for a
-    shape-keeping repair with ``compare``, the free repair beside it."""
+    shape-keeping repair with ``compare``, the free repair beside it (inside the same narrowed
+    ``envelope``)."""
     intents, bpm, yaw0 = choreography.segments, choreography.bpm, choreography.yaw
     out = []
     for i, (res, reserve) in sorted(repaired.items()):
         intent = _intent(intents[i], bpm, yaw0, tempos.get(i))[0]
         free = None
         if compare and mode == RepairMode.SHAPE and res.feasible:
+            band = vehicle.f_max - vehicle.f_min
             free = _repair_segment(intents[i], bpm, yaw0, vehicle, margin + reserve, RepairMode.FREE,
-                                   tempos.get(i))
+                                   tempos.get(i),
+                                   reserved_envelope(envelope, reserve / band, position))
         out.append(SegmentRepair(
             i, res, mode=mode, reserve=reserve,
             character_change=character_change(intent, res.primitive) if res.feasible else None,
@@ -359,7 +425,8 @@ def _segment_repairs(choreography: Choreography, vehicle: Vehicle,
 
 
 def _reasons(chor: Choreography, vehicle: Vehicle, bad: list[ItemReport], repaired: dict[int, Any],
-             failures: tuple[str, ...], max_beats: int) -> tuple[str, ...]:
+             failures: tuple[str, ...], max_beats: int, envelope: Envelope | None = None,
+             ) -> tuple[str, ...]:
     """Why each item that is still infeasible is: the repair's reason for a segment, the longest
     length tried for a transition, the binding limit otherwise."""
     out = []
@@ -374,9 +441,9 @@ def _reasons(chor: Choreography, vehicle: Vehicle, bad: list[ItemReport], repair
             continue
         out.append(f"{it.name}: infeasible after every reserve ({', '.join(f'{s:g}' for s in RESERVE_STEPS)} "
                    f"of the rotor band) and up to {max_beats} beats: "
-                   f"{r.report.singular or r.report.binding.describe()}")
+                   f"{why_infeasible(r.report)}")
     if not bad:
-        whole = check(chor.trajectory(), vehicle, chor.yaw_trajectory())
+        whole = check(chor.trajectory(), vehicle, chor.yaw_trajectory(), envelope=envelope)
         if not whole.feasible:
-            out.append(f"the whole show: {whole.singular or whole.binding.describe()}")
+            out.append(f"the whole show: {why_infeasible(whole)}")
     return tuple(out)

@@ -28,6 +28,7 @@ from quadopt._validate import finite_float
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle, as_vehicle
+from quadopt.shows._report import why_infeasible
 from quadopt.shows._samples import (  # re-exported: the sampled CSV is an export too
     SAMPLE_COLUMNS,
     SAMPLE_HEADER,
@@ -440,7 +441,7 @@ class CrazyflieExport:
 def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None = None,
                      yaw: Any = None, tolerance: float = DEFAULT_TOLERANCE,
                      yaw_tolerance: float = DEFAULT_YAW_TOLERANCE, *, force: bool = False,
-                     uncertified: str | None = None) -> CrazyflieExport:
+                     uncertified: str | None = None, envelope: Any = None) -> CrazyflieExport:
     """Fit, write, read back and check a show in the Crazyflie piecewise-polynomial format.
 
     Parameters
@@ -466,6 +467,9 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
     uncertified : str, optional
         The caller's reason why the show is not certified (e.g. its :class:`ShowReport` is
         infeasible); the check of what flies can add one.
+    envelope : Envelope, optional
+        Certify what flies within it too (:class:`~quadopt.checking.Envelope`; for a show the one
+        it was certified against, :func:`quadopt.shows.show_envelope`).
 
     Returns
     -------
@@ -485,9 +489,9 @@ def export_crazyflie(trajectory: Any, path: str | Path, vehicle: Vehicle | None 
         yaw_err = max(yaw_err, float(np.max(np.abs(fy.derivatives(t, 0)[0]
                                                    - yaw.derivatives(t, 0)[0]))))
     vehicle = None if vehicle is None else as_vehicle(vehicle)  # a Vehicle or a preset name
-    report = None if vehicle is None else check(flown, vehicle, fyaw)
+    report = None if vehicle is None else check(flown, vehicle, fyaw, envelope=envelope)
     if uncertified is None and report is not None and not report.feasible:
-        uncertified = "as flown (the file read back): " + (report.singular or report.binding.describe())
+        uncertified = "as flown (the file read back): " + why_infeasible(report)
     written = uncertified is None or bool(force)
     if written:
         note = None if uncertified is None else (

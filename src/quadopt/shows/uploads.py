@@ -26,6 +26,7 @@ import numpy as np
 from quadopt.checking._feasibility import FeasibilityReport, check
 from quadopt.errors import InvalidInput
 from quadopt.physics.vehicle import Vehicle
+from quadopt.shows._report import why_infeasible
 from quadopt.shows.export import (
     CRAZYFLIE_MAX_PIECES,
     DEFAULT_TOLERANCE,
@@ -164,7 +165,7 @@ def split_fit(fit: CrazyflieFit, pieces_per_part: int = PIECES_PER_PART) -> list
 def export_uploads(trajectory: Any, stem: str | Path, vehicle: Vehicle | None = None, yaw: Any = None,
                    tolerance: float = DEFAULT_TOLERANCE,
                    yaw_tolerance: float = DEFAULT_YAW_TOLERANCE,
-                   uncertified: str | None = None) -> UploadPlan:
+                   uncertified: str | None = None, envelope: Any = None) -> UploadPlan:
     """Fit a show, write it as uploads ``<stem>.part<k>.csv`` and a plan ``<stem>.uploads.json``,
     read every part back and check what would be flown.
 
@@ -182,6 +183,8 @@ def export_uploads(trajectory: Any, stem: str | Path, vehicle: Vehicle | None = 
         comment line after the header, as does every part of a show whose parts, read back, are
         not certified for ``vehicle``. The caller decides whether such files are kept (the CLI
         only with ``--force``): ``plan.uncertified`` says why, None when certified.
+    envelope : Envelope, optional
+        Certify the flown parts within it too, as :func:`~quadopt.shows.export.export_crazyflie`.
     """
     fit = fit_crazyflie(trajectory, yaw, tolerance, yaw_tolerance)
     stem = Path(stem)
@@ -195,9 +198,9 @@ def export_uploads(trajectory: Any, stem: str | Path, vehicle: Vehicle | None = 
         parts.append(Upload(k, path, t0, float(part.trajectory.duration), len(back),
                             1 + k % 2, (k % 2) * PIECES_PER_PART))
     flown = PiecewiseTrajectory(tuple(flown_pieces))
-    report = None if vehicle is None else check(flown, vehicle, flown_yaw(flown))
+    report = None if vehicle is None else check(flown, vehicle, flown_yaw(flown), envelope=envelope)
     if uncertified is None and report is not None and not report.feasible:
-        uncertified = "as flown (the parts read back): " + (report.singular or report.binding.describe())
+        uncertified = "as flown (the parts read back): " + why_infeasible(report)
     if uncertified is not None:  # the same polynomials again, each part marked
         note = (f"UNCERTIFIED: quadopt did not certify this trajectory"
                 f"{'' if vehicle is None else ' on ' + vehicle.name}: {uncertified}. "
