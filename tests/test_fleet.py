@@ -181,6 +181,19 @@ def test_a_fleet_envelope_names_the_binding_limit():
     assert "horizontal speed" in str(bad)
 
 
+def test_a_fleet_file_as_flown_is_certified_within_the_envelope(tmp_path):
+    from quadopt.shows.fleet import export_fleet
+
+    d = Drone("d", _circle_show(radius=0.5))  # 1.57 m/s on the circle
+    ok = run_fleet(Fleet((d,)), FMA, envelope=Envelope(horizontal_speed=1.6))
+    m = export_fleet(ok, tmp_path / "a", envelope=Envelope(horizontal_speed=1.6))
+    assert m["written"] and m["drones"][0]["flown_feasible"]
+    # the same report exported within a limit the flown file breaks: its verdict as flown sees it
+    m = export_fleet(ok, tmp_path / "b", envelope=Envelope(horizontal_speed=1.5))
+    assert not m["written"] and not m["drones"][0]["flown_feasible"]
+    assert m["uncertified"].startswith("as flown") and not (tmp_path / "b").exists()
+
+
 def test_cli_an_uncertified_fleet_is_exported_only_with_force(tmp_path, capsys):
     # issue 14 item 9 for fleets: two drones 0.5 m apart collide; without --force nothing is written
     text = (ROOT / "problems" / "show_fleet_canon.toml").read_text()

@@ -106,7 +106,8 @@ def _cmd_fleet(args: argparse.Namespace, problem: Any) -> int:
     manifest = None
     if args.output:  # staged in a folder beside it; its files move in only when the command succeeds
         manifest = args.out.write_folder(args.output, lambda d: fleet.export_fleet(
-            report, d, split=args.split, force=args.force, tolerance=args.tolerance), None)
+            report, d, split=args.split, force=args.force, tolerance=args.tolerance,
+            envelope=getattr(problem, "envelope", None)), None)
         if not manifest["written"]:
             args.out.drop(args.output)  # an uncertified fleet without --force: nothing is written
     if args.json:

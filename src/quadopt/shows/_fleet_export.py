@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -19,7 +20,7 @@ __all__ = ["export_fleet"]
 
 
 def export_fleet(report: Any, directory: str | Path, *, split: bool = False,
-                 force: bool = False, **fit: Any) -> dict[str, Any]:
+                 force: bool = False, envelope: Any = None, **fit: Any) -> dict[str, Any]:
     """One Crazyflie file per drone (or its uploads), fitted, read back and checked, and a
     ``manifest.json``.
 
@@ -38,6 +39,11 @@ def export_fleet(report: Any, directory: str | Path, *, split: bool = False,
         Write the files even when the fleet is not certified (its report, or a drone's file as
         flown); each such file then says ``UNCERTIFIED`` in a comment line. Without it an
         uncertified fleet writes nothing, as a single show does (issue 14, item 9).
+    envelope : Envelope, optional
+        The envelope the fleet was checked against (:func:`run_fleet`): every drone's file as
+        flown is certified within its motion limits, ceiling and arena. Not its floor: a drone's
+        floor is the ground during take-off and landing and ``FLOOR_CLEARANCE`` above it while it
+        flies, certified on the plan, which the file follows within the fit's ``tolerance``.
     **fit
         ``tolerance``, ``yaw_tolerance`` for the fit.
 
@@ -69,7 +75,8 @@ def export_fleet(report: Any, directory: str | Path, *, split: bool = False,
     scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         why = _fleet_uncertified(report)
-        entries = [_export_drone(d, start, long[d.name], scratch, report.vehicle, why, fit)
+        flown_env = None if envelope is None else dataclasses.replace(envelope, floor=None)
+        entries = [_export_drone(d, start, long[d.name], scratch, report.vehicle, why, fit, flown_env)
                    for d, start in zip(report.fleet.drones, report.starts)]
         if why is None:
             bad = [e["name"] for e in entries if not e["flown_feasible"]]
@@ -96,7 +103,7 @@ def _fleet_uncertified(report: Any) -> str | None:
 
 
 def _export_drone(d: Any, start: Any, long: bool, folder: Path, vehicle: Any,
-                  why: str | None, fit: dict[str, Any]) -> dict[str, Any]:
+                  why: str | None, fit: dict[str, Any], envelope: Any = None) -> dict[str, Any]:
     """One drone's file(s) in ``folder``, fitted, read back and checked; its manifest entry.
 
     Written as if forced (marked ``UNCERTIFIED`` with ``why`` or its own flown verdict):
@@ -109,14 +116,15 @@ def _export_drone(d: Any, start: Any, long: bool, folder: Path, vehicle: Any,
              "start_time": start.time, "on_floor": start.on_floor}
     if long:
         plan = export_uploads(d.trajectory(), folder / f"{d.name}.csv", vehicle,
-                              yaw=d.yaw_trajectory(), uncertified=why, **fit)
+                              yaw=d.yaw_trajectory(), uncertified=why, envelope=envelope, **fit)
         entry.update(file=plan.plan_path.name, parts=[p.path.name for p in plan.parts],
                      n_pieces=plan.n_pieces, uploads=len(plan.parts),
                      max_error=plan.max_error, max_yaw_error=plan.max_yaw_error,
                      flown_feasible=plan.feasible, how_to_fly=plan.how_to_fly())
     else:
         exp = export_crazyflie(d.trajectory(), folder / f"{d.name}.csv", vehicle,
-                               yaw=d.yaw_trajectory(), force=True, uncertified=why, **fit)
+                               yaw=d.yaw_trajectory(), force=True, uncertified=why,
+                               envelope=envelope, **fit)
         entry.update(file=f"{d.name}.csv", n_pieces=exp.n_pieces, uploads=exp.uploads,
                      max_error=exp.max_error, max_yaw_error=exp.max_yaw_error,
                      flown_feasible=exp.feasible)
