@@ -127,7 +127,7 @@ def test_run_show_repairs_inside_a_speed_limit():
     # narrowed too (the transition from the sway needs more room than the first round's 1 %)
     veh = problem.vehicle
     fraction = next(r for r in report.repairs if r.index == 1).reserve / (veh.f_max - veh.f_min)
-    assert any(fraction == pytest.approx(s, rel=1e-12) for s in (EXPORT_RESERVE,) + RESERVE_STEPS)
+    assert EXPORT_RESERVE <= fraction <= RESERVE_STEPS[-1]
     assert radius * W == pytest.approx((1 - fraction) * 1.0, rel=RTOL_REPAIR)
     _, speed, t = _dense(report.choreography.trajectory())
     assert speed.max() <= 1.0

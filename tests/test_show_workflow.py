@@ -317,6 +317,60 @@ def test_item9_the_first_reserve_alone_leaves_the_export_infeasible_on_the_stock
     assert exp.report.binding.kind == "command"
 
 
+def test_item9_the_export_reserve_is_sized_from_the_measured_fit_error(tmp_path, monkeypatch):
+    # issue 15: where only the export as flown fails, the next reserve is sized from the deficit the
+    # fit caused (the circle's motor command 0.00093 m/s^2 over its limit as flown) instead of the
+    # next fixed step (2 % of the band): it keeps more of the figure, and its export is certified
+    from quadopt.shows import _show_repair
+    from quadopt.shows.export import export_crazyflie
+
+    problem = _circle_problem("crazyflie2")
+    band = problem.vehicle.f_max - problem.vehicle.f_min
+    sized = run_show(problem, repair=True, compare=False)
+    assert sized.feasible and not sized.impossible
+    out = export_crazyflie(sized.choreography, tmp_path / "sized.csv", sized.vehicle)
+    assert out.written and out.report.feasible  # the export it was sized for is certified
+    circle = next(r for r in sized.repairs if r.index == 1)
+    assert _show_repair.EXPORT_RESERVE < circle.reserve / band < _show_repair.RESERVE_STEPS[0]
+    # the reference: the fixed steps alone (no sized round), as before: a larger cut of the circle
+    monkeypatch.setattr(_show_repair, "MAX_SIZED_ROUNDS", 0)
+    fixed = run_show(problem, repair=True, compare=False)
+    assert fixed.feasible and next(r for r in fixed.repairs if r.index == 1).reserve / band == pytest.approx(
+        _show_repair.RESERVE_STEPS[0], rel=1e-12)
+    bpm = problem.show.bpm
+    radius = [float(np.abs(c.choreography.segments[1].local_primitive(bpm).a).max()) for c in (sized, fixed)]
+    assert radius[0] > radius[1]
+
+
+def test_item9_the_sized_reserve_follows_the_measured_deficit_and_its_rate():
+    from types import SimpleNamespace as NS
+
+    from quadopt.shows._show_repair import FIT_DEFICIT_SLACK, MAX_SIZED_ROUNDS, RESERVE_STEPS, _next_reserve
+
+    band = 5.0
+
+    def failing(margin, envelope=(), singular=None):
+        return [NS(report=NS(margin=margin, envelope=envelope, singular=singular))]
+
+    history = []
+    # first round: a rotor row 0.01 m/s^2 short as flown; a unit of reserve is taken to win a unit
+    r1 = _next_reserve(0.01, failing(-0.01), band, history)
+    assert r1 == pytest.approx(0.01 + FIT_DEFICIT_SLACK * 0.01 / band, rel=1e-12)
+    # second: half the added reserve showed up (a command row): the secant rate is 0.5
+    d1 = 0.01 / band - 0.5 * (r1 - 0.01)
+    r2 = _next_reserve(r1, failing(-d1 * band), band, history)
+    assert r2 == pytest.approx(r1 + FIT_DEFICIT_SLACK * d1 / 0.5, rel=1e-9)
+    # an envelope motion limit 0.5 % past, relative to itself, sizes it too; a floor does not
+    env = (NS(quantity="acceleration", relative=-0.005), NS(quantity="altitude", relative=-0.5))
+    assert _next_reserve(0.01, failing(0.1, env), band, []) == pytest.approx(0.01 + FIT_DEFICIT_SLACK * 0.005)
+    # the fixed steps: items failing as planned, a singular item, a size past the next step, or
+    # the sized rounds used up
+    assert _next_reserve(0.01, None, band, []) == RESERVE_STEPS[0]
+    assert _next_reserve(0.01, failing(-0.01, singular="thrust zero"), band, []) == RESERVE_STEPS[0]
+    assert _next_reserve(0.01, failing(-1.0), band, []) == RESERVE_STEPS[0]
+    assert _next_reserve(0.01, failing(-0.01), band, [(0.0, 1.0)] * MAX_SIZED_ROUNDS) == RESERVE_STEPS[0]
+
+
 def test_item9_a_repaired_shipped_show_exports_on_the_stock_crazyflie(tmp_path, capsys):
     # a second shipped show, on the stock preset: problems/show_three_primitives.toml (written for
     # fma2011) at 160 bpm, where its circle needs a repair on the Crazyflie

@@ -16,8 +16,11 @@ room: the transitions beside it start at a state on the limit and fail. So the r
    through jerk only, and its error grows with each derivative: with motor lag the command rows
    depend on the 5th);
 4. segments beside items that still fail are repaired again with more reserve (margin) than
-   before, from ``RESERVE_STEPS``, and the round repeats. (The first round already keeps
-   ``EXPORT_RESERVE``: a segment repaired to the very edge would fail again once fitted for export.)
+   before and the round repeats. (The first round already keeps ``EXPORT_RESERVE``: a segment
+   repaired to the very edge would fail again once fitted for export.) Where only the export as
+   flown fails, the next reserve is sized from the fit's measured cost, the deficit as flown
+   (:func:`_next_reserve`); otherwise, or if that round fails too, it is the next of
+   ``RESERVE_STEPS``.
 
 With a safety envelope every verdict above is against it too, and the segments are repaired inside
 it (:func:`quadopt.repair` with ``envelope=``), each motion limit narrowed by the same fraction as
@@ -69,6 +72,15 @@ EXPORT_RESERVE = 0.01
 #: the transitions beside them have room. 2 % of the Table I band is 0.12 m/s^2; the last step,
 #: 16 %, is about a 1 m/s^2 reserve.
 RESERVE_STEPS = (0.02, 0.05, 0.1, 0.16)
+#: The reserve sized from a measured fit error is the deficit as flown times this: the fit's error
+#: scales with the figure, which the larger reserve shrinks only by a percent or so, so a quarter
+#: more than the deficit leaves room; the round re-checks as flown, and falls back to the next step.
+FIT_DEFICIT_SLACK = 1.25
+#: Rounds whose reserve is sized from the measured deficit before the fixed steps take over: each
+#: costs a repair of the segments beside the failure, so a few, then the next step.
+MAX_SIZED_ROUNDS = 3
+#: Envelope quantities that place the path (narrowed by the fit's tolerance, not by a fraction).
+_PLACEMENT = ("altitude", "x", "y")
 #: The repair must keep the tempo to this (it is fixed; a looser value would be a different beat).
 TEMPO_RTOL = 1e-12
 
@@ -336,22 +348,56 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
     need = {r.item.index for r in reports if r.item.kind == ShowItemKind.SEGMENT and not r.feasible}
     fit = None if fit_tolerance is None else (fit_tolerance, fit_yaw_tolerance)
-    for reserve in (EXPORT_RESERVE,) + tuple(RESERVE_STEPS):
+    reserve, sized = EXPORT_RESERVE, []  # the rounds whose reserve was sized: (reserve, deficit)
+    while True:
         inside = reserved_envelope(envelope, reserve, fit_tolerance or 0.0)
         segments = _repair_round(choreography, vehicle, repaired, need, margin, reserve * band,
                                  mode, tempos, inside)
         base = dataclasses.replace(choreography, segments=tuple(segments))
         chor, changes, failures, bad, flown_bad, done = _round_verdict(
             base, checker, envelope, fit, max_beats, keep_timing)
-        if done:
+        if done or reserve >= RESERVE_STEPS[-1]:
             break
         # give the neighbours of what still fails (as planned or as flown) more room, from their intents
         need = {i for r in bad + flown_bad for i in _neighbours(r.item, len(intents))}
+        reserve = _next_reserve(reserve, None if bad else flown_bad, band, sized)
     reasons = _reasons(chor, checker, bad, repaired, failures, max_beats, envelope)
     reasons += _flown_reasons(flown_bad, fit_tolerance)
     out = _segment_repairs(choreography, vehicle, repaired, margin, mode, compare, tempos, envelope,
                            fit_tolerance or 0.0)
     return chor, out, changes, reasons
+
+
+def _next_reserve(reserve: float, flown_bad: list[ItemReport] | None, band: float,
+                  history: list[tuple[float, float]]) -> float:
+    """The next round's reserve, a fraction of the rotor band.
+
+    Where only the export as flown fails (``flown_bad``), it is sized from what the fit measurably
+    costs: the deepest violation as flown, ``deficit`` (a rotor bound over the band, or an envelope
+    motion limit relative to itself), is what the next reserve must win back. How much flown
+    margin a unit of reserve wins is measured too: 1 for a force row at first, then the secant
+    through this round and the last (``history`` of (reserve, deficit), appended here); a
+    command row wins less (its limit ``sqrt(f_i f_max)`` moves less than ``f_max``). The step
+    is ``FIT_DEFICIT_SLACK`` times the deficit over that rate. Otherwise (items failing as
+    planned, a singular item, a non-positive rate, ``MAX_SIZED_ROUNDS`` used, or a size beyond
+    it), the next of ``RESERVE_STEPS``.
+    """
+    step = next(s for s in RESERVE_STEPS if s > reserve)
+    if (not flown_bad or any(r.report.singular for r in flown_bad)
+            or len(history) >= MAX_SIZED_ROUNDS):
+        return step
+    deficit = max(max([-r.report.margin / band]
+                      + [-m.relative for m in r.report.envelope if m.quantity not in _PLACEMENT])
+                  for r in flown_bad)
+    rate = 1.0
+    if history:
+        r0, d0 = history[-1]
+        rate = (d0 - deficit) / (reserve - r0) if reserve > r0 else 0.0
+    history.append((reserve, deficit))
+    if rate <= 0.0:
+        return step
+    sized = reserve + FIT_DEFICIT_SLACK * deficit / rate
+    return sized if reserve < sized < step else step
 
 
 def _round_verdict(base: Choreography, checker: Vehicle, envelope: Envelope | None,
