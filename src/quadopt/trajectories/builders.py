@@ -28,13 +28,10 @@ __all__ = ["BUILDERS", "Builder", "build", "circle", "figure1", "figure_eight", 
 # -- geometry helpers ---------------------------------------------------------------------------------
 def _frame(field: str, direction: Any, normal: Any) -> np.ndarray:
     """Columns (u, v, n): u the direction projected into the plane normal to n, v = n x u."""
-    n = finite_array(f"{field}.normal", normal, (3,))
-    d = finite_array(f"{field}.direction", direction, (3,))
-    if np.linalg.norm(n) == 0:
-        raise InvalidInput(f"{field}.normal", normal, "a non-zero 3-vector")
-    n = n / np.linalg.norm(n)
+    n = _unit(f"{field}.normal", normal)
+    d = _unit(f"{field}.direction", direction)
     u = d - (d @ n) * n
-    if np.linalg.norm(u) < 1e-9 * max(1.0, float(np.linalg.norm(d))):
+    if np.linalg.norm(u) < 1e-9:
         raise InvalidInput(f"{field}.direction", direction,
                            f"a 3-vector not parallel to the normal {n.tolist()}")
     u = u / np.linalg.norm(u)
