@@ -7,6 +7,9 @@ Measured in one run, as whole calls a user waits for:
   uses: warmed workers; the machine's cores), beside the serial run, with the CPU time of each
   (this process and its workers) as well as the wall time: on a shared machine the wall time
   says how much of the CPU the run was given, the CPU time what the pool cost;
+- the same pool with each worker in a session of its own (``os.setsid``): under the scheduler's
+  autogroups a session's processes share one part of the CPU, so this row says whether the pool
+  is limited by the pool or by the share its session is given (a measurement, not an option);
 - the baseline: the naive all-pairs sampled distance at 100 Hz (every pair at every sample),
   with the closest approach it reports beside the certified one.
 
@@ -34,7 +37,7 @@ from _common import machine  # noqa: E402
 from quadopt import Vehicle  # noqa: E402
 from quadopt.shows import Choreography, Segment  # noqa: E402
 from quadopt.shows._separation import Track, certify_separation  # noqa: E402
-from quadopt.shows.fleet import Drone, Fleet, local_pool, run_fleet  # noqa: E402
+from quadopt.shows.fleet import Drone, Fleet, local_pool, run_fleet, warm_worker  # noqa: E402
 from quadopt.shows.library import build  # noqa: E402
 
 DRONES = 100
@@ -87,6 +90,21 @@ def _autogroups() -> str:
     return "on" if on else "off"
 
 
+def _own_session_worker(vehicle) -> None:
+    """A pool worker in a session of its own, then warmed: with the scheduler's autogroups each
+    session gets its own share of the CPU, so this row measures what the pool does when its
+    workers are not confined to the share of the session that started them."""
+    os.setsid()
+    warm_worker(vehicle)
+
+
+def _own_session_pool(workers: int, vehicle):
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, initializer=_own_session_worker,
+                               initargs=(vehicle.name,))
+
+
 def naive(tracks, rate=RATE):
     """Every pair at every sample: the smallest distance seen, and the work in distances."""
     t0, t1 = min(tr.t0 for tr in tracks), max(tr.t_end for tr in tracks)
@@ -124,6 +142,13 @@ def main() -> None:
 
     parallel, t_pool, c_pool = _timed(pooled)
     assert parallel.as_dict() == serial.as_dict()
+
+    def own_sessions():
+        with _own_session_pool(workers, cf) as pool:
+            return run_fleet(f, cf, executor=pool)
+
+    apart, t_apart, c_apart = _timed(own_sessions)
+    assert apart.as_dict() == serial.as_dict()
     t = time.perf_counter()
     best, work = naive(tracks)
     t_naive = time.perf_counter() - t
@@ -134,6 +159,8 @@ def main() -> None:
         f"{c_serial / t_serial:.2f} | {'feasible' if serial.feasible else 'INFEASIBLE'} |",
         f"| run_fleet, local_pool({workers}) (warmed workers; separation here meanwhile) | "
         f"{t_pool:.1f} s | {c_pool:.1f} s | {c_pool / t_pool:.2f} | same report (asserted) |",
+        f"| run_fleet, {workers} workers each in a session of its own (os.setsid: an autogroup each) | "
+        f"{t_apart:.1f} s | {c_apart:.1f} s | {c_apart / t_apart:.2f} | same report (asserted) |",
         f"| certified separation alone | {t_sep:.2f} s | | | closest {c.distance:.6f} m ({c.names[0]}, "
         f"{c.names[1]}, t = {c.time:.3f} s), clearance {c.clearance:.6f}, {sep.cells} pair-cells, "
         f"{100 * sep.screened:.1f} % of pair-windows screened out |",
