@@ -111,6 +111,11 @@ def reserved_envelope(envelope: Envelope | None, fraction: float, position: floa
     return dataclasses.replace(envelope, **kw)
 
 
+def _envelope_or_none(field: str, envelope: Any) -> None:
+    if envelope is not None and not isinstance(envelope, Envelope):
+        raise InvalidInput(field, envelope, "a quadopt.checking.Envelope or None")
+
+
 def _item_of(chor: Choreography, kind: ShowItemKind, index: int) -> ShowItem:
     return next(it for it in chor.items() if it.kind == kind and it.index == index)
 
@@ -339,11 +344,9 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     fit_yaw_tolerance = finite_float("fit_yaw_tolerance", fit_yaw_tolerance, positive=True)
     # every item is certified against the limits narrowed by the margin, as the repairs are
     checker = vehicle.shrunk(margin) if margin else vehicle
-    if envelope is not None and not isinstance(envelope, Envelope):
-        raise InvalidInput("repair_show.envelope", envelope, "a quadopt.checking.Envelope or None")
+    _envelope_or_none("repair_show.envelope", envelope)
     reports = item_reports if item_reports is not None else check_items(choreography, checker, envelope)
-    band = vehicle.f_max - vehicle.f_min
-    intents = choreography.segments
+    band, intents = vehicle.f_max - vehicle.f_min, choreography.segments
     tempos = {it.index: it.tempo for it in choreography.items() if it.kind == ShowItemKind.SEGMENT}
     repaired: dict[int, tuple[Any, float]] = {}  # segment -> (result, reserve used)
     need = {r.item.index for r in reports if r.item.kind == ShowItemKind.SEGMENT and not r.feasible}
@@ -351,18 +354,18 @@ def repair_show(choreography: Choreography, vehicle: Vehicle, *, margin: float =
     reserve, sized = EXPORT_RESERVE, []  # the rounds whose reserve was sized: (reserve, deficit)
     while True:
         inside = reserved_envelope(envelope, reserve, fit_tolerance or 0.0)
-        segments = _repair_round(choreography, vehicle, repaired, need, margin, reserve * band,
-                                 mode, tempos, inside)
-        base = dataclasses.replace(choreography, segments=tuple(segments))
+        segments = _repair_round(choreography, vehicle, repaired, need, margin, reserve * band, mode,
+                                 tempos, inside)
         chor, changes, failures, bad, flown_bad, done = _round_verdict(
-            base, checker, envelope, fit, max_beats, keep_timing)
+            dataclasses.replace(choreography, segments=tuple(segments)), checker, envelope, fit,
+            max_beats, keep_timing)
         if done or reserve >= RESERVE_STEPS[-1]:
             break
         # give the neighbours of what still fails (as planned or as flown) more room, from their intents
         need = {i for r in bad + flown_bad for i in _neighbours(r.item, len(intents))}
         reserve = _next_reserve(reserve, None if bad else flown_bad, band, sized)
-    reasons = _reasons(chor, checker, bad, repaired, failures, max_beats, envelope)
-    reasons += _flown_reasons(flown_bad, fit_tolerance)
+    reasons = (_reasons(chor, checker, bad, repaired, failures, max_beats, envelope)
+               + _flown_reasons(flown_bad, fit_tolerance))
     out = _segment_repairs(choreography, vehicle, repaired, margin, mode, compare, tempos, envelope,
                            fit_tolerance or 0.0)
     return chor, out, changes, reasons
