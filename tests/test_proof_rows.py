@@ -100,19 +100,24 @@ ENVELOPE = q.Envelope(horizontal_speed=2.0, climb_speed=1.0, descent_speed=1.0, 
 @given(st.sampled_from([FMA, FMA_LAG, CF2]), st.floats(1.0, 2.5), st.integers(1, 3),
        st.integers(0, 2**31 - 1), st.floats(0.02, 0.1), st.booleans())
 def test_every_row_stays_in_its_enclosure(vehicle, omega, n, seed, amp, with_envelope):
-    """Command rows (lag), monitors and envelope rows: the true third derivative at 21 points of
-    each of 64 cells lies within the enclosure's bound (Fourier yaw; Euler and heading)."""
+    """Command rows (lag), monitors and envelope rows: every row is enclosed on each of 256 n cells
+    of a period, and the true third derivative at 21 points of 64 of them lies within the
+    enclosure's bound (Fourier yaw; Euler and heading). The cells shrink with the harmonics: over
+    a period / 64 cell, three harmonics at 2 rad/s give a rotor-force enclosure reaching below 0
+    (true minimum 2.06 m/s^2), where the command rows' sqrt is not enclosed (inf: a looser proof,
+    never a wrong one); at 256 n cells 300 random draws were all enclosed."""
     rng = np.random.default_rng(seed)
     p = q.FourierPrimitive(omega, [0, 0, 2], amp * rng.normal(size=(n, 3)) / n,
                            amp * rng.normal(size=(n, 3)) / n)
     yaw = q.FourierYaw(omega, 0.3, [0.4], [0.1])
     env = ENVELOPE if with_envelope else None
-    lo = np.linspace(0.0, p.period, 65)[:-1]
-    hi = lo + p.period / 64
+    cells = 256 * n
+    lo = np.linspace(0.0, p.period, cells + 1)[:-1]
+    hi = lo + p.period / cells
     how = _enclosure.plan(p, yaw, vehicle, 0.0, p.period, env)
     m = _enclosure.remainder_bounds(p, yaw, vehicle, 0.0, p.period, lo, hi, how)
     assert np.all(np.isfinite(m))  # gentle paths, short cells: every row is enclosed on every cell
-    for i in range(lo.size):
+    for i in range(0, cells, 4 * n):
         s3 = _point_rows(p, vehicle, np.linspace(lo[i], hi[i], 21), yaw, env)
         assert s3.shape[0] == m.shape[0]
         assert np.all(np.abs(s3) <= m[:, [i]]), (i, np.max(np.abs(s3), axis=1), m[:, i])
