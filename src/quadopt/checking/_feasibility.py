@@ -117,8 +117,13 @@ def check_thrust(trajectory: Trajectory, vehicle: Vehicle, yaw: Any = 0.0) -> Fe
     open, not where the rotors' are, so the points and the last digits of ``margin`` and
     ``lower`` may differ), so ``thrust_feasible`` is :func:`check`'s. Every other row is only
     sampled on the grid: its ``lower`` is -inf, and ``feasible`` and ``motors_feasible`` are
-    False (not examined), so that no verdict on the rotors can be read from this report.
+    False (not examined), so that no verdict on the rotors can be read from this report. A vehicle
+    with motor lag is checked without it (eq. 18 does not hold tau), so its report has no command
+    rows and the lag's longer jets are not computed.
     """
+    vehicle = as_vehicle(vehicle)
+    if vehicle.has_lag:  # the thrust rows do not hold tau: the lag-free kernels give them exactly
+        vehicle = vehicle.replace(tau=0.0)
     return _check(trajectory, vehicle, yaw, BASE_SAMPLES_PER_FEATURE, None, None, thrust_only=True)
 
 
