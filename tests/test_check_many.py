@@ -70,9 +70,11 @@ def test_equal_with_a_yaw_per_trajectory_and_mixed_paths():
 
 def test_the_first_kernel_calls_are_batched(monkeypatch):
     """Each check's base grid and first midpoints (one kernel call per primitive) come from one
-    batched call; the rest of each check is unchanged."""
+    batched call; the rest of each check is unchanged. (With the numpy proof loop: the compiled
+    one evaluates everything from the grid on in C, see the next test.)"""
     if _kernel.kernel(2) is None:
         pytest.fail("the compiled kernel is unavailable: the batching cannot be tested")
+    monkeypatch.setenv("QUADOPT_PROOF", "python")
     prims = _random_primitives(10, seed=3)
     count = _CountKernelCalls(monkeypatch)
     for p in prims:
@@ -83,6 +85,23 @@ def test_the_first_kernel_calls_are_batched(monkeypatch):
     # if this fails, the batch no longer matches what check asks for first: GRID_ORDER (in
     # checking/_feasibility.py) must be the order _adaptive_grid evaluates its grid at
     assert count.calls == loop_calls - len(prims) + 1
+
+
+def test_compiled_checks_call_no_kernel_from_python(monkeypatch):
+    """With the compiled proof loop a Fourier primitive's check -- grid, proof, polish -- runs in
+    C, calling the kernels there: no batch to gain, so check_many sends none, and its reports are
+    a loop's."""
+    from quadopt.checking import _compiled_proof
+
+    if _compiled_proof.library() is None:
+        pytest.fail("a C compiler is on this machine: the compiled proof loop must be built")
+    prims = _random_primitives(10, seed=3)
+    count = _CountKernelCalls(monkeypatch)
+    loop = tuple(q.check(p, VEHICLE) for p in prims)
+    many = q.check_many(prims, VEHICLE)
+    assert many == loop
+    assert not VEHICLE.has_lag  # (with lag the report evaluates the command limits at their times)
+    assert count.calls == 0
 
 
 def test_equal_on_an_executor():

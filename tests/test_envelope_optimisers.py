@@ -146,8 +146,10 @@ def test_envelope_free_answers_are_unchanged_to_the_bit():
     m = q.feasibility_map(s2s, FMA, np.linspace(0.05, 1.5, 12), [3.0, 6.0, 9.0, 12.0])
     assert m[:, 1].tolist() == [0] * 5 + [2] * 7 and m[:, 3].tolist() == [0] + [2] * 11
     # re-recorded when the proof's refinement changed (1aa3614: split cells enclose their own
-    # bounds): the points it evaluates moved, and with them the repair's last bit
-    assert q.repair(q.circle(0.8, 6.0), FMA).distance == 0.5446709686060219
+    # bounds): the points it evaluates moved, and with them the repair's last bit; and again when
+    # the proof loop was compiled (it sums the Fourier series itself, not through BLAS: the rows'
+    # last bits at the located times move, and the repair's distance by 1.1e-15)
+    assert q.repair(q.circle(0.8, 6.0), FMA).distance == 0.544670968606023
 
 
 # -- repair ------------------------------------------------------------------------------------------

@@ -290,9 +290,12 @@ def _cuts(cells: _Cells, open_: np.ndarray, centres: np.ndarray, owner: np.ndarr
     ratio = np.max(np.where(open_, cells.m / tol[:, None], 0.0), axis=0)
     width = (cells.tb - cells.ta)[owner]
     with np.errstate(divide="ignore", invalid="ignore"):
-        delta = np.cbrt(3.0 / ratio[owner])
+        # the C library's cbrt and log2, as the compiled loop (_certify.c) calls them: numpy's SIMD
+        # cube root differs from it in the last bit on some CPUs, and so would every cut after it
+        delta = np.array([math.cbrt(x) for x in (3.0 / ratio[owner]).tolist()], dtype=float)
     delta = np.where(delta > 0, delta, width)  # no proof there yet (M = inf): bisect only
-    steps = np.minimum(np.ceil(np.log2(np.maximum(width / delta, 1.0))), MAX_LADDER)
+    steps = np.minimum(np.ceil(np.array([math.log2(x) for x in np.maximum(width / delta, 1.0).tolist()],
+                                        dtype=float)), MAX_LADDER)
     j = np.arange(MAX_LADDER + 1)
     off = delta[:, None] * 2.0 ** j[None, :]
     keep = j[None, :] <= steps[:, None]
@@ -317,7 +320,7 @@ def _split(cells: _Cells, pts: np.ndarray, own: np.ndarray, absorb: Callable, ro
     first = np.r_[True, owner[1:] != owner[:-1]]
     tail = np.r_[owner[1:] != owner[:-1], True]
     stops = np.where(tail, cells.tb[owner], np.r_[starts[1:], 0.0])
-    if not np.all(starts < stops):
+    if not np.all(starts < stops) or np.all(first):  # no cut floating point can place
         return None
     s = absorb(starts[~first])
     n = owner.size
@@ -438,6 +441,6 @@ def certify(evaluate: Evaluate, enclose: Enclose, t: np.ndarray, sig: list, rows
         eff.cells += new.ta.size - cells.ta.size
         cells = new
     low = _lower(cells.ends, cells.m, cells.half_widths())  # what is left open still bounds
-    lower = np.minimum(lower, np.min(np.where(cells.active, np.nan_to_num(low, nan=-np.inf), np.inf),
+    lower = np.minimum(lower, np.min(np.where(cells.active, np.where(np.isnan(low), -np.inf, low), np.inf),
                                      axis=1))
     return best_v, best_t, lower, False, eff

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from quadopt.checking import _compiled_proof
 from quadopt.checking._enclosure import MAX_REFINE_POINTS, Effort, certify, plan, remainder_bounds
 from quadopt.checking._grid import _adaptive_grid
 from quadopt.checking._newton import polish_rows
@@ -26,7 +27,13 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
     sampled only). Raises NoDerivativeBound for a path or yaw that cannot be enclosed."""
     signals = signals or margin_signals
     how = plan(trajectory, yaw, vehicle, t0, t1, envelope)
-    t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
+    # the compiled grid, proof and polish where they serve the piece (the same algorithms)
+    compiled = (_compiled_proof.prepare(trajectory, yaw, vehicle, how, margin_rows(vehicle).size)
+                if signals is margin_signals else None)
+    if compiled is not None:
+        t, sig, resolved = compiled.grid(t0, t1, cells)
+    else:
+        t, sig, resolved = _adaptive_grid(trajectory, vehicle, t0, t1, yaw, cells, signals)
     rows = sig[0].shape[0]
     floors = proof_floors(margin_rows(vehicle), rows)
     if n_proven is not None:
@@ -47,6 +54,13 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         return remainder_bounds(trajectory, yaw, vehicle, t0, t1, lo, hi, how)
 
     budget = max(MAX_REFINE_POINTS, get_limits().check_samples)
+
+    def prove(times: np.ndarray, values: list):
+        # the compiled loop where it serves the piece (the same algorithm), else numpy's
+        if compiled is not None:
+            return compiled.certify(times, values, budget, floors)
+        return certify(evaluate, enclose, times, values, rows, budget, floors)
+
     period = _joint_period(trajectory, yaw)
     if period is not None and t1 - t0 > period:
         # the slacks repeat with the period: a proof over one covers the whole interval (the grid
@@ -55,18 +69,20 @@ def _piece_extrema(trajectory: Trajectory, vehicle: Vehicle, t0: float, t1: floa
         sel = t < end[0]
         tail = evaluate(end)
         one = [np.concatenate([x[:, sel], y], axis=1) for x, y in zip(sig, tail)]
-        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, np.r_[t[sel], end], one,
-                                                        rows, budget, floors)
+        best_v, best_t, lower, proven, effort = prove(np.r_[t[sel], end], one)
         idx = np.argmin(sig[0], axis=1)
         grid_v = sig[0][np.arange(idx.size), idx]
         better = grid_v < best_v
         best_v[better], best_t[better] = grid_v[better], t[idx][better]
         effort.samples += int(np.count_nonzero(~sel))
     else:
-        best_v, best_t, lower, proven, effort = certify(evaluate, enclose, t, sig, rows, budget, floors)
+        best_v, best_t, lower, proven, effort = prove(t, sig)
     # Newton where each row turns: the located minima to rounding
     polished = range(rows if n_proven is None else n_proven)
-    polish_rows(evaluate, t, sig, polished, best_v, best_t, effort, t0, t1)
+    if compiled is not None:
+        compiled.polish(t, sig, polished, best_v, best_t, effort, t0, t1)
+    else:
+        polish_rows(evaluate, t, sig, polished, best_v, best_t, effort, t0, t1)
     if not proven:
         raise _NotProven(best_v, best_t, lower, effort)
     return best_v, best_t, lower, resolved, effort

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from quadopt.checking import _compiled_proof
 from quadopt.checking import _feasibility as feas
 from quadopt.checking._grid import MIN_CELLS, _pieces, grid_times
 from quadopt.checking._rows import _PRECOMPUTED, GRID_ORDER, _slack_rows
@@ -129,7 +130,7 @@ def check_many(trajectories: Iterable[Any], vehicle: Vehicle, yaw: Any = 0.0, *,
     out: list[feas.FeasibilityReport] = []
     start = 0
     while start < len(trajectories):
-        stop, batch = _next_batch(trajectories, yaws, start, samples_per_feature, batching)
+        stop, batch = _next_batch(trajectories, yaws, start, samples_per_feature, batching, vehicle)
         token = _PRECOMPUTED.set(_evaluate_batch(batch, vehicle, GRID_ORDER) if batch else {})
         try:
             out += [feas.check(tr, vehicle, yw, samples_per_feature=samples_per_feature)
@@ -141,7 +142,7 @@ def check_many(trajectories: Iterable[Any], vehicle: Vehicle, yaw: Any = 0.0, *,
 
 
 def _next_batch(trajectories: list, yaws: list, start: int, samples_per_feature: int,
-                batching: bool) -> tuple[int, list[tuple[Any, Any, np.ndarray]]]:
+                batching: bool, vehicle: Vehicle) -> tuple[int, list[tuple[Any, Any, np.ndarray]]]:
     """The trajectories from ``start`` whose first evaluations fill one batch (at least one
     trajectory; all of them without batching), and those evaluations (piece, yaw, times)."""
     if not batching:
@@ -159,6 +160,8 @@ def _next_batch(trajectories: list, yaws: list, start: int, samples_per_feature:
         except (ArithmeticError, TypeError, ValueError, AttributeError):
             continue  # a path check will refuse with its own InvalidInput: nothing to batch
         for piece, t in requests:
+            if _compiled_proof.serves(piece, yw, vehicle):
+                continue  # its check runs compiled from the grid on: no Python to save
             batch.append((piece, yw, t))
             size += t.size
     return i, batch

@@ -75,6 +75,22 @@ def fourier_derivative_bound(omega: float, amplitude: np.ndarray, order: int, co
     return total * (1.0 + BOUND_RTOL)
 
 
+def series_blocks(omega: float, a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> list[np.ndarray]:
+    """(2N, d) matrices M_r, r = lo..hi, of a series with cosine and sine coefficients a, b (N, d):
+    ``[cos(k W t) | sin(k W t)] @ M_r`` is its r-th derivative at t.
+
+    d^r/dt^r cos(x) = cos(x + r pi/2), so order r maps (a, b) to (a, b), (b, -a), (-a, -b),
+    (-b, a) for r = 0, 1, 2, 3 (mod 4), each scaled by (k W)^r.
+    """
+    wk = (omega * np.arange(1, a.shape[0] + 1))[:, None]
+    blocks = []
+    for r in range(lo, hi + 1):
+        ar, br = a * wk**r, b * wk**r
+        top, bottom = [(ar, br), (br, -ar), (-ar, -br), (-br, ar)][r % 4]
+        blocks.append(np.vstack([top, bottom]))
+    return blocks
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class FourierPrimitive(TrajectoryBase):
     """A periodic motion primitive, eq. (2): ``s(t) = a0 + sum_k a_k cos(k W t) + b_k sin(k W t)``.
@@ -205,14 +221,7 @@ class FourierPrimitive(TrajectoryBase):
         d^r/dt^r cos(x) = cos(x + r pi/2), so order r maps (a, b) to (a, b), (b, -a), (-a, -b),
         (-b, a) for r = 0, 1, 2, 3 (mod 4), each scaled by (k W)^r.
         """
-        wk = (self.omega * np.arange(1, self.n_harmonics + 1))[:, None]
-        blocks = []
-        for r in range(lo, hi + 1):
-            ar, br = self.a * wk**r, self.b * wk**r
-            q = r % 4
-            top, bottom = [(ar, br), (br, -ar), (-ar, -br), (-br, ar)][q]
-            blocks.append(np.vstack([top, bottom]))
-        return blocks
+        return series_blocks(self.omega, self.a, self.b, lo, hi)
 
     def derivative_bound(self, order: int, t0: float | None = None, t1: float | None = None) -> np.ndarray:
         """A bound of ``|x^(order)(t)|`` valid at every time, per coordinate: (3,) array, m/s^order.
@@ -300,6 +309,11 @@ class FourierYaw(YawBase):
             cache[order] = float(fourier_derivative_bound(self.omega, np.hypot(self.a, self.b), order,
                                                           abs(self.a0)))
         return cache[order]
+
+    def series_matrix(self, hi: int) -> np.ndarray:
+        """(2N, hi + 1): ``[cos(k W t) | sin(k W t)] @`` it gives the derivatives 0..hi of the
+        oscillating part (a0 not included), as :func:`series_blocks`."""
+        return np.hstack(series_blocks(self.omega, self.a[:, None], self.b[:, None], 0, hi))
 
     def derivatives(self, t: Any, max_order: int) -> np.ndarray:
         """Yaw and its derivatives 0..max_order at ``t``: array (max_order + 1, T), rad, rad/s, ..."""
