@@ -133,3 +133,36 @@ def test_known_answer_of_the_library():
     lib = _compiled_proof.library()
     assert lib is not None, "a C compiler is on this machine: the compiled loop must be built"
     assert _compiled_proof._known_answer(lib)
+
+
+@pytest.mark.parametrize("vehicle", [FMA, FMA_LAG, FMA_HEADING, CF2], ids=["euler", "lag", "heading", "cf2"])
+def test_four_cell_interval_kernel_is_the_scalar_one_bit_for_bit(vehicle):
+    """The vectorised interval kernel (physics/_kernel_lanes.py) computes each lane with the scalar
+    kernel's operations in the scalar kernel's order: the same doubles, on a real path's cells (149
+    of them: 37 groups of four and a remainder the scalar kernel takes), NaN where it gives NaN."""
+    from quadopt.checking._enclosure import derivative_enclosures, plan
+    from quadopt.physics import _kernel
+    from quadopt.trajectories.fourier import as_yaw
+
+    kern = _kernel.interval_kernel(_kernel.variant_of(vehicle))
+    assert kern is not None
+    path = q.FourierPrimitive(3.0, [0, 0, 2], [[0.3, 0.1, 0], [0.05, 0, 0.02]], [[0, 0.3, 0.1], [0, 0.02, 0]])
+    yaw = as_yaw(q.FourierYaw(3.0, 0.2, np.array([0.3]), np.array([0.1])))
+    a, b = 0.0, path.period
+    how = plan(path, yaw, vehicle, a, b)
+    edges = np.linspace(a, b, 150)
+    enc = derivative_enclosures(path, yaw, a, b, edges[:-1], edges[1:], how.bounds, how.order, how.low)
+    lanes = kern(*enc, vehicle)
+    one = kern(*enc, vehicle, scalar=True)
+    assert np.isfinite(one[0]).mean() > 0.5  # a real path: most enclosures finite
+    for x, y in zip(lanes, one):
+        assert np.array_equal(x, y, equal_nan=True)
+
+
+def test_an_unknown_statement_is_refused_not_rewritten():
+    from quadopt.physics._kernel_lanes import lanes_source
+
+    src = ("static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+           "casadi_real* w, int mem) {\n  casadi_real a0000;\n  a0000=fmod(a0000,a0000);\n  return 0;\n}")
+    with pytest.raises(ValueError, match="no vector form"):
+        lanes_source(src, "casadi_f0", (2, 2), 2, "w", "s")

@@ -27,7 +27,15 @@ from pathlib import Path
 import numpy as np
 
 from quadopt._cache import cache_dir
-from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library
+from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library, native_flags
+from quadopt.physics._kernel_lanes import LANES, lanes_source
+from quadopt.physics._kernel_params import (  # noqa: F401  (vehicle_params, interval_params: public here)
+    _IntervalVehicle,
+    _iv_n_params,
+    _SymbolicVehicle,
+    interval_params,
+    vehicle_params,
+)
 from quadopt.physics._kernel_rows import row_count, rows_wrapper
 from quadopt.physics.dynamics import SINGULAR_EPS, command_jets, path_jets, rigid_body
 from quadopt.physics.jet import Jet
@@ -167,24 +175,6 @@ def address(a: np.ndarray) -> int:
     return a.ctypes.data
 
 
-class _SymbolicVehicle:
-    """The vehicle as kernel parameters: inertia / mass, mixer, tau, rotor drag (mass 1: J = I / m
-    is given)."""
-
-    mass = 1.0
-
-    def __init__(self, p, variant: Variant):
-        self.inertia = [p[0], p[1], p[2]]
-        self.mixer = [[p[3 + 4 * i + j] for j in range(4)] for i in range(4)]
-        self.yaw_convention = variant.yaw_convention
-        self.tau = p[19] if variant.lag else 0.0
-        self.has_drag = variant.drag
-        if variant.drag:
-            i = 19 + variant.extra
-            self.drag_force = (p[i], p[i + 1])
-            self.drag_moment = [p[i + 2], p[i + 3], p[i + 4]]
-
-
 def _source(variant: Variant, orders: tuple[int, ...] = ORDERS) -> str:
     import casadi as ca
 
@@ -238,10 +228,10 @@ def _source_recipe(variant: Variant) -> list[str]:
     (tracing the graph only to name the cached library cost 40-70 ms per process)."""
     import casadi as ca
 
-    from quadopt.physics import _kernel_rows, dynamics, jet, vehicle
+    from quadopt.physics import _kernel_params, _kernel_rows, dynamics, jet, vehicle
 
     parts = [Path(m.__file__).read_text(encoding="utf-8")  # type: ignore[arg-type]
-             for m in (dynamics, jet, vehicle, _kernel_rows)]
+             for m in (dynamics, jet, vehicle, _kernel_rows, _kernel_params)]
     return [*parts, Path(__file__).read_text(encoding="utf-8"), ca.__version__, repr(ORDERS),
             repr(variant)]
 
@@ -321,29 +311,6 @@ def variant_of(vehicle) -> Variant:
     return Variant(vehicle.yaw_convention, vehicle.has_lag, vehicle.has_drag)
 
 
-def vehicle_params(vehicle) -> np.ndarray:
-    """The kernel's parameter vector of a vehicle: inertia / mass, the mixer row by row[, tau]
-    (kept for the last few vehicles: a vehicle is frozen, and every kernel call asks)
-    [, the rotor drag's d_xy, d_z (1/s) and moment coefficients (m^2/s)]."""
-    hit = _PARAMS.get(id(vehicle))
-    if hit is not None and hit[0] is vehicle:
-        return hit[1]
-    parts = [np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
-             np.asarray(vehicle.mixer, dtype=float).ravel()]
-    if vehicle.has_lag:
-        parts.append([vehicle.tau])
-    if vehicle.has_drag:
-        parts += [list(vehicle.drag_force), np.asarray(vehicle.drag_moment, dtype=float)]
-    params = np.concatenate(parts)
-    if len(_PARAMS) >= 16:
-        _PARAMS.clear()
-    _PARAMS[id(vehicle)] = (vehicle, params)  # the vehicle kept alive with it: ids stay unique
-    return params
-
-
-_PARAMS: dict[int, tuple] = {}
-
-
 # -- the interval evaluator: the checker's enclosures over cells, compiled ---------------------------
 class _IntervalKernel:
     """``(acc_mid, acc_rad, yaw_mid, yaw_rad, vehicle) -> (lo, hi)`` as
@@ -353,11 +320,14 @@ class _IntervalKernel:
 
     def __init__(self, lib: ctypes.CDLL, n_in: int, n_yaw: int, n_out: int, variant: Variant):
         self.n_in, self.n_yaw, self.n_out, self.variant = n_in, n_yaw, n_out, variant
-        self._fn = lib["quadopt_enclose"]
+        self._fn = lib["quadopt_enclose_lanes"]  # four cells per step; the rest one by one
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
+        self._scalar = lib["quadopt_enclose"]
+        self._scalar.restype = ctypes.c_int
+        self._scalar.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
 
-    def __call__(self, acc_mid, acc_rad, yaw_mid, yaw_rad, vehicle):
+    def __call__(self, acc_mid, acc_rad, yaw_mid, yaw_rad, vehicle, scalar: bool = False):
         n = acc_mid.shape[0]
         if yaw_mid is None:
             yaw_mid = yaw_rad = np.zeros((n, self.n_yaw))
@@ -367,55 +337,10 @@ class _IntervalKernel:
         # every array held by a name through the call: a temporary's buffer would be freed once
         # its address is read, and another thread's allocation could reuse it mid-call
         params = interval_params(vehicle, self.variant)
-        if self._fn(n, d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data):
+        fn = self._scalar if scalar else self._fn
+        if fn(n, d.ctypes.data, y.ctypes.data, params.ctypes.data, out.ctypes.data):
             raise RuntimeError("quadopt: the compiled interval evaluator failed")
         return out[:, :self.n_out].T, out[:, self.n_out:].T
-
-
-def interval_params(vehicle, variant: Variant) -> np.ndarray:
-    """The interval kernel's parameters: inertia / mass (3), the mixer row by row (16), f_min,
-    f_max, with motor lag tau, sqrt(f_min), sqrt(f_max) (the doubles the checker's rows use,
-    :func:`quadopt.physics.dynamics.root_limits`), with rotor drag d_xy, d_z (1/s) and the drag
-    moment's three coefficients."""
-    parts = [np.asarray(vehicle.inertia, dtype=float) / vehicle.mass,
-             np.asarray(vehicle.mixer, dtype=float).ravel(), [vehicle.f_min, vehicle.f_max]]
-    if variant.lag:
-        from quadopt.physics.dynamics import root_limits
-
-        parts.append([vehicle.tau, *root_limits(vehicle)])
-    if variant.drag:
-        parts += [list(vehicle.drag_force), np.asarray(vehicle.drag_moment, dtype=float)]
-    return np.ascontiguousarray(np.concatenate(parts), dtype=float)
-
-
-#: The interval kernel's parameters without lag; with lag three more, with drag five more
-#: (:func:`interval_params`).
-_IV_PARAMS = 21
-
-
-def _iv_n_params(variant: Variant) -> int:
-    return _IV_PARAMS + 3 * variant.extra + (5 if variant.drag else 0)
-
-
-class _IntervalVehicle:
-    """The vehicle as the interval kernel's parameters (see :func:`interval_params`)."""
-
-    mass = 1.0
-
-    def __init__(self, p, variant: Variant):
-        self.inertia = [p[0], p[1], p[2]]
-        self.mixer = [[p[3 + 4 * i + j] for j in range(4)] for i in range(4)]
-        self.f_min, self.f_max = p[19], p[20]
-        self.thrust_min, self.thrust_max = 4.0 * self.f_min, 4.0 * self.f_max
-        self.yaw_convention = variant.yaw_convention
-        self.has_lag = variant.lag
-        self.tau = p[21] if variant.lag else 0.0
-        self.root_limits = (p[22], p[23]) if variant.lag else None
-        self.has_drag = variant.drag
-        if variant.drag:
-            i = _IV_PARAMS + 3 * variant.extra
-            self.drag_force = (p[i], p[i + 1])
-            self.drag_moment = [p[i + 2], p[i + 3], p[i + 4]]
 
 
 def _interval_source(variant: Variant) -> tuple[str, int, int, int]:
@@ -452,7 +377,11 @@ int quadopt_enclose(long n, const double* d, const double* y, const double* p, d
   return 0;
 }}
 """
-    return gen.dump() + wrapper, half, yh, n_out
+    src = gen.dump() + wrapper
+    # the same statements on four cells at once (bit for bit the scalar kernel's doubles)
+    src += lanes_source(src, "casadi_f0", (2 * half, 2 * yh), 2 * n_out, "quadopt_enclose_lanes",
+                        "quadopt_enclose")
+    return src, half, yh, n_out
 
 
 def _interval_key(variant: Variant) -> str:
@@ -461,9 +390,10 @@ def _interval_key(variant: Variant) -> str:
     cost a second)."""
     import casadi as ca
 
-    from quadopt.physics import dynamics, enclosures, interval, jet
+    from quadopt.physics import _kernel_lanes, _kernel_params, dynamics, enclosures, interval, jet
 
-    parts = [Path(m.__file__).read_text() for m in (dynamics, enclosures, interval, jet)]  # type: ignore[arg-type]
+    parts = [Path(m.__file__).read_text() for m in (dynamics, enclosures, interval, jet,  # type: ignore[arg-type]
+                                                   _kernel_lanes, _kernel_params)]
     return "\n".join(parts + [Path(__file__).read_text(), ca.__version__, repr(variant)])
 
 
@@ -507,8 +437,18 @@ def _interval_known_answer(lib: ctypes.CDLL, variant: Variant) -> bool:
     lo, hi = kern(np.zeros((1, n_in)), np.zeros((1, n_in)), None, None, _Hover())
     guarded = [G, 1.0] + ([G / 4] * 4 if variant.lag else [])
     want = np.r_[guarded, np.zeros(n_out - len(guarded))]
-    return bool(np.all(np.isfinite(lo) & np.isfinite(hi)) and np.all(lo[:, 0] <= want)
-                and np.all(want <= hi[:, 0]) and np.all(hi[:, 0] - lo[:, 0] <= 1e-12 * (1 + abs(want))))
+    hover = bool(np.all(np.isfinite(lo) & np.isfinite(hi)) and np.all(lo[:, 0] <= want)
+                 and np.all(want <= hi[:, 0]) and np.all(hi[:, 0] - lo[:, 0] <= 1e-12 * (1 + abs(want))))
+    # the four-cell kernel computes the scalar one's doubles, bit for bit (NaN where it gives NaN)
+    rng = np.random.default_rng(12)
+    n = 2 * LANES + 3
+    mid, rad = 0.5 * rng.normal(size=(n, n_in)), 0.01 * rng.random((n, n_in))
+    y_mid, y_rad = rng.normal(size=(n, n_yaw)), 0.01 * rng.random((n, n_yaw))
+    rad[1] = 1e3  # some cells whose enclosures reach the guards (NaN and inf lanes)
+    lanes = kern(mid, rad, y_mid, y_rad, _Hover())
+    one = kern(mid, rad, y_mid, y_rad, _Hover(), scalar=True)
+    same = all(np.array_equal(a, b, equal_nan=True) for a, b in zip(lanes, one))
+    return hover and same
 
 
 _IV_KERNELS: dict[Variant, _IntervalKernel | None] = {}
@@ -531,9 +471,10 @@ def interval_kernel(variant: Variant = Variant()) -> _IntervalKernel | None:
                 try:
                     if cc is not None:
                         lib = compiled_library(_interval_source_cached(variant), cc, cache_dir(),
-                                               ["quadopt_enclose", "quadopt_enclose_shape"],
+                                               ["quadopt_enclose", "quadopt_enclose_lanes",
+                                                "quadopt_enclose_shape"],
                                                lambda lib: _interval_known_answer(lib, variant),
-                                               stem=_stem(variant))
+                                               stem=_stem(variant), flags=native_flags(cc))
                         shape = (ctypes.c_long * 3).in_dll(lib, "quadopt_enclose_shape")
                         kern = _IntervalKernel(lib, *shape, variant)
                 except (KernelUnavailable, OSError, subprocess.SubprocessError) as e:

@@ -84,11 +84,44 @@ def clean_stale_builds(cache: Path) -> list[Path]:
     return removed
 
 
-def _compile(cc: str, src: str, workdir: Path, optimise: str = "-O2") -> Path:
+def cpu_identity() -> str:
+    """What a library built with ``-march=native`` is specialised to: the CPU's model and feature
+    flags (Linux ``/proc/cpuinfo``), else the platform's name. Part of the cache key, so that a
+    cache shared by machines of different CPUs never loads a library with instructions one lacks."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+        keep = [ln for ln in text.splitlines() if ln.split(":")[0].strip() in ("model name", "flags")]
+        return "\n".join(dict.fromkeys(keep))
+    except OSError:
+        import platform
+
+        return platform.platform() + platform.processor()
+
+
+_NATIVE: dict[str, list[str]] = {}
+
+
+def native_flags(cc: str) -> list[str]:
+    """``["-march=native"]`` when the compiler takes it (asked once per compiler and process) and
+    ``QUADOPT_NATIVE`` is not 0, else ``[]``: the vectorised kernels then use the CPU's widest
+    vectors."""
+    if os.environ.get("QUADOPT_NATIVE", "1").strip() == "0":
+        return []
+    if cc not in _NATIVE:
+        try:
+            proc = subprocess.run([cc, "-march=native", "-E", "-x", "c", "-"], input="", text=True,
+                                  capture_output=True, timeout=30)
+            _NATIVE[cc] = ["-march=native"] if proc.returncode == 0 else []
+        except (OSError, subprocess.SubprocessError):
+            _NATIVE[cc] = []
+    return _NATIVE[cc]
+
+
+def _compile(cc: str, src: str, workdir: Path, optimise: str = "-O2", flags: Sequence[str] = ()) -> Path:
     c_file = workdir / "rb.c"
     c_file.write_text(src)
     out = workdir / "rb.so"
-    cmd = [cc, optimise, "-shared", "-fPIC", "-fno-math-errno", str(c_file), "-o", str(out), "-lm"]
+    cmd = [cc, optimise, *flags, "-shared", "-fPIC", "-fno-math-errno", str(c_file), "-o", str(out), "-lm"]
     limit = _timeout()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # its own group: the children die with it
@@ -154,7 +187,8 @@ def _cached(cache: Path, key: str, stem: str = "quadopt_rb") -> list[Path]:
 
 
 def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
-                     known_answer: Callable[[ctypes.CDLL], bool], stem: str = "quadopt_rb") -> ctypes.CDLL:
+                     known_answer: Callable[[ctypes.CDLL], bool], stem: str = "quadopt_rb",
+                     flags: Sequence[str] = ()) -> ctypes.CDLL:
     """The verified shared library compiled from ``src`` with ``cc``, from the cache or built now.
 
     Raises
@@ -162,7 +196,8 @@ def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
     KernelUnavailable
         The compiler failed, timed out, or built a library that fails its checks.
     """
-    key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
+    extra = (" ".join(flags) + "\n" + cpu_identity()) if "-march=native" in flags else " ".join(flags)
+    key = hashlib.sha256((src + cc + extra).encode()).hexdigest()[:16]
     if cache.is_dir():
         for path in _cached(cache, key, stem):
             want = path.stem[len(f"{stem}_{key}_"):]
@@ -178,7 +213,7 @@ def compiled_library(src: str, cc: str, cache: Path, symbols: Sequence[str],
     clean_stale_builds(cache)
     workdir = Path(tempfile.mkdtemp(prefix=f"{_BUILD_PREFIX}{os.getpid()}-", dir=cache))
     try:
-        built = _compile(cc, src, workdir)
+        built = _compile(cc, src, workdir, flags=flags)
         final = cache / f"{stem}_{key}_{_digest(built)}.so"
         lib = _load(built, symbols, known_answer)  # verified before anyone else can see it
         os.replace(built, final)  # atomic: concurrent builders agree, readers see whole files
