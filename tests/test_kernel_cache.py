@@ -154,3 +154,23 @@ def test_a_damaged_cached_source_is_generated_again(built, tmp_path, damage):
     assert r.returncode == 0 and r.stdout.split() == ["compiled", margin], (r.stdout, r.stderr)
     assert len(list(cache.glob("quadopt_rb_*.c"))) == 1
     assert probe_no_trace(cache).returncode == 0  # the source written again is read next time
+
+
+def test_native_flags_ask_the_compiler_once_and_remember_a_no(tmp_path, monkeypatch):
+    """-march=native only where the compiler takes it; the answer is kept in the cache, so a new
+    process does not run the compiler again (the probe costs ~10 ms of every process start)."""
+    from quadopt.physics import _kernel_cache as kc
+
+    calls = tmp_path / "calls"
+    cc = tmp_path / "cc"
+    cc.write_text(f"#!/bin/sh\necho x >> {calls}\nexit 1\n")
+    cc.chmod(0o755)
+    monkeypatch.setattr(kc, "_NATIVE", {})
+    assert kc.native_flags(str(cc), tmp_path / "cache") == []
+    assert [p.read_text() for p in (tmp_path / "cache").glob("cc_native_*")] == ["0"]
+    monkeypatch.setattr(kc, "_NATIVE", {})  # as a new process
+    assert kc.native_flags(str(cc), tmp_path / "cache") == []
+    assert calls.read_text().count("x") == 1
+    monkeypatch.setenv("QUADOPT_NATIVE", "0")
+    monkeypatch.setattr(kc, "_NATIVE", {})
+    assert kc.native_flags("cc", tmp_path / "cache") == []

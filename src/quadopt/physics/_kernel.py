@@ -474,7 +474,7 @@ def interval_kernel(variant: Variant = Variant()) -> _IntervalKernel | None:
                                                ["quadopt_enclose", "quadopt_enclose_lanes",
                                                 "quadopt_enclose_shape"],
                                                lambda lib: _interval_known_answer(lib, variant),
-                                               stem=_stem(variant), flags=native_flags(cc))
+                                               stem=_stem(variant), flags=native_flags(cc, cache_dir()))
                         shape = (ctypes.c_long * 3).in_dll(lib, "quadopt_enclose_shape")
                         kern = _IntervalKernel(lib, *shape, variant)
                 except (KernelUnavailable, OSError, subprocess.SubprocessError) as e:

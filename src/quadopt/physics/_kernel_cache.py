@@ -101,19 +101,44 @@ def cpu_identity() -> str:
 _NATIVE: dict[str, list[str]] = {}
 
 
-def native_flags(cc: str) -> list[str]:
-    """``["-march=native"]`` when the compiler takes it (asked once per compiler and process) and
-    ``QUADOPT_NATIVE`` is not 0, else ``[]``: the vectorised kernels then use the CPU's widest
-    vectors."""
+def native_flags(cc: str, cache: Path | None = None) -> list[str]:
+    """``["-march=native"]`` when the compiler takes it and ``QUADOPT_NATIVE`` is not 0, else
+    ``[]``: the vectorised kernels then use the CPU's widest vectors. The compiler is asked once
+    (about 10 ms); the answer is kept per process and, keyed by the compiler's path and
+    modification time, as a small file in ``cache``, so that a new process does not ask again."""
     if os.environ.get("QUADOPT_NATIVE", "1").strip() == "0":
         return []
-    if cc not in _NATIVE:
+    if cc in _NATIVE:
+        return _NATIVE[cc]
+    marker = None
+    if cache is not None:
+        path = shutil.which(cc) or cc
         try:
-            proc = subprocess.run([cc, "-march=native", "-E", "-x", "c", "-"], input="", text=True,
-                                  capture_output=True, timeout=30)
-            _NATIVE[cc] = ["-march=native"] if proc.returncode == 0 else []
-        except (OSError, subprocess.SubprocessError):
-            _NATIVE[cc] = []
+            stamp = f"{os.path.realpath(path)}\0{os.stat(path).st_mtime_ns}"
+        except OSError:
+            stamp = path
+        marker = cache / f"cc_native_{hashlib.sha256(stamp.encode()).hexdigest()[:16]}"
+        try:
+            text = marker.read_text(encoding="utf-8").strip()
+            if text in ("0", "1"):
+                _NATIVE[cc] = ["-march=native"] if text == "1" else []
+                return _NATIVE[cc]
+        except (OSError, UnicodeDecodeError):
+            pass
+    try:
+        proc = subprocess.run([cc, "-march=native", "-E", "-x", "c", "-"], input="", text=True,
+                              capture_output=True, timeout=30)
+        _NATIVE[cc] = ["-march=native"] if proc.returncode == 0 else []
+    except (OSError, subprocess.SubprocessError):
+        _NATIVE[cc] = []
+    if marker is not None:
+        try:
+            cache.mkdir(parents=True, exist_ok=True)  # type: ignore[union-attr]
+            tmp = marker.with_name(f"{marker.name}.{os.getpid()}.tmp")
+            tmp.write_text("1" if _NATIVE[cc] else "0", encoding="utf-8")
+            os.replace(tmp, marker)  # atomic: a reader sees the whole answer or none
+        except OSError:
+            pass
     return _NATIVE[cc]
 
 
