@@ -28,7 +28,7 @@ import numpy as np
 
 from quadopt._cache import cache_dir
 from quadopt.physics._kernel_cache import KernelUnavailable, cached_source, compiled_library, native_flags
-from quadopt.physics._kernel_lanes import LANES, lanes_source
+from quadopt.physics._kernel_lanes import LANES, lanes_header, lanes_source
 from quadopt.physics._kernel_params import (  # noqa: F401  (vehicle_params, interval_params: public here)
     _IntervalVehicle,
     _iv_n_params,
@@ -113,9 +113,12 @@ class _Kernel:
         self.n_in = 3 * (order + 1 + variant.extra + 2 - variant.first)
         self.n_yaw = order + 1 + variant.extra
         self.n_out = self.layout.width * (order - 1)
-        self._fn = lib[f"quadopt_eval_{order}"]
+        self._fn = lib[f"quadopt_eval_lanes_{order}"]  # four samples per step; the rest one by one
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
+        self._scalar = lib[f"quadopt_eval_{order}"]
+        self._scalar.restype = ctypes.c_int
+        self._scalar.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 4
         self._rows = lib[f"quadopt_rows_{order}"]
         self._rows.restype = ctypes.c_int
         self._rows.argtypes = [ctypes.c_long] * 3 + [ctypes.c_void_p] * 5
@@ -203,7 +206,12 @@ def _source(variant: Variant, orders: tuple[int, ...] = ORDERS) -> str:
         f = ca.Function(name, [d, y, p], [ca.vertcat(*outs)])
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False, "prefix": f"{name}_"})
         gen.add(f)
-        parts.append(gen.dump())
+        part = gen.dump()
+        # the same statements on four samples at once (bit for bit the one-sample kernel's)
+        part += lanes_source(part, "casadi_f0", (n_d, jet_order + 1), layout.width * (order - 1),
+                             f"quadopt_eval_lanes_{order}", f"quadopt_eval_{order}",
+                             name=f"quadopt_rb_{order}_lanes")
+        parts.append(part)
         wrappers.append(f"""
 int quadopt_eval_{order}(long n, const double* d, const double* y, const double* p, double* out) {{
   const casadi_real* arg[{max(f.sz_arg(), 3)}];
@@ -219,7 +227,9 @@ int quadopt_eval_{order}(long n, const double* d, const double* y, const double*
 }}
 """)
         wrappers.append(rows_wrapper(order, layout, f, n_d, jet_order + 1))
-    return "\n".join(parts) + "\n" + "\n".join(wrappers)
+    # no fused multiply-adds (with -march=native the compiler would fuse): each operation rounded on
+    # its own, as numpy rounds it, and the four-sample kernel's lanes the same doubles
+    return _NO_CONTRACTION + lanes_header() + "\n".join(parts) + "\n" + "\n".join(wrappers)
 
 
 def _source_recipe(variant: Variant) -> list[str]:
@@ -241,10 +251,10 @@ def _build(variant: Variant) -> ctypes.CDLL | None:
     if cc is None:
         log.warning("quadopt: no C compiler found (set CC); the checker uses numpy")
         return None
-    symbols = [f"quadopt_{kind}_{k}" for k in ORDERS for kind in ("eval", "rows")]
+    symbols = [f"quadopt_{kind}_{k}" for k in ORDERS for kind in ("eval", "eval_lanes", "rows")]
     src = cached_source(cache_dir(), "quadopt_rb", _source_recipe(variant), lambda: _source(variant))
     return compiled_library(src, cc, cache_dir(), symbols,
-                            lambda lib: _known_answer(lib, variant))
+                            lambda lib: _known_answer(lib, variant), flags=native_flags(cc, cache_dir()))
 
 
 #: A constant acceleration a e1 with no jerk, snap or yaw needs no torque: the thrust is
@@ -282,7 +292,22 @@ def _known_answer(lib: ctypes.CDLL, variant: Variant) -> bool:
     if variant.lag:
         want += [thrust / 4] * 4 + [math.sqrt(thrust / 4)] * 4
         got += list(out[kern.layout.commands]) + list(out[kern.layout.roots])
-    return bool(np.all(np.isfinite(out)) and np.allclose(got, want, rtol=RTOL_KNOWN_ANSWER, atol=0))
+    known = bool(np.all(np.isfinite(out)) and np.allclose(got, want, rtol=RTOL_KNOWN_ANSWER, atol=0))
+    # every order's four-sample kernel computes the one-sample kernel's doubles, bit for bit
+    rng = np.random.default_rng(7)
+    same = True
+    for order in ORDERS:
+        k = _Kernel(order, variant, lib)
+        n = 2 * LANES + 3
+        d = rng.normal(size=(n, k.n_in))
+        y = 0.3 * rng.normal(size=(n, k.n_yaw))
+        d[1, 2] = -G  # free fall at one sample: the guards' lanes
+        d, y = np.ascontiguousarray(d), np.ascontiguousarray(y)
+        a, b = np.empty((n, k.n_out)), np.empty((n, k.n_out))
+        k._fn(n, address(d), address(y), address(params), address(a))
+        k._scalar(n, address(d), address(y), address(params), address(b))
+        same = same and np.array_equal(a, b, equal_nan=True)
+    return known and same
 
 
 _LOCK = threading.Lock()
@@ -379,8 +404,8 @@ int quadopt_enclose(long n, const double* d, const double* y, const double* p, d
 """
     src = gen.dump() + wrapper
     # the same statements on four cells at once (bit for bit the scalar kernel's doubles)
-    src += lanes_source(src, "casadi_f0", (2 * half, 2 * yh), 2 * n_out, "quadopt_enclose_lanes",
-                        "quadopt_enclose")
+    src += lanes_header() + lanes_source(src, "casadi_f0", (2 * half, 2 * yh), 2 * n_out,
+                                         "quadopt_enclose_lanes", "quadopt_enclose")
     return src, half, yh, n_out
 
 

@@ -40,7 +40,9 @@ def limit_params(vehicle: Any) -> np.ndarray:
 def rows_wrapper(order: int, layout: Any, f: Any, n_in: int, n_yaw: int) -> str:
     """C of ``quadopt_rows_<order>(i0, i1, n, d, y, p, lim, out)``: the kernel ``f``
     (``quadopt_rb_<order>``, outputs in the ``layout``'s columns, derivative level after level) at
-    samples i0..i1-1 of n, its rows written to ``out[(k R + r) n + i]``."""
+    samples i0..i1-1 of n, four at a time through ``quadopt_eval_lanes_<order>``
+    (:mod:`quadopt.physics._kernel_lanes`, the same doubles), its rows written to
+    ``out[(k R + r) n + i]``."""
     width, levels = layout.width, order - 1
     rows = row_count(layout.lag)
     nb = BOUNDS[layout.lag]
@@ -68,15 +70,14 @@ def rows_wrapper(order: int, layout: Any, f: Any, n_in: int, n_yaw: int) -> str:
     return f"""
 int quadopt_rows_{order}(long i0, long i1, long n, const double* d, const double* y, const double* p,
                          const double* lim, double* out) {{
-  const casadi_real* arg[{max(f.sz_arg(), 3)}];
-  casadi_real* res[{max(f.sz_res(), 1)}];
-  casadi_int iw[{max(f.sz_iw(), 1)}];
-  casadi_real w[{max(f.sz_w(), 1)}];
-  double s[{width * levels}];
-  for (long i = i0; i < i1; ++i) {{
-    arg[0] = d + i * {n_in}; arg[1] = y + i * {n_yaw}; arg[2] = p;
-    res[0] = s;
-    if (quadopt_rb_{order}(arg, res, iw, w, 0)) return 1;
+  double s4[{4 * width * levels}];
+  for (long b = i0; b < i1; b += 4) {{
+    /* four samples through the vectorised kernel (the one-sample kernel's doubles), the rest alone */
+    long m = i1 - b < 4 ? i1 - b : 4;
+    if (m == 4 ? quadopt_eval_lanes_{order}(4, d + b * {n_in}, y + b * {n_yaw}, p, s4)
+               : quadopt_eval_{order}(m, d + b * {n_in}, y + b * {n_yaw}, p, s4)) return 1;
+    for (long i = b; i < b + m; ++i) {{
+    const double* s = s4 + (i - b) * {width * levels};
     for (int k = 0; k < {levels}; ++k) {{
       const double* x = s + k * {width};
       double* o = out + (long)k * {rows} * n + i;
@@ -97,6 +98,7 @@ int quadopt_rows_{order}(long i0, long i1, long n, const double* d, const double
       }}{lag}
     }}
 {mon}
+    }}
   }}
   return 0;
 }}
