@@ -126,9 +126,17 @@ def native_flags(cc: str, cache: Path | None = None) -> list[str]:
         except (OSError, UnicodeDecodeError):
             pass
     try:
-        proc = subprocess.run([cc, "-march=native", "-E", "-x", "c", "-"], input="", text=True,
-                              capture_output=True, timeout=30)
-        _NATIVE[cc] = ["-march=native"] if proc.returncode == 0 else []
+        # the compiler's own time limit and process group, as for a build: a compiler that never
+        # returns is stopped with its children (a shell script's too) after QUADOPT_CC_TIMEOUT
+        proc = subprocess.Popen([cc, "-march=native", "-E", "-x", "c", "-"], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        try:
+            _NATIVE[cc] = ["-march=native"] if proc.wait(timeout=_timeout()) == 0 else []
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            _NATIVE[cc] = []
     except (OSError, subprocess.SubprocessError):
         _NATIVE[cc] = []
     if marker is not None:
