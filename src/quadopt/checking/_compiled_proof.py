@@ -148,11 +148,15 @@ def _setup(lib: ctypes.CDLL) -> tuple:
     return fn, pol, grid, free
 
 
+def _fourier(piece: Any, yaw: Any) -> bool:
+    """A Fourier primitive with a constant or Fourier yaw: what the C loop sums itself."""
+    return isinstance(piece, FourierPrimitive) and (yaw.constant is not None or isinstance(yaw, FourierYaw))
+
+
 def supported(piece: Any, yaw: Any, how: enc.Plan) -> bool:
     """Whether the compiled loop serves this piece: a Fourier primitive, a constant or Fourier
     yaw, no envelope."""
-    return (isinstance(piece, FourierPrimitive) and how.envelope is None
-            and (yaw.constant is not None or isinstance(yaw, FourierYaw)))
+    return _fourier(piece, yaw) and how.envelope is None
 
 
 def prepare(piece: Any, yaw: Any, vehicle: Any, how: enc.Plan, rows: int) -> "Compiled | None":
@@ -169,8 +173,7 @@ def prepare(piece: Any, yaw: Any, vehicle: Any, how: enc.Plan, rows: int) -> "Co
 def serves(piece: Any, yaw: Any, vehicle: Any) -> bool:
     """Whether :func:`quadopt.check` of this piece (no envelope) runs compiled from its grid on:
     then nothing is gained by evaluating its grid in a batch (``check_many``)."""
-    if not (isinstance(piece, FourierPrimitive)
-            and (yaw.constant is not None or isinstance(yaw, FourierYaw))) or library() is None:
+    if not _fourier(piece, yaw) or library() is None:
         return False
     variant = _kernel.variant_of(vehicle)
     return _kernel.kernel(POINT_ORDER, variant) is not None and _kernel.interval_kernel(variant) is not None
